@@ -1,0 +1,182 @@
+"""The interface every goal sampler implements, and the checks they share."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import torch
+from torch import Tensor
+
+from deimos.goals.interactions import Interactions
+from deimos.goals.space import GoalSpace
+
+__all__ = ["GoalSampler", "check_states", "require"]
+
+
+def require(ok: bool, message: str) -> None:
+    """Raise ``ValueError(message)`` unless ``ok``: the hyper-parameter and input check."""
+    if not ok:
+        raise ValueError(message)
+
+
+def check_states(states: Tensor, state_dim: int, what: str = "states",
+                 rows: int | None = None) -> Tensor:
+    """Validate a ``(B, S)`` state batch; a NaN/inf names the offending env ids (rows).
+
+    Returns the states as a floating tensor.
+    """
+    if not isinstance(states, Tensor):
+        raise ValueError(f"{what} must be a torch.Tensor, got {type(states).__name__}")
+    if states.ndim != 2 or states.shape[1] != state_dim:
+        raise ValueError(f"{what} has shape {tuple(states.shape)}; expected (B, {state_dim})")
+    if rows is not None and states.shape[0] != rows:
+        raise ValueError(f"{what} has {states.shape[0]} rows; expected {rows}")
+    if not states.is_floating_point():
+        states = states.float()
+    finite = torch.isfinite(states).all(dim=1)
+    if not bool(finite.all()):
+        bad = (~finite).nonzero().flatten().tolist()
+        raise ValueError(
+            f"{what} contains NaN/inf for env ids {bad[:50]}{' ...' if len(bad) > 50 else ''} "
+            "(a blown-up simulation?)"
+        )
+    return states
+
+
+class GoalSampler(ABC):
+    """Chooses the next goal ``g_{t+1}`` for envs whose goal changes.
+
+    Subclasses implement :meth:`_sample`; learned ones also override :meth:`update`,
+    :meth:`scores` and the state-dict hooks. All randomness comes from ``self.generator``
+    (seeded by ``seed``), so a seed fixes the goals a sampler draws.
+
+    Args:
+        space: The goal space; every returned goal lies inside it.
+        state_dim: Size ``S`` of the state vector ``s_t`` the director hands over.
+        device: Torch device of inputs, outputs and networks.
+        seed: Seed of the sampler's private random generator.
+
+    """
+
+    name: ClassVar[str] = ""
+    """Registry name, e.g. ``"uniform"``."""
+    learned: ClassVar[bool] = False
+    """Whether :meth:`scores` is available (the sampler learns a score over interactions)."""
+
+    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
+                 seed: int = 0) -> None:
+        require(isinstance(space, GoalSpace), f"space must be a GoalSpace, got {type(space)}")
+        require(isinstance(state_dim, int) and state_dim >= 1,
+                f"state_dim={state_dim!r} must be a positive int")
+        require(isinstance(seed, int) and seed >= 0, f"seed={seed!r} must be a non-negative int")
+        self.space = space
+        self.state_dim = int(state_dim)
+        self.device = torch.device(device)
+        self.seed = int(seed)
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(self.seed)
+        self._observed = 0
+        self._observed_crashed = 0
+        self._observed_labelled = 0
+
+    # ------------------------------------------------------------------ sampling
+    def sample(self, states: Tensor, goals: Tensor) -> Tensor:
+        """Next goals ``(B, G)`` for envs in ``states (B, S)`` now pursuing ``goals (B, G)``."""
+        return self.sample_with_scores(states, goals)[0]
+
+    def sample_with_scores(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
+        """Like :meth:`sample`, also returning the score of each chosen goal (or ``None``).
+
+        The score is the fear (deimos variants) or novelty (rnd) of the chosen goal once the
+        sampler is warm; ``None`` while it samples without a score.
+        """
+        states, goals = self._check_inputs(states, goals)
+        if states.shape[0] == 0:
+            return torch.zeros((0, self.space.dim), device=self.device), None
+        chosen, scores = self._sample(states, goals)
+        return self.space.clip(chosen), scores
+
+    @abstractmethod
+    def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
+        """Choose next goals for validated inputs; return ``(goals (B, G), scores (B,) | None)``."""
+
+    def scores(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
+        """Score candidate next goals ``(B, N, G)`` -> ``(B, N)``; learned samplers only."""
+        raise NotImplementedError(f"sampler {self.name!r} does not score goals")
+
+    def _check_inputs(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor]:
+        states = check_states(states, self.state_dim)
+        goals = self.space.check(goals, "goals", batch_shape=(states.shape[0],))
+        return states.to(self.device), goals.to(self.device)
+
+    # ------------------------------------------------------------------ learning
+    def observe(self, batch: Interactions) -> None:
+        """Record interactions that closed; learning from them waits for :meth:`update`."""
+        if not isinstance(batch, Interactions):
+            raise ValueError(f"observe() needs an Interactions batch, got {type(batch).__name__}")
+        require(batch.state_dim == self.state_dim and batch.goal_dim == self.space.dim,
+                f"observe(): batch has S={batch.state_dim}, G={batch.goal_dim}; this sampler "
+                f"expects S={self.state_dim}, G={self.space.dim}")
+        require(batch.n_groups == self.space.n_groups,
+                f"observe(): goal_reward has {batch.n_groups} columns; the space has "
+                f"{self.space.n_groups} groups {list(self.space.group_names)}")
+        if len(batch) == 0:
+            return
+        check_states(batch.states, self.state_dim, "observe(): batch.states")
+        self._observed += len(batch)
+        self._observed_labelled += int(batch.labelled.sum())
+        self._observed_crashed += int(batch.crashed.sum())
+        self._observe(batch.to(self.device).detach_clone())
+
+    def _observe(self, batch: Interactions) -> None:
+        """Hook for subclasses that keep observed data (validated, on ``self.device``)."""
+
+    def update(self) -> dict[str, float]:
+        """Learn from what was observed since the last call; return statistics to log.
+
+        Called once per PPO iteration. The base statistics are ``observed`` (interactions since
+        the last update), ``crash_fraction`` (crashed among the labelled ones) and ``warm``
+        (1.0 once the sampler's choice depends on what it learned).
+        """
+        stats = {
+            "observed": float(self._observed),
+            "crash_fraction": (self._observed_crashed / self._observed_labelled
+                               if self._observed_labelled else 0.0),
+        }
+        self._observed = self._observed_crashed = self._observed_labelled = 0
+        stats.update(self._update())
+        stats.setdefault("warm", 1.0)
+        return stats
+
+    def _update(self) -> dict[str, float]:
+        """Subclass learning step; returns extra statistics."""
+        return {}
+
+    # ------------------------------------------------------------------ persistence
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue exactly: RNG, counters and subclass state."""
+        return {
+            "name": self.name,
+            "generator": self.generator.get_state(),
+            "counters": [self._observed, self._observed_crashed, self._observed_labelled],
+            **self._extra_state(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned (from a sampler of the same name)."""
+        require(state.get("name") == self.name,
+                f"state_dict is for sampler {state.get('name')!r}, not {self.name!r}")
+        self.generator.set_state(state["generator"].cpu())
+        self._observed, self._observed_crashed, self._observed_labelled = (
+            int(v) for v in state["counters"])
+        self._load_extra_state(state)
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        """Restore subclass state."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, G={self.space.dim}, S={self.state_dim})"

@@ -1,0 +1,130 @@
+"""The ``cl`` baseline: legged_gym's command curriculum, generalised to goal groups."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from deimos.goals.interactions import Interactions
+from deimos.goals.samplers.base import GoalSampler, require
+from deimos.goals.space import GoalSpace
+
+__all__ = ["CurriculumSampler"]
+
+
+class CurriculumSampler(GoalSampler):
+    """Uniform goals within per-group ranges that widen as the policy tracks them well.
+
+    Each group ``k`` (e.g. ``"base"``, ``"arm"``) has a range fraction ``f_k`` in ``(0, 1]``: its
+    dimensions are drawn uniformly from ``centre ± f_k · half_width`` of the box. At every
+    :meth:`update`, a group whose mean goal reward over the interactions observed since the last
+    update exceeds ``reward_threshold · max_goal_reward[k]`` widens by ``step`` (capped at 1).
+    legged_gym does the same for its velocity command ranges with a threshold of 0.8 of the
+    tracking reward's maximum, judged at episode ends; here it is judged per group, over closed
+    interactions (crashed and censored ones included, with the reward they collected).
+
+    Args:
+        space: The goal space.
+        state_dim: Size of ``s_t`` (unused by this sampler beyond input checks).
+        device: Torch device.
+        seed: Seed of the sampler's generator.
+        initial_fraction: Starting range fraction of every group, in ``(0, 1]``.
+        step: Fraction added to a group's range when it passes the threshold, in ``(0, 1]``.
+        reward_threshold: Fraction of the maximum goal reward a group must exceed, in ``[0, 1]``.
+        max_goal_reward: Maximum of the mean per-step goal reward per group (the task's tracking
+            reward scale; one float for all groups or one per group).
+        min_interactions: Fewest interactions since the last update needed to judge a group.
+
+    """
+
+    name = "cl"
+
+    def __init__(
+        self,
+        space: GoalSpace,
+        state_dim: int,
+        *,
+        device: torch.device | str = "cpu",
+        seed: int = 0,
+        initial_fraction: float = 0.2,
+        step: float = 0.1,
+        reward_threshold: float = 0.8,
+        max_goal_reward: float | Sequence[float] = 1.0,
+        min_interactions: int = 16,
+    ) -> None:
+        super().__init__(space, state_dim, device=device, seed=seed)
+        require(0.0 < initial_fraction <= 1.0,
+                f"initial_fraction={initial_fraction!r} must be in (0, 1]")
+        require(0.0 < step <= 1.0, f"step={step!r} must be in (0, 1]")
+        require(0.0 <= reward_threshold <= 1.0,
+                f"reward_threshold={reward_threshold!r} must be in [0, 1]")
+        require(isinstance(min_interactions, int) and min_interactions >= 1,
+                f"min_interactions={min_interactions!r} must be an int >= 1")
+        maxima = ([float(max_goal_reward)] * space.n_groups
+                  if isinstance(max_goal_reward, int | float) else
+                  [float(v) for v in max_goal_reward])
+        require(len(maxima) == space.n_groups and all(m > 0 for m in maxima),
+                f"max_goal_reward={max_goal_reward!r} must be positive, one value or one per "
+                f"group {list(space.group_names)}")
+        self.step = float(step)
+        self.reward_threshold = float(reward_threshold)
+        self.min_interactions = int(min_interactions)
+        self.max_goal_reward = torch.tensor(maxima, device=self.device)
+        self.fractions = torch.full((space.n_groups,), float(initial_fraction),
+                                    device=self.device)
+        # Column k of this (G,) index says which group dimension k belongs to.
+        self._dim_group = torch.empty(space.dim, dtype=torch.long, device=self.device)
+        for k, idx in enumerate(space.groups.values()):
+            self._dim_group[idx] = k
+        self._reward_sum = torch.zeros(space.n_groups, device=self.device)
+        self._reward_count = 0
+
+    @property
+    def ranges(self) -> dict[str, tuple[list[float], list[float]]]:
+        """Current ``(low, high)`` per group, in goal units."""
+        lo, hi = self._box()
+        return {g: (lo[idx].tolist(), hi[idx].tolist()) for g, idx in self.space.groups.items()}
+
+    def _box(self) -> tuple[Tensor, Tensor]:
+        frac = self.fractions[self._dim_group]
+        centre = self.space.centre.to(self.device)
+        half = (self.space.high - self.space.low).to(self.device) / 2 * frac
+        return centre - half, centre + half
+
+    def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, None]:
+        lo, hi = self._box()
+        u = torch.rand((states.shape[0], self.space.dim), generator=self.generator,
+                       device=self.device)
+        return lo + u * (hi - lo), None
+
+    def _observe(self, batch: Interactions) -> None:
+        self._reward_sum += batch.goal_reward.sum(dim=0)
+        self._reward_count += len(batch)
+
+    def _update(self) -> dict[str, float]:
+        stats: dict[str, float] = {}
+        judged = self._reward_count >= self.min_interactions
+        mean = self._reward_sum / max(self._reward_count, 1)
+        if judged:
+            passed = mean > self.reward_threshold * self.max_goal_reward
+            self.fractions = torch.where(passed, (self.fractions + self.step).clamp(max=1.0),
+                                         self.fractions)
+        for k, g in enumerate(self.space.group_names):
+            stats[f"range/{g}"] = float(self.fractions[k])
+            if judged:
+                stats[f"goal_reward/{g}"] = float(mean[k])
+        self._reward_sum.zero_()
+        self._reward_count = 0
+        return stats
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"fractions": self.fractions.clone(), "reward_sum": self._reward_sum.clone(),
+                "reward_count": self._reward_count}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        self.fractions = state["fractions"].to(self.device).clone()
+        self._reward_sum = state["reward_sum"].to(self.device).clone()
+        self._reward_count = int(state["reward_count"])

@@ -1,0 +1,155 @@
+"""DEIMOS: goals chosen by a fear network F(s_t, g_t, g_{t+1}) -> [0, 1] learned online."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor, nn
+
+from deimos.goals.metrics import roc_auc
+from deimos.goals.nets import InteractionMLP
+from deimos.goals.samplers.base import require
+from deimos.goals.samplers.learned import LearnedSampler
+from deimos.goals.space import GoalSpace
+
+__all__ = ["DeimosCanonicalSampler", "DeimosMinThresholdSampler", "DeimosSampler", "FearSampler"]
+
+
+class FearSampler(LearnedSampler):
+    """Base of the DEIMOS variants: a fear network trained with binary cross-entropy.
+
+    The label of an interaction is 1 when the policy crashed within ``T`` steps of the goal
+    change, 0 when it survived them; censored interactions (cut by a time-out) are not training
+    data. The fear is ``sigmoid(logit)``; it is not calibrated, only its ranking of candidates is
+    used. The sampler is uniform until the FIFO holds ``min_samples`` labelled interactions with
+    at least one crash and one survival (the default ``min_samples = 128`` is about two PPO
+    iterations of a 1024-env run at T = 10 s).
+
+    Args:
+        pos_weight: Weight of the crash class in the BCE loss (crashes can be rare): a float
+            ``> 0``, or ``"balanced"`` for ``#survivals / #crashes`` of the current FIFO.
+        **kwargs: See :class:`~deimos.goals.samplers.learned.LearnedSampler`.
+
+    """
+
+    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
+                 seed: int = 0, num_candidates: int = 256,
+                 hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
+                 epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
+                 min_samples: int = 128, pos_weight: float | Literal["balanced"] = 1.0) -> None:
+        require(pos_weight == "balanced" or (isinstance(pos_weight, int | float)
+                                             and pos_weight > 0),
+                f"pos_weight={pos_weight!r} must be a float > 0 or 'balanced'")
+        self.pos_weight = pos_weight
+        super().__init__(space, state_dim, device=device, seed=seed,
+                         num_candidates=num_candidates, hidden_dims=hidden_dims,
+                         learning_rate=learning_rate, epochs=epochs,
+                         minibatch_size=minibatch_size, buffer_size=buffer_size,
+                         min_samples=min_samples)
+
+    def _build(self, generator: torch.Generator) -> None:
+        self.fear_net = InteractionMLP(self.state_dim, self.space.dim, self.hidden_dims, 1,
+                                       generator)
+
+    def _networks(self) -> dict[str, nn.Module]:
+        return {"fear": self.fear_net}
+
+    def _trainable_parameters(self) -> list[nn.Parameter]:
+        return list(self.fear_net.parameters())
+
+    def _ready(self) -> bool:
+        n_crash = int(self.buffer.labels.sum())
+        return super()._ready() and 0 < n_crash < len(self.buffer)
+
+    def _score_inputs(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
+        return torch.sigmoid(self.fear_net.forward_candidates(states, goals, candidates)[..., 0])
+
+    def _current_pos_weight(self) -> Tensor:
+        if self.pos_weight == "balanced":
+            n_pos = self.buffer.labels.sum().clamp(min=1.0)
+            return (len(self.buffer) - n_pos) / n_pos
+        return torch.tensor(float(self.pos_weight), device=self.device)
+
+    def _loss(self, x: Tensor, labels: Tensor) -> Tensor:
+        logits = self.fear_net(x)[:, 0]
+        return F.binary_cross_entropy_with_logits(logits, labels,
+                                                  pos_weight=self._current_pos_weight())
+
+    def _diagnostics(self, x: Tensor, labels: Tensor) -> dict[str, float]:
+        fear = torch.sigmoid(self.fear_net(x)[:, 0])
+        return {"buffer_auc": roc_auc(fear, labels), "mean_fear": float(fear.mean())}
+
+
+class DeimosCanonicalSampler(FearSampler):
+    """``deimos-canonical``: the most feared candidate (argmax), purely adversarial."""
+
+    name = "deimos-canonical"
+
+    def _choose(self, scores: Tensor) -> Tensor:
+        return scores.argmax(dim=1)
+
+
+class DeimosSampler(FearSampler):
+    """``deimos`` (DEIMOS-threshold): a uniformly random candidate with fear ``>= threshold``.
+
+    If no candidate of an env passes, ``fallback`` decides: ``"uniform"`` (default) picks a
+    uniformly random candidate, so a policy the network no longer fears for sees uniform goals;
+    ``"argmax"`` picks the most feared one.
+
+    Args:
+        threshold: Fear threshold in ``[0, 1]``.
+        fallback: ``"uniform"`` or ``"argmax"``, used where no candidate passes.
+        **kwargs: See :class:`FearSampler`.
+
+    """
+
+    name = "deimos"
+
+    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
+                 seed: int = 0, num_candidates: int = 256,
+                 hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
+                 epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
+                 min_samples: int = 128, pos_weight: float | Literal["balanced"] = 1.0,
+                 threshold: float = 0.5,
+                 fallback: Literal["uniform", "argmax"] = "uniform") -> None:
+        require(isinstance(threshold, int | float) and 0.0 <= threshold <= 1.0,
+                f"threshold={threshold!r} must be in [0, 1]")
+        require(fallback in ("uniform", "argmax"),
+                f"fallback={fallback!r} must be 'uniform' or 'argmax'")
+        self.threshold = float(threshold)
+        self.fallback = fallback
+        super().__init__(space, state_dim, device=device, seed=seed,
+                         num_candidates=num_candidates, hidden_dims=hidden_dims,
+                         learning_rate=learning_rate, epochs=epochs,
+                         minibatch_size=minibatch_size, buffer_size=buffer_size,
+                         min_samples=min_samples, pos_weight=pos_weight)
+
+    def _thresholded(self, scores: Tensor) -> Tensor:
+        """The values compared with the threshold."""
+        return scores
+
+    def _choose(self, scores: Tensor) -> Tensor:
+        passed = self._thresholded(scores) >= self.threshold
+        # Random keys in [0, 1) lifted by 1 where the candidate passes: the argmax is a uniformly
+        # random passing candidate, or a uniformly random one where none passes.
+        keys = torch.rand(scores.shape, generator=self.generator, device=scores.device)
+        idx = (keys + passed.float()).argmax(dim=1)
+        if self.fallback == "argmax":
+            idx = torch.where(passed.any(dim=1), idx, scores.argmax(dim=1))
+        return idx
+
+
+class DeimosMinThresholdSampler(DeimosSampler):
+    """``deimos-min-threshold``: the threshold rule on fear minus the per-env minimum.
+
+    Each env's candidate fears are shifted by their minimum before the threshold rule of
+    :class:`DeimosSampler` (the paper's answer to the fear network not being calibrated).
+    """
+
+    name = "deimos-min-threshold"
+
+    def _thresholded(self, scores: Tensor) -> Tensor:
+        return scores - scores.min(dim=1, keepdim=True).values

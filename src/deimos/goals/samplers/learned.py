@@ -1,0 +1,229 @@
+"""Shared machinery of samplers that learn a score over interactions (fear network, RND)."""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from deimos.goals.interactions import Interactions
+from deimos.goals.nets import InteractionFIFO, RunningMeanStd
+from deimos.goals.samplers.base import GoalSampler, require
+from deimos.goals.space import GoalSpace
+
+__all__ = ["LearnedSampler"]
+
+_SCORE_ROWS_PER_CHUNK = 65536
+"""At most this many (env, candidate) rows go through the network at once, bounding memory."""
+
+
+class LearnedSampler(GoalSampler):
+    """A sampler that scores ``num_candidates`` uniform candidates with a learned network.
+
+    Data flow: :meth:`observe` queues closed interactions; :meth:`update` (once per PPO
+    iteration) moves the labelled ones (not censored) into a bounded FIFO, folds their states
+    into a running normaliser, and trains for ``epochs`` passes of minibatches over the FIFO.
+    Inputs are ``[normalised s_t, g_t, g_{t+1}]`` with goals mapped to ``[-1, 1]^G``.
+
+    Until the sampler is *warm* it samples uniformly. It becomes warm at the first update whose
+    FIFO passes :meth:`_ready` (at least ``min_samples`` labelled interactions, plus whatever
+    the subclass requires) and stays warm afterwards; an update whose FIFO is not ready skips
+    training and reports ``trained = 0``.
+
+    Args:
+        space: The goal space.
+        state_dim: Size ``S`` of ``s_t``.
+        device: Torch device.
+        seed: Seed of the sampler's generator and of the network initialisation.
+        num_candidates: Uniform candidates ``N`` scored per goal change (``>= 1``).
+        hidden_dims: Hidden layer widths of the network(s).
+        learning_rate: Adam learning rate.
+        epochs: Passes over the FIFO per update.
+        minibatch_size: Rows per gradient step.
+        buffer_size: Capacity of the FIFO of recent labelled interactions.
+        min_samples: Fewest labelled interactions in the FIFO before the first training.
+
+    """
+
+    learned = True
+
+    def __init__(
+        self,
+        space: GoalSpace,
+        state_dim: int,
+        *,
+        device: torch.device | str = "cpu",
+        seed: int = 0,
+        num_candidates: int = 256,
+        hidden_dims: Sequence[int] = (128, 128),
+        learning_rate: float = 1e-3,
+        epochs: int = 5,
+        minibatch_size: int = 512,
+        buffer_size: int = 4096,
+        min_samples: int = 128,
+    ) -> None:
+        super().__init__(space, state_dim, device=device, seed=seed)
+        for key, value in (("num_candidates", num_candidates), ("epochs", epochs),
+                           ("minibatch_size", minibatch_size), ("buffer_size", buffer_size),
+                           ("min_samples", min_samples)):
+            require(isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+                    f"{key}={value!r} must be an int >= 1")
+        require(min_samples <= buffer_size,
+                f"min_samples={min_samples} cannot exceed buffer_size={buffer_size}")
+        require(learning_rate > 0, f"learning_rate={learning_rate!r} must be > 0")
+        self.num_candidates = num_candidates
+        self.hidden_dims = tuple(int(h) for h in hidden_dims)
+        self.epochs = epochs
+        self.minibatch_size = minibatch_size
+        self.min_samples = min_samples
+        self.normalizer = RunningMeanStd(state_dim).to(self.device)
+        self.buffer = InteractionFIFO(buffer_size, state_dim, space.dim, self.device)
+        self._pending: list[Interactions] = []
+        self.warm = False
+        init_gen = torch.Generator().manual_seed(self.seed)
+        self._build(init_gen)
+        for net in self._networks().values():
+            net.to(self.device)
+        self.optimizer = torch.optim.Adam(self._trainable_parameters(), lr=learning_rate)
+
+    # ------------------------------------------------------------------ subclass hooks
+    @abstractmethod
+    def _build(self, generator: torch.Generator) -> None:
+        """Create the networks as attributes, initialised from ``generator``."""
+
+    @abstractmethod
+    def _networks(self) -> dict[str, nn.Module]:
+        """Name -> network, for device moves and the state dict."""
+
+    @abstractmethod
+    def _trainable_parameters(self) -> list[nn.Parameter]:
+        """Parameters the optimiser updates."""
+
+    @abstractmethod
+    def _score_inputs(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
+        """Scores ``(B, N)`` from normalised inputs (states normalised, goals in ``[-1, 1]``)."""
+
+    @abstractmethod
+    def _loss(self, x: Tensor, labels: Tensor) -> Tensor:
+        """Training loss on a minibatch of concatenated normalised inputs ``(M, S + 2G)``."""
+
+    @abstractmethod
+    def _choose(self, scores: Tensor) -> Tensor:
+        """Index ``(B,)`` of the chosen candidate per row of ``scores (B, N)``."""
+
+    def _ready(self) -> bool:
+        """Whether the FIFO holds enough data to train."""
+        return len(self.buffer) >= self.min_samples
+
+    def _diagnostics(self, x: Tensor, labels: Tensor) -> dict[str, float]:
+        """Extra statistics over the whole FIFO after training."""
+        return {}
+
+    # ------------------------------------------------------------------ scoring
+    def _normalise(self, states: Tensor) -> Tensor:
+        return self.normalizer(states)
+
+    @torch.no_grad()
+    def _score_normalised(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
+        s = self._normalise(states)
+        g = self.space.to_unit(goals)
+        c = self.space.to_unit(candidates)
+        rows = max(1, _SCORE_ROWS_PER_CHUNK // max(1, c.shape[1]))
+        if s.shape[0] <= rows:
+            return self._score_inputs(s, g, c)
+        return torch.cat([self._score_inputs(s[i:i + rows], g[i:i + rows], c[i:i + rows])
+                          for i in range(0, s.shape[0], rows)])
+
+    def scores(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
+        """Score candidate next goals: ``(B, S), (B, G), (B, N, G) -> (B, N)``."""
+        states, goals = self._check_inputs(states, goals)
+        b = states.shape[0]
+        if not isinstance(candidates, Tensor) or candidates.ndim != 3:
+            raise ValueError(
+                f"candidates must be a (B, N, G) tensor, got "
+                f"{tuple(candidates.shape) if isinstance(candidates, Tensor) else candidates!r}")
+        candidates = self.space.check(candidates, "candidates",
+                                      batch_shape=(b, candidates.shape[1]))
+        return self._score_normalised(states, goals, candidates.to(self.device))
+
+    def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
+        b = states.shape[0]
+        candidates = self.space.sample_uniform((b, self.num_candidates),
+                                               generator=self.generator, device=self.device)
+        if not self.warm:
+            return candidates[:, 0], None
+        scores = self._score_normalised(states, goals, candidates)
+        idx = self._choose(scores)
+        rows = torch.arange(b, device=self.device)
+        return candidates[rows, idx], scores[rows, idx]
+
+    # ------------------------------------------------------------------ learning
+    def _observe(self, batch: Interactions) -> None:
+        self._pending.append(batch)
+
+    def _inputs(self, states: Tensor, goals: Tensor, next_goals: Tensor) -> Tensor:
+        return torch.cat([self._normalise(states), self.space.to_unit(goals),
+                          self.space.to_unit(next_goals)], dim=1)
+
+    def _update(self) -> dict[str, float]:
+        new = (Interactions.cat(self._pending) if self._pending else
+               Interactions.empty(self.state_dim, self.space.dim, self.space.n_groups,
+                                  self.device))
+        self._pending = []
+        labelled = new.select(new.labelled)
+        self.normalizer.update(labelled.states)
+        self.buffer.add(labelled.states, labelled.goals, labelled.next_goals, labelled.labels)
+        stats = {"new_labelled": float(len(labelled)), "buffer": float(len(self.buffer)),
+                 "buffer_crash_fraction": float(self.buffer.labels.mean()) if len(self.buffer)
+                 else 0.0, "trained": 0.0}
+        if self._ready():
+            with torch.no_grad():
+                x = self._inputs(self.buffer.states, self.buffer.goals, self.buffer.next_goals)
+            y = self.buffer.labels
+            stats["loss"] = self._train(x, y)
+            stats["trained"] = 1.0
+            self.warm = True
+            with torch.no_grad():
+                stats.update(self._diagnostics(x, y))
+        stats["warm"] = float(self.warm)
+        return stats
+
+    def _train(self, x: Tensor, y: Tensor) -> float:
+        n = x.shape[0]
+        total, steps = 0.0, 0
+        for _ in range(self.epochs):
+            perm = torch.randperm(n, generator=self.generator, device=self.device)
+            for i in range(0, n, self.minibatch_size):
+                idx = perm[i:i + self.minibatch_size]
+                loss = self._loss(x[idx], y[idx])
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                total += float(loss.detach())
+                steps += 1
+        return total / max(steps, 1)
+
+    # ------------------------------------------------------------------ persistence
+    def _extra_state(self) -> dict[str, Any]:
+        pending = Interactions.cat(self._pending).as_dict() if self._pending else None
+        return {
+            "networks": {k: v.state_dict() for k, v in self._networks().items()},
+            "optimizer": self.optimizer.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "pending": pending,
+            "warm": self.warm,
+        }
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        for key, net in self._networks().items():
+            net.load_state_dict(state["networks"][key])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.buffer.load_state_dict(state["buffer"])
+        pending = state["pending"]
+        self._pending = [] if pending is None else [Interactions(**pending).to(self.device)]
+        self.warm = bool(state["warm"])
