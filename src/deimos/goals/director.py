@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from deimos.goals.interactions import Interactions
-from deimos.goals.samplers.base import GoalSampler, check_states, require
+from deimos.goals.samplers.base import GoalSampler, check_states, is_int, require
 from deimos.goals.space import GoalSpace
 
 __all__ = ["Director"]
@@ -52,9 +52,9 @@ class Director:
                  initial_goal: Tensor | Sequence[float] | None = None) -> None:
         require(isinstance(sampler, GoalSampler),
                 f"sampler must be a GoalSampler (see deimos.make_sampler), got {type(sampler)}")
-        require(isinstance(num_envs, int) and num_envs >= 1,
+        require(is_int(num_envs) and num_envs >= 1,
                 f"num_envs={num_envs!r} must be an int >= 1")
-        require(isinstance(resample_steps, int) and resample_steps >= 1,
+        require(is_int(resample_steps) and resample_steps >= 1,
                 f"resample_steps={resample_steps!r} must be an int >= 1")
         self.sampler = sampler
         self.num_envs = num_envs
@@ -95,6 +95,8 @@ class Director:
     # ------------------------------------------------------------------ checks
     def _check_env_ids(self, env_ids: Tensor | Sequence[int]) -> Tensor:
         ids = torch.as_tensor(env_ids, device=self.device)
+        if ids.numel() == 0:
+            return ids.long().reshape(0)
         if ids.dtype == torch.bool:
             require(ids.shape == (self.num_envs,),
                     f"env_ids as a mask must have shape ({self.num_envs},), got {tuple(ids.shape)}")
@@ -113,7 +115,7 @@ class Director:
                 f"{what} must be a ({self.num_envs},) tensor, got "
                 f"{tuple(flags.shape) if isinstance(flags, Tensor) else type(flags).__name__}")
         if flags.dtype != torch.bool:
-            require(not flags.is_floating_point() or bool(((flags == 0) | (flags == 1)).all()),
+            require(bool(((flags == 0) | (flags == 1)).all()),
                     f"{what} must be bool (or 0/1), got values {flags.unique().tolist()[:5]}")
             flags = flags.bool()
         return flags.to(self.device)

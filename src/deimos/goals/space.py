@@ -93,6 +93,8 @@ class GoalSpace:
             indices = [int(i) for i in idx]
             if not indices:
                 raise ValueError(f"GoalSpace: group {name!r} is empty")
+            if len(set(indices)) != len(indices):
+                raise ValueError(f"GoalSpace: group {name!r} repeats an index: {indices}")
             for i in indices:
                 if not 0 <= i < dim:
                     raise ValueError(
@@ -219,7 +221,7 @@ class GoalSpace:
               batch_shape: tuple[int, ...] | None = None) -> Tensor:
         """Validate a goal tensor: last dimension ``G``, finite, optional leading shape.
 
-        Returns ``x`` as a float tensor; raises ``ValueError`` naming ``what`` otherwise.
+        Returns ``x`` as a float32 tensor; raises ``ValueError`` naming ``what`` otherwise.
         """
         if not isinstance(x, Tensor):
             raise ValueError(f"{what} must be a torch.Tensor, got {type(x).__name__}")
@@ -229,8 +231,7 @@ class GoalSpace:
             raise ValueError(
                 f"{what} has shape {tuple(x.shape)}; expected {(*batch_shape, self.dim)}"
             )
-        if not x.is_floating_point():
-            x = x.float()
+        x = x.float()
         if not torch.isfinite(x).all():
             rows = (~torch.isfinite(x)).reshape(-1, self.dim).any(dim=1).nonzero().flatten()
             raise ValueError(f"{what} has non-finite values in rows {rows.tolist()[:20]}")

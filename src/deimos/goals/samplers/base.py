@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -11,7 +12,12 @@ from torch import Tensor
 from deimos.goals.interactions import Interactions
 from deimos.goals.space import GoalSpace
 
-__all__ = ["GoalSampler", "check_states", "require"]
+__all__ = ["GoalSampler", "check_states", "is_int", "require"]
+
+
+def is_int(value: object) -> bool:
+    """True for a Python int that is not a bool (``True`` is no valid count)."""
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def require(ok: bool, message: str) -> None:
@@ -32,8 +38,7 @@ def check_states(states: Tensor, state_dim: int, what: str = "states",
         raise ValueError(f"{what} has shape {tuple(states.shape)}; expected (B, {state_dim})")
     if rows is not None and states.shape[0] != rows:
         raise ValueError(f"{what} has {states.shape[0]} rows; expected {rows}")
-    if not states.is_floating_point():
-        states = states.float()
+    states = states.float()  # networks and buffers are float32; float64 input is converted
     finite = torch.isfinite(states).all(dim=1)
     if not bool(finite.all()):
         bad = (~finite).nonzero().flatten().tolist()
@@ -67,9 +72,9 @@ class GoalSampler(ABC):
     def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
                  seed: int = 0) -> None:
         require(isinstance(space, GoalSpace), f"space must be a GoalSpace, got {type(space)}")
-        require(isinstance(state_dim, int) and state_dim >= 1,
+        require(is_int(state_dim) and state_dim >= 1,
                 f"state_dim={state_dim!r} must be a positive int")
-        require(isinstance(seed, int) and seed >= 0, f"seed={seed!r} must be a non-negative int")
+        require(is_int(seed) and seed >= 0, f"seed={seed!r} must be a non-negative int")
         self.space = space
         self.state_dim = int(state_dim)
         self.device = torch.device(device)
@@ -124,6 +129,11 @@ class GoalSampler(ABC):
         if len(batch) == 0:
             return
         check_states(batch.states, self.state_dim, "observe(): batch.states")
+        self.space.check(batch.goals, "observe(): batch.goals")
+        self.space.check(batch.next_goals, "observe(): batch.next_goals")
+        finite = torch.isfinite(batch.goal_reward).all(dim=1)
+        require(bool(finite.all()), "observe(): batch.goal_reward is NaN/inf in rows "
+                f"{(~finite).nonzero().flatten().tolist()[:20]}")
         self._observed += len(batch)
         self._observed_labelled += int(batch.labelled.sum())
         self._observed_crashed += int(batch.crashed.sum())
@@ -155,18 +165,22 @@ class GoalSampler(ABC):
 
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue exactly: RNG, counters and subclass state."""
-        return {
+        """Everything needed to continue exactly: RNG, counters and subclass state.
+
+        The result is a deep copy: it does not change as the sampler goes on learning.
+        """
+        return copy.deepcopy({
             "name": self.name,
             "generator": self.generator.get_state(),
             "counters": [self._observed, self._observed_crashed, self._observed_labelled],
             **self._extra_state(),
-        }
+        })
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (from a sampler of the same name)."""
         require(state.get("name") == self.name,
                 f"state_dict is for sampler {state.get('name')!r}, not {self.name!r}")
+        state = copy.deepcopy(state)  # the sampler must not share tensors with the caller's dict
         self.generator.set_state(state["generator"].cpu())
         self._observed, self._observed_crashed, self._observed_labelled = (
             int(v) for v in state["counters"])

@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from deimos.goals.interactions import Interactions
-from deimos.goals.samplers.base import GoalSampler, require
+from deimos.goals.samplers.base import GoalSampler, is_int, require
 from deimos.goals.space import GoalSpace
 
 __all__ = ["CurriculumSampler"]
@@ -61,11 +61,13 @@ class CurriculumSampler(GoalSampler):
         require(0.0 < step <= 1.0, f"step={step!r} must be in (0, 1]")
         require(0.0 <= reward_threshold <= 1.0,
                 f"reward_threshold={reward_threshold!r} must be in [0, 1]")
-        require(isinstance(min_interactions, int) and min_interactions >= 1,
+        require(is_int(min_interactions) and min_interactions >= 1,
                 f"min_interactions={min_interactions!r} must be an int >= 1")
-        maxima = ([float(max_goal_reward)] * space.n_groups
-                  if isinstance(max_goal_reward, int | float) else
-                  [float(v) for v in max_goal_reward])
+        try:
+            values = torch.as_tensor(max_goal_reward, dtype=torch.float64).flatten().tolist()
+        except (TypeError, ValueError, RuntimeError):
+            values = []
+        maxima = values * space.n_groups if len(values) == 1 else values
         require(len(maxima) == space.n_groups and all(m > 0 for m in maxima),
                 f"max_goal_reward={max_goal_reward!r} must be positive, one value or one per "
                 f"group {list(space.group_names)}")

@@ -115,7 +115,8 @@ class DeimosSampler(FearSampler):
                  min_samples: int = 128, pos_weight: float | Literal["balanced"] = 1.0,
                  threshold: float = 0.5,
                  fallback: Literal["uniform", "argmax"] = "uniform") -> None:
-        require(isinstance(threshold, int | float) and 0.0 <= threshold <= 1.0,
+        require(isinstance(threshold, int | float) and not isinstance(threshold, bool)
+                and 0.0 <= threshold <= 1.0,
                 f"threshold={threshold!r} must be in [0, 1]")
         require(fallback in ("uniform", "argmax"),
                 f"fallback={fallback!r} must be 'uniform' or 'argmax'")

@@ -11,7 +11,7 @@ from torch import Tensor, nn
 
 from deimos.goals.interactions import Interactions
 from deimos.goals.nets import InteractionFIFO, RunningMeanStd
-from deimos.goals.samplers.base import GoalSampler, require
+from deimos.goals.samplers.base import GoalSampler, is_int, require
 from deimos.goals.space import GoalSpace
 
 __all__ = ["LearnedSampler"]
@@ -69,7 +69,7 @@ class LearnedSampler(GoalSampler):
         for key, value in (("num_candidates", num_candidates), ("epochs", epochs),
                            ("minibatch_size", minibatch_size), ("buffer_size", buffer_size),
                            ("min_samples", min_samples)):
-            require(isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+            require(is_int(value) and value >= 1,
                     f"{key}={value!r} must be an int >= 1")
         require(min_samples <= buffer_size,
                 f"min_samples={min_samples} cannot exceed buffer_size={buffer_size}")

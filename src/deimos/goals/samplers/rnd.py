@@ -9,7 +9,7 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
 from deimos.goals.nets import InteractionMLP
-from deimos.goals.samplers.base import require
+from deimos.goals.samplers.base import is_int, require
 from deimos.goals.samplers.learned import LearnedSampler
 from deimos.goals.space import GoalSpace
 
@@ -38,7 +38,7 @@ class RNDSampler(LearnedSampler):
                  hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
                  epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
                  min_samples: int = 128, embedding_dim: int = 32) -> None:
-        require(isinstance(embedding_dim, int) and embedding_dim >= 1,
+        require(is_int(embedding_dim) and embedding_dim >= 1,
                 f"embedding_dim={embedding_dim!r} must be an int >= 1")
         self.embedding_dim = embedding_dim
         super().__init__(space, state_dim, device=device, seed=seed,

@@ -1,0 +1,118 @@
+"""The ``deimos`` command line."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated
+
+import tyro
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
+
+__all__ = ["DemoArgs", "main"]
+
+
+@dataclass(frozen=True)
+class DemoArgs:
+    """Compare the goal samplers in a synthetic crash world whose crash probability is known."""
+
+    samplers: str = ",".join(SAMPLERS)
+    """Comma-separated sampler names."""
+    iterations: int = 30
+    """Director updates per sampler (one per simulated PPO iteration); the last half is measured."""
+    steps_per_iteration: int = 24
+    """Control steps between updates (rsl_rl's default rollout length)."""
+    num_envs: int = 128
+    """Batched envs."""
+    goal_period: int = 10
+    """Goal period T in control steps."""
+    seed: int = 0
+    """Seed of the world and the samplers."""
+
+
+def _parse_samplers(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in SAMPLERS]
+    if not names or unknown:
+        raise SystemExit(f"error: unknown sampler(s) {unknown or [text]}; "
+                         f"known: {', '.join(SAMPLERS)}")
+    return names
+
+
+def demo(args: DemoArgs, console: Console | None = None) -> None:
+    """Run the selector demo and print its table."""
+    from deimos.demo import run_selector_demo
+    from deimos.synthetic import CrashWorldConfig
+
+    console = console or Console()
+    names = _parse_samplers(args.samplers)
+    cfg = CrashWorldConfig(num_envs=args.num_envs, resample_steps=args.goal_period,
+                           episode_steps=6 * args.goal_period)
+    console.print(
+        f"[bold]DEIMOS selector demo[/]: {len(names)} samplers choose goals for {cfg.num_envs} "
+        f"envs (T = {cfg.resample_steps} steps) in a world where a goal g' crashes the robot "
+        "within T with known probability\n"
+        "  p = sigmoid(8 (|g'_0| + 0.6 roughness - 1)): fast goals on rough ground are dangerous.")
+    with Progress(TextColumn("{task.description:<22}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, transient=True) as bar:
+        tasks = {n: bar.add_task(n, total=args.iterations) for n in names}
+        rows = run_selector_demo(
+            names, iterations=args.iterations, steps_per_iteration=args.steps_per_iteration,
+            cfg=cfg, seed=args.seed,
+            progress=lambda n, i, _total: bar.update(tasks[n], completed=i))
+    table = Table(title=f"Goals chosen over the last {args.iterations - args.iterations // 2} "
+                        "iterations", title_justify="left")
+    for col, just in (("sampler", "left"), ("true p(crash) of chosen goals", "right"),
+                      ("windows crashed", "right"), ("goal spread vs uniform", "right"),
+                      ("fear AUC", "right"), ("warm", "center")):
+        table.add_column(col, justify=just)  # type: ignore[arg-type]
+    for r in rows:
+        table.add_row(r.sampler, f"{r.chosen_crash_probability:.3f}",
+                      f"{r.window_crash_rate:.3f}", f"{r.goal_spread:.2f}",
+                      "-" if r.fear_auc is None else f"{r.fear_auc:.3f}",
+                      "yes" if r.warm else "no")
+    console.print(table)
+    console.print(
+        "Read it as: uniform is the reference; canonical (argmax fear) is purely adversarial and "
+        "narrow; deimos picks feared goals at random above its threshold, so it stays diverse; "
+        "cl starts narrow and widens; rnd seeks novel interactions. fear AUC ranks the "
+        "network's fear against true crashes on fresh goals (0.5 = chance).")
+
+
+@dataclass(frozen=True)
+class SamplersArgs:
+    """List the registered samplers and their hyper-parameters with defaults."""
+
+
+def list_samplers(args: SamplersArgs, console: Console | None = None) -> None:
+    """Print every sampler with its hyper-parameters."""
+    console = console or Console()
+    table = Table(title="Registered samplers (deimos.make_sampler(name, space, state_dim, ...))")
+    table.add_column("name")
+    table.add_column("class")
+    table.add_column("hyper-parameters (default)")
+    for name, cls in SAMPLERS.items():
+        hp = ", ".join(f"{k}={p.default!r}" for k, p in hyperparameters(name).items())
+        table.add_row(name, cls.__name__, hp or "-")
+    console.print(table)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of the ``deimos`` command."""
+    command = tyro.cli(
+        Annotated[DemoArgs, tyro.conf.subcommand("demo")]
+        | Annotated[SamplersArgs, tyro.conf.subcommand("samplers")],
+        args=argv, prog="deimos",
+        description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
+    if isinstance(command, DemoArgs):
+        demo(command)
+    else:
+        list_samplers(command)
+
+
+if __name__ == "__main__":
+    main()
