@@ -8,6 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from deimos.goals.checks import nonfinite_rows
 from deimos.goals.interactions import Interactions
 from deimos.goals.samplers.base import GoalSampler, check_states, is_int, require
 from deimos.goals.space import GoalSpace
@@ -174,9 +175,8 @@ class Director:
                 f"{list(self.space.group_names)}), got "
                 f"{tuple(goal_reward.shape) if isinstance(goal_reward, Tensor) else goal_reward!r}")
         goal_reward = goal_reward.to(self.device, torch.float32)
-        finite = torch.isfinite(goal_reward).all(dim=1)
-        require(bool(finite.all()),
-                f"goal_reward is NaN/inf for env ids {(~finite).nonzero().flatten().tolist()[:50]}")
+        bad = nonfinite_rows(goal_reward)
+        require(not bad, f"goal_reward is NaN/inf for env ids {bad[:50]}")
         closed = ~self._win_open
         if bool(closed.any()):
             raise ValueError(

@@ -26,6 +26,9 @@ class RunningMeanStd(nn.Module):
         self.register_buffer("mean", torch.zeros(dim))
         self.register_buffer("var", torch.ones(dim))
         self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        # 1 / sqrt(var + eps), derived from var: not saved, refreshed on update and on load.
+        self.register_buffer("inv_std", torch.rsqrt(self.var + eps), persistent=False)
+        self.register_load_state_dict_post_hook(lambda module, _keys: module._refresh())
 
     @torch.no_grad()
     def update(self, x: Tensor) -> None:
@@ -41,10 +44,15 @@ class RunningMeanStd(nn.Module):
         self.mean += delta * (b / total)
         self.var.copy_((self.var * n + batch_var * b + delta.square() * (n * b / total)) / total)
         self.count.fill_(total)
+        self._refresh()
+
+    @torch.no_grad()
+    def _refresh(self) -> None:
+        self.inv_std.copy_(torch.rsqrt(self.var + self.eps))
 
     def forward(self, x: Tensor) -> Tensor:
         """Normalise and clip ``x`` to ``±clip`` standard deviations."""
-        return ((x - self.mean) / torch.sqrt(self.var + self.eps)).clamp(-self.clip, self.clip)
+        return ((x - self.mean) * self.inv_std).clamp_(-self.clip, self.clip)
 
 
 class InteractionMLP(nn.Module):
@@ -73,9 +81,9 @@ class InteractionMLP(nn.Module):
                 f"hidden_dims={tuple(hidden_dims)!r} must be one or more positive ints")
         self.state_dim, self.goal_dim = state_dim, goal_dim
         self.first = nn.Linear(state_dim + 2 * goal_dim, dims[0])
-        layers: list[nn.Module] = [nn.ELU()]
+        layers: list[nn.Module] = [nn.LeakyReLU(0.01)]
         for a, b in itertools.pairwise(dims):
-            layers += [nn.Linear(a, b), nn.ELU()]
+            layers += [nn.Linear(a, b), nn.LeakyReLU(0.01)]
         layers.append(nn.Linear(dims[-1], out_dim))
         self.rest = nn.Sequential(*layers)
         self._init(generator)

@@ -7,6 +7,8 @@ from collections.abc import Mapping, Sequence
 import torch
 from torch import Tensor
 
+from deimos.goals.checks import nonfinite_rows
+
 __all__ = ["GoalSpace"]
 
 
@@ -66,6 +68,8 @@ class GoalSpace:
         self._high = high_v.to(torch.float32)
         self._names = self._check_names(names, dim)
         self._groups = self._check_groups(groups, dim)
+        self._is_unit = bool((self._low == -1).all() and (self._high == 1).all())
+        self._cache: dict[tuple[torch.device, torch.dtype], tuple[Tensor, Tensor]] = {}
 
     @staticmethod
     def _check_names(names: Sequence[str] | None, dim: int) -> tuple[str, ...]:
@@ -167,7 +171,12 @@ class GoalSpace:
 
     # ------------------------------------------------------------------ operations
     def _bounds(self, like: Tensor) -> tuple[Tensor, Tensor]:
-        return self._low.to(like.device, like.dtype), self._high.to(like.device, like.dtype)
+        """``(low, high)`` on ``like``'s device and dtype, cached (they sit on hot paths)."""
+        key = (like.device, like.dtype)
+        if key not in self._cache:
+            self._cache[key] = (self._low.to(like.device, like.dtype),
+                                self._high.to(like.device, like.dtype))
+        return self._cache[key]
 
     def sample_uniform(
         self,
@@ -205,15 +214,19 @@ class GoalSpace:
         """Project goals onto the box, shape kept."""
         x = self.check(x, "x")
         low, high = self._bounds(x)
-        return torch.maximum(torch.minimum(x, high), low)
+        return torch.clamp(x, low, high)
 
     def to_unit(self, x: Tensor) -> Tensor:
         """Map goals affinely from the box to ``[-1, 1]^G`` (identity for the paper's box)."""
+        if self._is_unit:
+            return x
         low, high = self._bounds(x)
         return (x - (low + high) / 2) / ((high - low) / 2)
 
     def from_unit(self, u: Tensor) -> Tensor:
         """Inverse of :meth:`to_unit`."""
+        if self._is_unit:
+            return u
         low, high = self._bounds(u)
         return (low + high) / 2 + u * (high - low) / 2
 
@@ -232,9 +245,9 @@ class GoalSpace:
                 f"{what} has shape {tuple(x.shape)}; expected {(*batch_shape, self.dim)}"
             )
         x = x.float()
-        if not torch.isfinite(x).all():
-            rows = (~torch.isfinite(x)).reshape(-1, self.dim).any(dim=1).nonzero().flatten()
-            raise ValueError(f"{what} has non-finite values in rows {rows.tolist()[:20]}")
+        bad = nonfinite_rows(x.reshape(-1, self.dim))
+        if bad:
+            raise ValueError(f"{what} has non-finite values in rows {bad[:20]}")
         return x
 
     # ------------------------------------------------------------------ (de)serialisation

@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
+from deimos.goals.checks import nonfinite_rows
 from deimos.goals.interactions import Interactions
 from deimos.goals.space import GoalSpace
 
@@ -39,9 +40,8 @@ def check_states(states: Tensor, state_dim: int, what: str = "states",
     if rows is not None and states.shape[0] != rows:
         raise ValueError(f"{what} has {states.shape[0]} rows; expected {rows}")
     states = states.float()  # networks and buffers are float32; float64 input is converted
-    finite = torch.isfinite(states).all(dim=1)
-    if not bool(finite.all()):
-        bad = (~finite).nonzero().flatten().tolist()
+    bad = nonfinite_rows(states)
+    if bad:
         raise ValueError(
             f"{what} contains NaN/inf for env ids {bad[:50]}{' ...' if len(bad) > 50 else ''} "
             "(a blown-up simulation?)"
@@ -100,7 +100,8 @@ class GoalSampler(ABC):
         if states.shape[0] == 0:
             return torch.zeros((0, self.space.dim), device=self.device), None
         chosen, scores = self._sample(states, goals)
-        return self.space.clip(chosen), scores
+        low, high = self.space._bounds(chosen)
+        return torch.clamp(chosen, low, high), scores
 
     @abstractmethod
     def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
@@ -131,9 +132,8 @@ class GoalSampler(ABC):
         check_states(batch.states, self.state_dim, "observe(): batch.states")
         self.space.check(batch.goals, "observe(): batch.goals")
         self.space.check(batch.next_goals, "observe(): batch.next_goals")
-        finite = torch.isfinite(batch.goal_reward).all(dim=1)
-        require(bool(finite.all()), "observe(): batch.goal_reward is NaN/inf in rows "
-                f"{(~finite).nonzero().flatten().tolist()[:20]}")
+        bad = nonfinite_rows(batch.goal_reward)
+        require(not bad, f"observe(): batch.goal_reward is NaN/inf in rows {bad[:20]}")
         self._observed += len(batch)
         self._observed_labelled += int(batch.labelled.sum())
         self._observed_crashed += int(batch.crashed.sum())

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F  # noqa: N812
@@ -35,20 +34,14 @@ class FearSampler(LearnedSampler):
 
     """
 
-    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
-                 seed: int = 0, num_candidates: int = 256,
-                 hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
-                 epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
-                 min_samples: int = 128, pos_weight: float | Literal["balanced"] = 1.0) -> None:
+    def __init__(self, space: GoalSpace, state_dim: int, *,
+                 pos_weight: float | Literal["balanced"] = 1.0, **kwargs: Any) -> None:
         require(pos_weight == "balanced" or (isinstance(pos_weight, int | float)
+                                             and not isinstance(pos_weight, bool)
                                              and pos_weight > 0),
                 f"pos_weight={pos_weight!r} must be a float > 0 or 'balanced'")
         self.pos_weight = pos_weight
-        super().__init__(space, state_dim, device=device, seed=seed,
-                         num_candidates=num_candidates, hidden_dims=hidden_dims,
-                         learning_rate=learning_rate, epochs=epochs,
-                         minibatch_size=minibatch_size, buffer_size=buffer_size,
-                         min_samples=min_samples)
+        super().__init__(space, state_dim, **kwargs)
 
     def _build(self, generator: torch.Generator) -> None:
         self.fear_net = InteractionMLP(self.state_dim, self.space.dim, self.hidden_dims, 1,
@@ -108,13 +101,8 @@ class DeimosSampler(FearSampler):
 
     name = "deimos"
 
-    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
-                 seed: int = 0, num_candidates: int = 256,
-                 hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
-                 epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
-                 min_samples: int = 128, pos_weight: float | Literal["balanced"] = 1.0,
-                 threshold: float = 0.5,
-                 fallback: Literal["uniform", "argmax"] = "uniform") -> None:
+    def __init__(self, space: GoalSpace, state_dim: int, *, threshold: float = 0.5,
+                 fallback: Literal["uniform", "argmax"] = "uniform", **kwargs: Any) -> None:
         require(isinstance(threshold, int | float) and not isinstance(threshold, bool)
                 and 0.0 <= threshold <= 1.0,
                 f"threshold={threshold!r} must be in [0, 1]")
@@ -122,11 +110,7 @@ class DeimosSampler(FearSampler):
                 f"fallback={fallback!r} must be 'uniform' or 'argmax'")
         self.threshold = float(threshold)
         self.fallback = fallback
-        super().__init__(space, state_dim, device=device, seed=seed,
-                         num_candidates=num_candidates, hidden_dims=hidden_dims,
-                         learning_rate=learning_rate, epochs=epochs,
-                         minibatch_size=minibatch_size, buffer_size=buffer_size,
-                         min_samples=min_samples, pos_weight=pos_weight)
+        super().__init__(space, state_dim, **kwargs)
 
     def _thresholded(self, scores: Tensor) -> Tensor:
         """The values compared with the threshold."""

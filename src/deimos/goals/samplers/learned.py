@@ -41,7 +41,9 @@ class LearnedSampler(GoalSampler):
         num_candidates: Uniform candidates ``N`` scored per goal change (``>= 1``).
         hidden_dims: Hidden layer widths of the network(s).
         learning_rate: Adam learning rate.
-        epochs: Passes over the FIFO per update.
+        epochs: Passes over the FIFO per update. Each interaction stays in the FIFO for about
+            ``buffer_size / (new interactions per update)`` updates (≈ 17 for a 1024-env run at
+            T = 10 s), so it is trained on ``epochs`` times that many times in all.
         minibatch_size: Rows per gradient step.
         buffer_size: Capacity of the FIFO of recent labelled interactions.
         min_samples: Fewest labelled interactions in the FIFO before the first training.
@@ -57,12 +59,12 @@ class LearnedSampler(GoalSampler):
         *,
         device: torch.device | str = "cpu",
         seed: int = 0,
-        num_candidates: int = 256,
-        hidden_dims: Sequence[int] = (128, 128),
-        learning_rate: float = 1e-3,
-        epochs: int = 5,
-        minibatch_size: int = 512,
-        buffer_size: int = 4096,
+        num_candidates: int = 128,
+        hidden_dims: Sequence[int] = (64, 64),
+        learning_rate: float = 3e-3,
+        epochs: int = 4,
+        minibatch_size: int = 1024,
+        buffer_size: int = 2048,
         min_samples: int = 128,
     ) -> None:
         super().__init__(space, state_dim, device=device, seed=seed)
@@ -87,7 +89,10 @@ class LearnedSampler(GoalSampler):
         self._build(init_gen)
         for net in self._networks().values():
             net.to(self.device)
-        self.optimizer = torch.optim.Adam(self._trainable_parameters(), lr=learning_rate)
+        # Fused Adam: one kernel per step instead of a loop over parameters (these updates are
+        # a handful of small steps, where per-op overhead dominates on a CPU).
+        self.optimizer = torch.optim.Adam(self._trainable_parameters(), lr=learning_rate,
+                                          fused=True)
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod
@@ -126,7 +131,7 @@ class LearnedSampler(GoalSampler):
     def _normalise(self, states: Tensor) -> Tensor:
         return self.normalizer(states)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def _score_normalised(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
         s = self._normalise(states)
         g = self.space.to_unit(goals)
@@ -193,7 +198,7 @@ class LearnedSampler(GoalSampler):
 
     def _train(self, x: Tensor, y: Tensor) -> float:
         n = x.shape[0]
-        total, steps = 0.0, 0
+        total, steps = torch.zeros((), device=self.device), 0
         for _ in range(self.epochs):
             perm = torch.randperm(n, generator=self.generator, device=self.device)
             for i in range(0, n, self.minibatch_size):
@@ -202,9 +207,9 @@ class LearnedSampler(GoalSampler):
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 self.optimizer.step()
-                total += float(loss.detach())
+                total += loss.detach()
                 steps += 1
-        return total / max(steps, 1)
+        return float(total) / max(steps, 1)
 
     # ------------------------------------------------------------------ persistence
     def _extra_state(self) -> dict[str, Any]:

@@ -47,9 +47,21 @@ def _lookup(name: str) -> type[GoalSampler]:
 
 
 def hyperparameters(name: str) -> dict[str, inspect.Parameter]:
-    """The tunable keyword arguments of sampler ``name`` (name -> parameter with its default)."""
-    params = inspect.signature(_lookup(name).__init__).parameters
-    return {k: p for k, p in params.items() if k not in _COMMON}
+    """The tunable keyword arguments of sampler ``name`` (name -> parameter with its default).
+
+    A subclass that forwards ``**kwargs`` to its base inherits the base's keyword arguments.
+    """
+    out: dict[str, inspect.Parameter] = {}
+    for cls in _lookup(name).__mro__:
+        if "__init__" not in vars(cls):
+            continue
+        params = inspect.signature(vars(cls)["__init__"]).parameters
+        for key, p in params.items():
+            if key not in _COMMON and p.kind is p.KEYWORD_ONLY:
+                out.setdefault(key, p)
+        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            break
+    return out
 
 
 def make_sampler(name: str, space: GoalSpace, state_dim: int, *,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from typing import Any
 
 import torch
 import torch.nn.functional as F  # noqa: N812
@@ -33,19 +33,12 @@ class RNDSampler(LearnedSampler):
 
     name = "rnd"
 
-    def __init__(self, space: GoalSpace, state_dim: int, *, device: torch.device | str = "cpu",
-                 seed: int = 0, num_candidates: int = 256,
-                 hidden_dims: Sequence[int] = (128, 128), learning_rate: float = 1e-3,
-                 epochs: int = 5, minibatch_size: int = 512, buffer_size: int = 4096,
-                 min_samples: int = 128, embedding_dim: int = 32) -> None:
+    def __init__(self, space: GoalSpace, state_dim: int, *, embedding_dim: int = 32,
+                 **kwargs: Any) -> None:
         require(is_int(embedding_dim) and embedding_dim >= 1,
                 f"embedding_dim={embedding_dim!r} must be an int >= 1")
         self.embedding_dim = embedding_dim
-        super().__init__(space, state_dim, device=device, seed=seed,
-                         num_candidates=num_candidates, hidden_dims=hidden_dims,
-                         learning_rate=learning_rate, epochs=epochs,
-                         minibatch_size=minibatch_size, buffer_size=buffer_size,
-                         min_samples=min_samples)
+        super().__init__(space, state_dim, **kwargs)
 
     def _build(self, generator: torch.Generator) -> None:
         args = (self.state_dim, self.space.dim, self.hidden_dims, self.embedding_dim, generator)
