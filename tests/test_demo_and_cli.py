@@ -55,7 +55,10 @@ def test_selector_demo_orders_samplers_by_danger() -> None:
     assert [r.sampler for r in rows] == ["uniform", "deimos-canonical", "deimos"]
     assert abs(by["uniform"].goal_spread - 1.0) < 0.1
     assert by["uniform"].fear_auc is None
-    assert by["deimos-canonical"].warm and by["deimos"].warm
+    assert by["uniform"].warm_iteration == 0
+    # Warm within the first half, so the measured half is chosen by the fear network.
+    assert 1 <= by["deimos"].warm_iteration <= 10
+    assert 1 <= by["deimos-canonical"].warm_iteration <= 10
     # Learned directors choose goals that are truly more dangerous than uniform ones (measured
     # p: uniform 0.27, deimos 0.56, canonical 0.78); canonical is narrower than uniform, deimos
     # is not (spread 0.68 vs 1.08); deimos' fear ranks true crashes with AUC 0.90.

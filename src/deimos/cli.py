@@ -66,17 +66,20 @@ def demo(args: DemoArgs, console: Console | None = None) -> None:
             progress=lambda n, i, _total: bar.update(tasks[n], completed=i))
     table = Table(title=f"Goals chosen over the last {args.iterations - args.iterations // 2} "
                         "iterations", title_justify="left")
-    for col, just in (("sampler", "left"), ("true p(crash) of chosen goals", "right"),
-                      ("windows crashed", "right"), ("goal spread vs uniform", "right"),
-                      ("fear AUC", "right"), ("warm", "center")):
-        table.add_column(col, justify=just)  # type: ignore[arg-type]
+    table.add_column("sampler", no_wrap=True)
+    for col in ("p(crash) of chosen", "windows crashed", "goal spread", "fear AUC",
+                "warm after"):
+        table.add_column(col, justify="right")
     for r in rows:
         table.add_row(r.sampler, f"{r.chosen_crash_probability:.3f}",
                       f"{r.window_crash_rate:.3f}", f"{r.goal_spread:.2f}",
                       "-" if r.fear_auc is None else f"{r.fear_auc:.3f}",
-                      "yes" if r.warm else "no")
+                      {None: "never", 0: "-"}.get(r.warm_iteration, f"it {r.warm_iteration}"))
     console.print(table)
     console.print(
+        "p(crash) of chosen: mean true probability that a chosen goal crashes within T. "
+        "goal spread: std of chosen goals / std of uniform goals, averaged over dims. "
+        "warm after: the update after which a learned sampler stopped sampling uniformly.\n"
         "Read it as: uniform is the reference; canonical (argmax fear) is purely adversarial and "
         "narrow; deimos picks feared goals at random above its threshold, so it stays diverse; "
         "cl starts narrow and widens; rnd seeks novel interactions. fear AUC ranks the "

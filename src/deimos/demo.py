@@ -37,8 +37,9 @@ class DemoRow:
     """Mean over goal dims of std(chosen goals) / std(uniform): 1.0 covers like uniform."""
     fear_auc: float | None
     """AUC of the sampler's scores against the true crash outcome on fresh goals (learned)."""
-    warm: bool
-    """Whether the sampler's choice depended on what it learned by the end."""
+    warm_iteration: int | None
+    """First iteration (1-based) after whose update the sampler chose by what it learned;
+    ``None`` if it never did; 0 for samplers that need no warm-up."""
 
 
 def _score_auc(director: Director, world: SyntheticCrashWorld, seed: int) -> float | None:
@@ -82,12 +83,15 @@ def run_selector_demo(samplers: Sequence[str] = tuple(SAMPLERS), *, iterations: 
         director = Director(sampler, cfg.num_envs, cfg.resample_steps)
         world = SyntheticCrashWorld(director, cfg, seed=seed)
         crash_rates = []
+        warm_iteration: int | None = 0 if not sampler.learned else None
         for it in range(iterations):
             if it == iterations // 2:
                 world.clear_log()
             for _ in range(steps_per_iteration):
                 world.step()
             stats = director.update()
+            if warm_iteration is None and stats["sampler/warm"] == 1.0:
+                warm_iteration = it + 1
             if it >= iterations // 2:
                 crash_rates.append(stats["director/crash_fraction"])
             if progress is not None:
@@ -99,6 +103,6 @@ def run_selector_demo(samplers: Sequence[str] = tuple(SAMPLERS), *, iterations: 
             window_crash_rate=sum(crash_rates) / len(crash_rates),
             goal_spread=float(chosen.std(dim=0).mean() / _UNIFORM_STD),
             fear_auc=_score_auc(director, world, seed),
-            warm=bool(getattr(sampler, "warm", True)),
+            warm_iteration=warm_iteration,
         ))
     return rows
