@@ -115,7 +115,7 @@ class SyntheticCrashWorld:
     def _reset_envs(self, ids: Tensor) -> None:
         self.states[ids] = self._random_states(ids.numel())
         self.episode_step[ids] = 0
-        goals = self.director.reset(ids, self.states[ids])
+        goals = self.director.reset(ids, self.states[ids]).cpu()
         self._set_goals(ids, goals)
 
     def clear_log(self) -> None:
@@ -131,10 +131,11 @@ class SyntheticCrashWorld:
         self.states[:, 1:] = (self.states[:, 1:] + drift).clamp(-3, 3)
         crashed = torch.rand(cfg.num_envs, generator=self.generator) < self.hazard
         timed_out = (self.episode_step >= cfg.episode_steps) & ~crashed
-        goals = self.director.goals
+        goals = self.director.goals.cpu()
         reward = torch.stack([torch.exp(-goals[:, idx].square().mean(dim=1))
                               for idx in self.director.space.groups.values()], dim=1)
         goals, changed = self.director.step(self.states, crashed, timed_out, reward)
+        goals, changed = goals.cpu(), changed.cpu()
         if bool(changed.any()):
             ids = changed.nonzero().flatten()
             self._set_goals(ids, goals[ids])

@@ -42,14 +42,15 @@ class Director:
         sampler: Any :class:`~deimos.goals.samplers.base.GoalSampler`.
         num_envs: Number of envs ``E``.
         resample_steps: Goal period ``T`` in control steps (``>= 1``).
-        device: Torch device of all tensors.
+        device: Torch device of the director's tensors; defaults to the sampler's device and
+            must equal it. Inputs on other devices are moved.
         initial_goal: ``g_t`` of every episode's first interaction, shape ``(G,)``, inside the
             space; defaults to the space's centre.
 
     """
 
     def __init__(self, sampler: GoalSampler, num_envs: int, resample_steps: int, *,
-                 device: torch.device | str = "cpu",
+                 device: torch.device | str | None = None,
                  initial_goal: Tensor | Sequence[float] | None = None) -> None:
         require(isinstance(sampler, GoalSampler),
                 f"sampler must be a GoalSampler (see deimos.make_sampler), got {type(sampler)}")
@@ -60,7 +61,10 @@ class Director:
         self.sampler = sampler
         self.num_envs = num_envs
         self.resample_steps = resample_steps
-        self.device = torch.device(device)
+        self.device = sampler.device if device is None else torch.device(device)
+        require(self.device == sampler.device,
+                f"Director device {self.device} differs from the sampler's device "
+                f"{sampler.device}; build both on the same device")
         space = sampler.space
         init = (space.centre if initial_goal is None
                 else torch.as_tensor(initial_goal, dtype=torch.float32))
@@ -137,8 +141,15 @@ class Director:
 
         """
         ids = self._check_env_ids(env_ids)
-        states = check_states(states, self.sampler.state_dim, "Director.reset(): states",
-                              rows=ids.numel()).to(self.device)
+        try:
+            states = check_states(states, self.sampler.state_dim, "Director.reset(): states",
+                                  rows=ids.numel()).to(self.device)
+        except ValueError:
+            bad = nonfinite_rows(states) if isinstance(states, Tensor) and states.ndim == 2 else []
+            if bad:  # name the env ids, not the row numbers of the reset batch
+                raise ValueError(f"Director.reset(): states contain NaN/inf for env ids "
+                                 f"{ids[bad].tolist()[:50]} (a blown-up simulation?)") from None
+            raise
         if ids.numel() == 0:
             return torch.zeros((0, self.space.dim), device=self.device)
         still_open = self._win_open[ids]

@@ -122,8 +122,10 @@ class Interactions:
         return Interactions(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
 
     def to(self, device: torch.device | str) -> Interactions:
-        """A copy on ``device``."""
-        return Interactions(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+        """A copy on ``device`` whose floating fields are float32 (the samplers' dtype)."""
+        def move(t: Tensor) -> Tensor:
+            return t.to(device, torch.float32) if t.is_floating_point() else t.to(device)
+        return Interactions(**{f.name: move(getattr(self, f.name)) for f in fields(self)})
 
     def detach_clone(self) -> Interactions:
         """A copy that owns its memory, safe to keep after rollout/inference tensors change."""

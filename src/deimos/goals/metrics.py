@@ -18,14 +18,21 @@ def roc_auc(scores: Tensor, labels: Tensor) -> float:
         labels: ``(B,)`` bool or {0, 1} labels.
 
     Raises:
-        ValueError: If shapes differ or one class is absent.
+        ValueError: If shapes differ, scores are not finite, labels are not 0/1, or one class
+            is absent.
 
     """
     scores = scores.detach().flatten().double().cpu()
-    labels = labels.detach().flatten().bool().cpu()
-    if scores.shape != labels.shape:
+    raw_labels = labels.detach().flatten().cpu()
+    if scores.shape != raw_labels.shape:
         raise ValueError(f"roc_auc: scores {tuple(scores.shape)} and labels "
-                         f"{tuple(labels.shape)} differ in shape")
+                         f"{tuple(raw_labels.shape)} differ in shape")
+    if not bool(torch.isfinite(scores).all()):
+        raise ValueError("roc_auc: scores contain NaN/inf")
+    if raw_labels.dtype != torch.bool and not bool(((raw_labels == 0) | (raw_labels == 1)).all()):
+        raise ValueError(f"roc_auc: labels must be bool or 0/1, got values "
+                         f"{raw_labels.unique().tolist()[:5]}")
+    labels = raw_labels.bool()
     n_pos = int(labels.sum())
     n_neg = labels.numel() - n_pos
     if n_pos == 0 or n_neg == 0:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import operator
+from collections.abc import Iterable, Mapping, Sequence
 
 import torch
 from torch import Tensor
@@ -24,6 +25,21 @@ def _as_vector(value: Sequence[float] | Tensor, what: str) -> Tensor:
     if bad:
         raise ValueError(f"GoalSpace: {what} has non-finite entries at indices {bad}: {value!r}")
     return vec
+
+
+def _integer_indices(idx: object) -> list[int] | None:
+    """``idx`` as a list of ints, or ``None`` if it is not a sequence of integers (no bools)."""
+    if isinstance(idx, str | bytes | Mapping) or not isinstance(idx, Iterable):
+        return None
+    out = []
+    for i in idx:
+        if isinstance(i, bool):
+            return None
+        try:
+            out.append(operator.index(i))  # int, numpy integer, integer 0-d tensor
+        except TypeError:
+            return None
+    return out
 
 
 class GoalSpace:
@@ -93,8 +109,13 @@ class GoalSpace:
                 f"GoalSpace: groups={groups!r} must be a non-empty name -> indices map")
         seen: dict[int, str] = {}
         out: dict[str, list[int]] = {}
+        if len({str(n) for n in groups}) != len(groups):
+            raise ValueError(f"GoalSpace: group names {list(groups)} collide as strings")
         for name, idx in groups.items():
-            indices = [int(i) for i in idx]
+            indices = _integer_indices(idx)
+            if indices is None:
+                raise ValueError(
+                    f"GoalSpace: group {name!r} must list integer indices, got {idx!r}")
             if not indices:
                 raise ValueError(f"GoalSpace: group {name!r} is empty")
             if len(set(indices)) != len(indices):
@@ -217,14 +238,17 @@ class GoalSpace:
         return torch.clamp(x, low, high)
 
     def to_unit(self, x: Tensor) -> Tensor:
-        """Map goals affinely from the box to ``[-1, 1]^G`` (identity for the paper's box)."""
+        """Map goals affinely from the box to ``[-1, 1]^G``.
+
+        For the paper's box this is the identity and returns ``x`` itself, not a copy.
+        """
         if self._is_unit:
             return x
         low, high = self._bounds(x)
         return (x - (low + high) / 2) / ((high - low) / 2)
 
     def from_unit(self, u: Tensor) -> Tensor:
-        """Inverse of :meth:`to_unit`."""
+        """Inverse of :meth:`to_unit` (also returns ``u`` itself for the paper's box)."""
         if self._is_unit:
             return u
         low, high = self._bounds(u)

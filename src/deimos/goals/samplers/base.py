@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import copy
+import math
+import numbers
+import warnings
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -13,12 +16,18 @@ from deimos.goals.checks import nonfinite_rows
 from deimos.goals.interactions import Interactions
 from deimos.goals.space import GoalSpace
 
-__all__ = ["GoalSampler", "check_states", "is_int", "require"]
+__all__ = ["GoalSampler", "check_states", "is_int", "is_real", "require"]
 
 
 def is_int(value: object) -> bool:
     """True for a Python int that is not a bool (``True`` is no valid count)."""
     return isinstance(value, int) and not isinstance(value, bool)
+
+
+def is_real(value: object) -> bool:
+    """True for a finite real number that is not a bool."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(float(value)))
 
 
 def require(ok: bool, message: str) -> None:
@@ -181,7 +190,14 @@ class GoalSampler(ABC):
         require(state.get("name") == self.name,
                 f"state_dict is for sampler {state.get('name')!r}, not {self.name!r}")
         state = copy.deepcopy(state)  # the sampler must not share tensors with the caller's dict
-        self.generator.set_state(state["generator"].cpu())
+        saved = state["generator"].cpu()
+        if saved.numel() == self.generator.get_state().numel():
+            self.generator.set_state(saved)
+        else:  # saved on another device type: the exact stream cannot continue here
+            warnings.warn(f"sampler {self.name!r}: state_dict's RNG state comes from another "
+                          f"device type than {self.device}; re-seeding the generator from "
+                          f"seed={self.seed}", RuntimeWarning, stacklevel=2)
+            self.generator.manual_seed(self.seed + 1)
         self._observed, self._observed_crashed, self._observed_labelled = (
             int(v) for v in state["counters"])
         self._load_extra_state(state)

@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from deimos.goals.interactions import Interactions
-from deimos.goals.samplers.base import GoalSampler, is_int, require
+from deimos.goals.samplers.base import GoalSampler, is_int, is_real, require
 from deimos.goals.space import GoalSpace
 
 __all__ = ["CurriculumSampler"]
@@ -56,10 +56,10 @@ class CurriculumSampler(GoalSampler):
         min_interactions: int = 16,
     ) -> None:
         super().__init__(space, state_dim, device=device, seed=seed)
-        require(0.0 < initial_fraction <= 1.0,
+        require(is_real(initial_fraction) and 0.0 < initial_fraction <= 1.0,
                 f"initial_fraction={initial_fraction!r} must be in (0, 1]")
-        require(0.0 < step <= 1.0, f"step={step!r} must be in (0, 1]")
-        require(0.0 <= reward_threshold <= 1.0,
+        require(is_real(step) and 0.0 < step <= 1.0, f"step={step!r} must be in (0, 1]")
+        require(is_real(reward_threshold) and 0.0 <= reward_threshold <= 1.0,
                 f"reward_threshold={reward_threshold!r} must be in [0, 1]")
         require(is_int(min_interactions) and min_interactions >= 1,
                 f"min_interactions={min_interactions!r} must be an int >= 1")
@@ -68,7 +68,7 @@ class CurriculumSampler(GoalSampler):
         except (TypeError, ValueError, RuntimeError):
             values = []
         maxima = values * space.n_groups if len(values) == 1 else values
-        require(len(maxima) == space.n_groups and all(m > 0 for m in maxima),
+        require(len(maxima) == space.n_groups and all(is_real(m) and m > 0 for m in maxima),
                 f"max_goal_reward={max_goal_reward!r} must be positive, one value or one per "
                 f"group {list(space.group_names)}")
         self.step = float(step)

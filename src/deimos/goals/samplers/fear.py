@@ -10,7 +10,7 @@ from torch import Tensor, nn
 
 from deimos.goals.metrics import roc_auc
 from deimos.goals.nets import InteractionMLP
-from deimos.goals.samplers.base import require
+from deimos.goals.samplers.base import is_real, require
 from deimos.goals.samplers.learned import LearnedSampler
 from deimos.goals.space import GoalSpace
 
@@ -24,8 +24,8 @@ class FearSampler(LearnedSampler):
     change, 0 when it survived them; censored interactions (cut by a time-out) are not training
     data. The fear is ``sigmoid(logit)``; it is not calibrated, only its ranking of candidates is
     used. The sampler is uniform until the FIFO holds ``min_samples`` labelled interactions with
-    at least one crash and one survival (the default ``min_samples = 128`` is about two PPO
-    iterations of a 1024-env run at T = 10 s).
+    at least one crash and one survival (the default ``min_samples = 128`` is about one PPO
+    iteration of a 1024-env run at T = 10 s, where ≈ 120 interactions close per iteration).
 
     Args:
         pos_weight: Weight of the crash class in the BCE loss (crashes can be rare): a float
@@ -36,9 +36,7 @@ class FearSampler(LearnedSampler):
 
     def __init__(self, space: GoalSpace, state_dim: int, *,
                  pos_weight: float | Literal["balanced"] = 1.0, **kwargs: Any) -> None:
-        require(pos_weight == "balanced" or (isinstance(pos_weight, int | float)
-                                             and not isinstance(pos_weight, bool)
-                                             and pos_weight > 0),
+        require(pos_weight == "balanced" or (is_real(pos_weight) and pos_weight > 0),
                 f"pos_weight={pos_weight!r} must be a float > 0 or 'balanced'")
         self.pos_weight = pos_weight
         super().__init__(space, state_dim, **kwargs)
@@ -103,8 +101,7 @@ class DeimosSampler(FearSampler):
 
     def __init__(self, space: GoalSpace, state_dim: int, *, threshold: float = 0.5,
                  fallback: Literal["uniform", "argmax"] = "uniform", **kwargs: Any) -> None:
-        require(isinstance(threshold, int | float) and not isinstance(threshold, bool)
-                and 0.0 <= threshold <= 1.0,
+        require(is_real(threshold) and 0.0 <= threshold <= 1.0,
                 f"threshold={threshold!r} must be in [0, 1]")
         require(fallback in ("uniform", "argmax"),
                 f"fallback={fallback!r} must be 'uniform' or 'argmax'")

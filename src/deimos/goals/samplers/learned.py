@@ -11,7 +11,7 @@ from torch import Tensor, nn
 
 from deimos.goals.interactions import Interactions
 from deimos.goals.nets import InteractionFIFO, RunningMeanStd
-from deimos.goals.samplers.base import GoalSampler, is_int, require
+from deimos.goals.samplers.base import GoalSampler, is_int, is_real, require
 from deimos.goals.space import GoalSpace
 
 __all__ = ["LearnedSampler"]
@@ -75,7 +75,11 @@ class LearnedSampler(GoalSampler):
                     f"{key}={value!r} must be an int >= 1")
         require(min_samples <= buffer_size,
                 f"min_samples={min_samples} cannot exceed buffer_size={buffer_size}")
-        require(learning_rate > 0, f"learning_rate={learning_rate!r} must be > 0")
+        require(is_real(learning_rate) and learning_rate > 0,
+                f"learning_rate={learning_rate!r} must be a finite number > 0")
+        require(not isinstance(hidden_dims, str | bytes) and isinstance(hidden_dims, Sequence)
+                and len(hidden_dims) > 0 and all(is_int(h) and h >= 1 for h in hidden_dims),
+                f"hidden_dims={hidden_dims!r} must be a sequence of ints >= 1, e.g. (64, 64)")
         self.num_candidates = num_candidates
         self.hidden_dims = tuple(int(h) for h in hidden_dims)
         self.epochs = epochs
@@ -131,7 +135,7 @@ class LearnedSampler(GoalSampler):
     def _normalise(self, states: Tensor) -> Tensor:
         return self.normalizer(states)
 
-    @torch.inference_mode()
+    @torch.no_grad()
     def _score_normalised(self, states: Tensor, goals: Tensor, candidates: Tensor) -> Tensor:
         s = self._normalise(states)
         g = self.space.to_unit(goals)
@@ -156,10 +160,10 @@ class LearnedSampler(GoalSampler):
 
     def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
         b = states.shape[0]
+        if not self.warm:
+            return self.space.sample_uniform(b, generator=self.generator, device=self.device), None
         candidates = self.space.sample_uniform((b, self.num_candidates),
                                                generator=self.generator, device=self.device)
-        if not self.warm:
-            return candidates[:, 0], None
         scores = self._score_normalised(states, goals, candidates)
         idx = self._choose(scores)
         rows = torch.arange(b, device=self.device)
