@@ -3,8 +3,9 @@
 Run:  python bench/select.py [--state-dim 280] [--goal-dim 6] [--threads 2] [--quick]
 
 Prints, per sampler, the wall time of one ``sample()`` for B ∈ {16, 256, 4096} envs changing
-goal at once × N ∈ {64, 256} candidates (learned samplers warm, i.e. on their scoring path),
-and of one ``update()`` over 10 000 freshly observed interactions (FIFO sized to hold them).
+goal at once × N ∈ {64, 128 (the default), 256} candidates (learned samplers warm, i.e. on
+their scoring path), and of one ``update()`` over 10 000 freshly observed interactions (FIFO
+sized to hold them).
 It then checks the budget of a 1024-env CPU run with T = 10 s: about 5 goal changes per control
 step (1024 / 500 steps, plus resets), one update per 24-step PPO iteration; sampling plus the
 amortised update must add < 3 % to one batched control step (0.05 s on these machines, the
@@ -79,7 +80,7 @@ def main() -> None:
     rows = []
     for name in deimos.SAMPLERS:
         learned = make_sampler(name, space, s).learned
-        for n_cand in (64, 256) if learned else (0,):
+        for n_cand in (64, 128, 256) if learned else (0,):
             hp = {"num_candidates": n_cand} if learned else {}
             sampler = make_sampler(name, space, s, **hp)
             # Fill the FIFO to capacity, as in a long run, and warm the sampler up.
