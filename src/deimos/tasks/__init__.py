@@ -1,0 +1,1 @@
+"""MuJoCo tasks: robot models and legged_gym-style terrain (the batched env is in progress)."""
