@@ -1,0 +1,436 @@
+"""The batched MuJoCo goal-tracking task, an ``rsl_rl`` ``VecEnv`` whose goals come from a Director.
+
+All envs step as one :class:`mujoco.batch.Batch` on a C thread pool; observations, rewards and
+terminations are vectorised torch over envs (no Python loop over envs in the hot path).
+
+Order of one :meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``):
+
+1. clip actions, set PD targets ``a · action_scale + q₀``, step ``decimation`` substeps;
+2. read the state, compute base velocities, gravity, contacts, end-effector position;
+3. crashes (trunk or arm link touches the terrain, or the trunk tilts past ``max_tilt_deg``)
+   and time-outs (``episode_length_s``), reward terms (scaled by ``dt``), per-group goal reward;
+4. observations, then ``director.step(obs, crashed, timed_out, goal_reward)`` (which draws new
+   goals where a goal period ended);
+5. reset crashed and timed-out envs (terrain curriculum, spawn, randomisation), draw their
+   first goals with ``director.reset`` and recompute their observations.
+
+Terrain curriculum (legged_gym): at a reset, a robot that walked farther than half a tile from
+its spawn point moves up a level; one that covered less than half of its *commanded distance*
+moves down. legged_gym judges the commanded distance by the last command only (IsaacLab #3069,
+mjlab #934); with goals changing within an episode we integrate the commanded planar speed over
+the episode instead, so a robot is judged by every goal it was given. Robots that pass the top
+level are sent to a random level.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+from torch import Tensor
+
+from deimos.goals.director import Director
+from deimos.goals.samplers.registry import make_sampler
+from deimos.goals.space import GoalSpace
+from deimos.tasks.config import GOAL_TERMS, EnvConfig
+from deimos.tasks.models import build_model
+from deimos.tasks.rewards import RewardInputs, compute_terms, quat_rotate_inverse
+from deimos.tasks.terrain import PRESETS, make_terrain
+
+__all__ = ["GoalTrackingEnv"]
+
+
+def _check_config(cfg: EnvConfig) -> None:
+    problems = []
+    if cfg.task not in ("quad", "quad-arm"):
+        problems.append(f"task={cfg.task!r} (known: 'quad', 'quad-arm')")
+    if cfg.terrain != "curriculum" and cfg.terrain not in PRESETS:
+        problems.append(f"terrain={cfg.terrain!r} (known: 'curriculum', {', '.join(PRESETS)})")
+    if not (isinstance(cfg.num_envs, int) and cfg.num_envs >= 1):
+        problems.append(f"num_envs={cfg.num_envs!r} (an int >= 1)")
+    if not (cfg.goal_period_s > 0 and math.isfinite(cfg.goal_period_s)):
+        problems.append(f"goal_period_s={cfg.goal_period_s!r} (> 0)")
+    if not cfg.episode_length_s >= cfg.control_dt:
+        problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
+    unknown = sorted(set(cfg.reward_scales) - set(_ALL_TERMS))
+    if unknown:
+        problems.append(f"reward_scales has unknown terms {unknown}")
+    if problems:
+        raise ValueError("invalid EnvConfig: " + "; ".join(problems))
+
+
+_ALL_TERMS = ("action_rate", "ang_vel_xy", "base_height", "collision", "dof_acc", "dof_vel",
+              "feet_air_time", "feet_stumble", "lin_vel_z", "orientation", "stand_still",
+              "termination", "torques", "dof_pos_limits", "tracking_ang_vel",
+              "tracking_lin_vel", "tracking_lin_vel_arm")
+
+
+class GoalTrackingEnv(VecEnv):
+    """A quadruped (``quad``) or quadruped-with-arm (``quad-arm``) tracking goals on terrain.
+
+    Attributes:
+        director: The :class:`~deimos.goals.director.Director` choosing every goal.
+        goal_space: ``[-1, 1]^3`` (``vx, vy, yaw_rate``; group ``base``) or ``[-1, 1]^6`` (plus
+            ``ee_x, ee_y, ee_z``; group ``arm``).
+        mj_model: The compiled ``mujoco.MjModel``.
+        cfg: The :class:`~deimos.tasks.config.EnvConfig`.
+
+    """
+
+    def __init__(self, cfg: EnvConfig, *, sampler: str = "uniform",
+                 sampler_kwargs: dict[str, Any] | None = None,
+                 device: torch.device | str = "cpu") -> None:
+        _check_config(cfg)
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.num_envs = e = cfg.num_envs
+        self.terrain = make_terrain(cfg.terrain, seed=cfg.seed)
+        self.mj_model, self.spec = build_model(cfg.task, self.terrain.heights,
+                                               self.terrain.horizontal_scale)
+        spec, m = self.spec, self.mj_model
+        self.num_actions = nj = spec.num_joints
+        self.max_episode_length = cfg.max_episode_length
+        self.episode_length_buf = torch.zeros(e, dtype=torch.long, device=self.device)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+
+        # --- physics
+        nthread = cfg.nthread or min(os.cpu_count() or 1, 8)
+        self.batch = mujoco.batch.Batch(m, nsim=e, nthread=nthread)
+        self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._sensordata = self.batch.bind("sensordata")
+        self._act_force = self.batch.bind("actuator_force")
+        self._ground_friction = (self.batch.expand("geom_friction")
+                                 if cfg.randomization.friction else None)
+        self._terrain_geom = m.geom("terrain").id
+
+        def adr(name: str) -> int:
+            return int(m.sensor(name).adr[0])
+        self._crash_sensors = [adr(f"{b}_contact") for b in spec.crash_bodies]
+        self._penalised_sensors = [adr(f"{b}_contact") for b in spec.penalised_bodies]
+        self._foot_sensors = [adr(f"{b}_contact") for b in spec.foot_bodies]
+        self._ee_sensor = adr("ee_pos") if spec.has_arm else None
+        f32 = {"dtype": torch.float32, "device": self.device}
+        self.default_dof_pos = torch.as_tensor(spec.default_pos, **f32)
+        ranges = torch.as_tensor(m.jnt_range[1:1 + nj], **f32)
+        mid, half = ranges.mean(dim=1), (ranges[:, 1] - ranges[:, 0]) / 2
+        k = cfg.soft_dof_pos_limit
+        self.dof_pos_soft_limits = torch.stack([mid - k * half, mid + k * half], dim=1)
+
+        # --- goals
+        if spec.has_arm:
+            self.goal_space = GoalSpace.symmetric(
+                6, names=["vx", "vy", "yaw_rate", "ee_x", "ee_y", "ee_z"],
+                groups={"base": [0, 1, 2], "arm": [3, 4, 5]})
+        else:
+            self.goal_space = GoalSpace.symmetric(3, names=["vx", "vy", "yaw_rate"],
+                                                  groups={"base": [0, 1, 2]})
+        self._ee_low = torch.as_tensor(cfg.ee_low, **f32)
+        self._ee_high = torch.as_tensor(cfg.ee_high, **f32)
+        gx, gy = torch.meshgrid(torch.tensor(cfg.height_scan_x), torch.tensor(cfg.height_scan_y),
+                                indexing="ij")
+        self._scan_points = torch.stack([gx.flatten(), gy.flatten()], dim=1).float()
+        self.num_obs = (3 + 3 + 3 + self.goal_space.dim + 3 * nj
+                        + (3 if spec.has_arm else 0) + self._scan_points.shape[0])
+        sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
+                                   seed=cfg.seed, **(sampler_kwargs or {}))
+        self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=self.device)
+        self._noise_vec = self._noise_vector()
+
+        # --- reward bookkeeping
+        self._terms = tuple(t for t, s in cfg.reward_scales.items() if s != 0.0)
+        for group, terms in GOAL_TERMS.items():  # goal terms are computed even at scale 0
+            if group in self.goal_space.groups:
+                self._terms += tuple(t for t in terms if t not in self._terms)
+        self._scales = {t: cfg.reward_scales.get(t, 0.0) * cfg.control_dt for t in self._terms}
+        self.episode_sums = {t: torch.zeros(e, device=self.device) for t in self._terms}
+
+        # --- per-env buffers
+        z = torch.zeros
+        self.actions = z((e, nj), device=self.device)
+        self.last_actions = z((e, nj), device=self.device)
+        self.last_dof_vel = z((e, nj), device=self.device)
+        self.feet_air_time = z((e, 4), device=self.device)
+        self.last_contacts = z((e, 4), dtype=torch.bool, device=self.device)
+        self.commanded_distance = z(e, device=self.device)
+        self.crash_count = 0
+        self._steps_since_push = 0
+        rows, cols = self.terrain.tile_centres.shape[:2]
+        self._tile_centres = torch.as_tensor(self.terrain.tile_centres, **f32)
+        if cfg.terrain == "curriculum":
+            top = min(cfg.max_init_terrain_level, rows - 1)
+            self.terrain_levels = torch.randint(0, top + 1, (e,), generator=self.gen)
+        else:
+            self.terrain_levels = torch.arange(e) % rows
+        self.terrain_types = (torch.arange(e) // rows) % cols if cfg.terrain != "curriculum" \
+            else torch.arange(e) % cols
+        self.env_origins = self._tile_centres[self.terrain_levels, self.terrain_types].clone()
+        self._last_director_stats: dict[str, float] = {}
+        self._reset_envs(torch.arange(e), first=True)
+
+    # ================================================================== rsl_rl API
+    def get_observations(self) -> TensorDict:
+        """The observation groups: ``policy`` (also the director's ``s_t``) and ``critic``."""
+        return TensorDict({"policy": self._obs, "critic": self._obs}, batch_size=[self.num_envs],
+                          device=self.device)
+
+    def step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
+        """Advance every env by one control step (see the module docstring for the order)."""
+        cfg, spec = self.cfg, self.spec
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions have shape {tuple(actions.shape)}; expected "
+                             f"({self.num_envs}, {self.num_actions})")
+        if not bool(torch.isfinite(actions).all()):
+            bad = (~torch.isfinite(actions).all(dim=1)).nonzero().flatten().tolist()
+            raise ValueError(f"actions are NaN/inf for env ids {bad[:20]}")
+        self.actions = actions.detach().to(self.device, torch.float32).clamp(
+            -cfg.clip_actions, cfg.clip_actions)
+        targets = self.actions * spec.action_scale + self.default_dof_pos
+        self._ctrl[:] = targets.cpu().numpy()
+        self._push_if_due()
+        try:
+            self.batch.step(nstep=cfg.decimation, stage=int(mujoco.mjtStage.mjSTAGE_VEL))
+        except mujoco.batch.SimulationError as exc:
+            raise RuntimeError(f"MuJoCo failed in envs {list(exc.ids)[:20]}: "
+                               f"{self.batch.error(int(exc.ids[0]))}") from exc
+        self.episode_length_buf += 1
+        st = self._read_state()
+        blown = ~torch.isfinite(st["qpos"]).all(dim=1) | ~torch.isfinite(st["qvel"]).all(dim=1)
+        if bool(blown.any()):
+            raise RuntimeError(f"simulation blew up (NaN state) in envs "
+                               f"{blown.nonzero().flatten().tolist()[:20]}")
+
+        crashed = st["crash_contact"] | (st["projected_gravity"][:, 2]
+                                         > -math.cos(math.radians(cfg.max_tilt_deg)))
+        timed_out = (self.episode_length_buf >= self.max_episode_length) & ~crashed
+        commands = self.commands
+        contact_filt = st["foot_contact"] | self.last_contacts
+        first_contact = (self.feet_air_time > 0) & contact_filt
+        self.feet_air_time += cfg.control_dt
+        inputs = RewardInputs(
+            base_lin_vel=st["base_lin_vel"], base_ang_vel=st["base_ang_vel"],
+            projected_gravity=st["projected_gravity"], base_height=st["base_height"],
+            commands=commands, ee_pos=st["ee_pos"], dof_pos=st["dof_pos"],
+            dof_vel=st["dof_vel"], last_dof_vel=self.last_dof_vel,
+            default_dof_pos=self.default_dof_pos, dof_pos_soft_limits=self.dof_pos_soft_limits,
+            torques=st["torques"], actions=self.actions, last_actions=self.last_actions,
+            penalised_contacts=st["penalised_contacts"], foot_contact=st["foot_contact"],
+            first_contact=first_contact, feet_air_time=self.feet_air_time, terminated=crashed)
+        terms = compute_terms(inputs, cfg.control_dt, cfg.tracking_sigma, cfg.ee_tracking_sigma,
+                              cfg.base_height_target, self._terms)
+        self.feet_air_time *= (~contact_filt).float()
+        self.last_contacts = st["foot_contact"]
+        reward = torch.zeros(self.num_envs, device=self.device)
+        for name, value in terms.items():
+            scaled = value * self._scales[name]
+            reward += scaled
+            self.episode_sums[name] += scaled
+        if cfg.only_positive_rewards:
+            reward = reward.clamp(min=0.0)
+        goal_reward = torch.stack(
+            [sum(terms[t] * self._scales[t] for t in GOAL_TERMS[g])
+             for g in self.goal_space.group_names], dim=1)
+        self.commanded_distance += torch.linalg.norm(commands[:, :2], dim=1) * cfg.control_dt
+        self.last_actions = self.actions.clone()
+        self.last_dof_vel = st["dof_vel"].clone()
+        self._state = st
+        self._obs = self._compute_obs(st)
+
+        self.director.step(self._obs, crashed, timed_out, goal_reward)
+        done = crashed | timed_out
+        extras: dict[str, Any] = {"time_outs": timed_out.clone(), "log": {}}
+        self.crash_count += int(crashed.sum())
+        if bool(done.any()):
+            ids = done.nonzero().flatten()
+            extras["log"] = self._episode_log(ids, crashed)
+            self._reset_envs(ids.cpu())
+        extras["log"].update(self._last_director_stats)
+        return self.get_observations(), reward, done, extras
+
+    # ================================================================== director
+    def update_director(self) -> dict[str, float]:
+        """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``."""
+        stats = self.director.update()
+        self._last_director_stats = {f"Director/{k}": v for k, v in stats.items()}
+        return stats
+
+    @property
+    def commands(self) -> Tensor:
+        """Physical commands ``(E, 3 | 6)``: vx, vy (m/s), yaw rate (rad/s)[, ee target (m)]."""
+        g = self.director.goals
+        scale = torch.tensor([self.cfg.lin_vel_range, self.cfg.lin_vel_range,
+                              self.cfg.yaw_rate_range], device=self.device)
+        base = g[:, :3] * scale
+        if not self.spec.has_arm:
+            return base
+        ee = self._ee_low + (g[:, 3:6] + 1) / 2 * (self._ee_high - self._ee_low)
+        return torch.cat([base, ee], dim=1)
+
+    # ================================================================== state and observations
+    def _read_state(self) -> dict[str, Tensor]:
+        f = {"dtype": torch.float32, "device": self.device}
+
+        def grab(arr: np.ndarray) -> Tensor:  # a float32 copy of a live MuJoCo array
+            return torch.from_numpy(arr.astype(np.float32)).to(self.device)
+        qpos, qvel, sens = grab(self._qpos), grab(self._qvel), grab(self._sensordata)
+        quat = qpos[:, 3:7]
+        gravity = torch.tensor([[0.0, 0.0, -1.0]], **f).expand(self.num_envs, 3)
+        ground = self._ground_height(qpos[:, 0], qpos[:, 1])
+        return {
+            "qpos": qpos, "qvel": qvel, "quat": quat,
+            "base_pos": qpos[:, :3],
+            "base_lin_vel": quat_rotate_inverse(quat, qvel[:, :3]),
+            "base_ang_vel": qvel[:, 3:6],  # MuJoCo's free-joint angular velocity: body frame
+            "projected_gravity": quat_rotate_inverse(quat, gravity),
+            "base_height": qpos[:, 2] - ground,
+            "dof_pos": qpos[:, 7:], "dof_vel": qvel[:, 6:],
+            "torques": grab(self._act_force),
+            "crash_contact": (sens[:, self._crash_sensors] > 0).any(dim=1),
+            "penalised_contacts": sens[:, self._penalised_sensors] > 0,
+            "foot_contact": sens[:, self._foot_sensors] > 0,
+            "ee_pos": (sens[:, self._ee_sensor:self._ee_sensor + 3]
+                       if self._ee_sensor is not None else None),
+        }
+
+    def _ground_height(self, x: Tensor, y: Tensor) -> Tensor:
+        h = self.terrain.height_at(x.cpu().numpy(), y.cpu().numpy())
+        return torch.as_tensor(h, dtype=torch.float32, device=self.device)
+
+    def _height_scan(self, st: dict[str, Tensor]) -> Tensor:
+        q = st["quat"]
+        yaw = torch.atan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]),
+                          1 - 2 * (q[:, 2].square() + q[:, 3].square()))
+        c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
+        px, py = self._scan_points[:, 0], self._scan_points[:, 1]
+        wx = st["base_pos"][:, :1] + c * px - s * py
+        wy = st["base_pos"][:, 1:2] + s * px + c * py
+        h = self._ground_height(wx.flatten(), wy.flatten()).reshape(wx.shape)
+        return (st["base_pos"][:, 2:3] - 0.5 - h).clamp(-1.0, 1.0) * self.cfg.height_scale
+
+    def _scaled_commands(self, ids: Tensor | None = None) -> Tensor:
+        cmd = self.commands if ids is None else self.commands[ids]
+        cfg = self.cfg
+        scale = torch.tensor([cfg.lin_vel_scale, cfg.lin_vel_scale, cfg.ang_vel_scale]
+                             + [1.0] * (cmd.shape[1] - 3), device=self.device)
+        return cmd * scale
+
+    def _compute_obs(self, st: dict[str, Tensor], ids: Tensor | None = None) -> Tensor:
+        """Observations of all envs, or of the envs ``ids`` (rows in that order)."""
+        cfg = self.cfg
+        if ids is not None:
+            st = {k: (v[ids] if v is not None else None) for k, v in st.items()}
+        actions = self.actions if ids is None else self.actions[ids]
+        parts = [st["base_lin_vel"] * cfg.lin_vel_scale, st["base_ang_vel"] * cfg.ang_vel_scale,
+                 st["projected_gravity"], self._scaled_commands(ids),
+                 (st["dof_pos"] - self.default_dof_pos) * cfg.dof_pos_scale,
+                 st["dof_vel"] * cfg.dof_vel_scale, actions]
+        if st["ee_pos"] is not None:
+            parts.append(st["ee_pos"])
+        parts.append(self._height_scan(st))
+        obs = torch.cat(parts, dim=1)
+        if cfg.noise.enabled:
+            u = torch.rand(obs.shape, generator=self.gen).to(self.device) * 2 - 1
+            obs = obs + u * self._noise_vec
+        return obs.clamp(-cfg.clip_observations, cfg.clip_observations)
+
+    def _noise_vector(self) -> Tensor:
+        n, cfg, nj = self.cfg.noise, self.cfg, self.num_actions
+        parts = [[n.lin_vel * cfg.lin_vel_scale] * 3, [n.ang_vel * cfg.ang_vel_scale] * 3,
+                 [n.gravity] * 3, [0.0] * self.goal_space.dim,
+                 [n.dof_pos * cfg.dof_pos_scale] * nj, [n.dof_vel * cfg.dof_vel_scale] * nj,
+                 [0.0] * nj]
+        if self.spec.has_arm:
+            parts.append([n.ee_pos] * 3)
+        parts.append([n.height * cfg.height_scale] * self._scan_points.shape[0])
+        return torch.tensor([v for p in parts for v in p], device=self.device) * n.level
+
+    # ================================================================== resets
+    def _update_terrain_curriculum(self, ids: Tensor) -> None:
+        if self.cfg.terrain != "curriculum":
+            return
+        walked = torch.linalg.norm(self._state["base_pos"][ids, :2].cpu()
+                                   - self.env_origins[ids, :2].cpu(), dim=1)
+        up = walked > self.terrain.tile_size / 2
+        down = (walked < self.commanded_distance[ids].cpu() * 0.5) & ~up
+        levels = self.terrain_levels[ids] + up.long() - down.long()
+        top = self._tile_centres.shape[0]
+        levels = torch.where(levels >= top, torch.randint(0, top, levels.shape,
+                                                          generator=self.gen), levels)
+        self.terrain_levels[ids] = levels.clamp(min=0)
+        self.env_origins[ids] = self._tile_centres[self.terrain_levels[ids],
+                                                   self.terrain_types[ids]]
+
+    def _reset_envs(self, ids: Tensor, first: bool = False) -> None:
+        rnd, spec = self.cfg.randomization, self.spec
+        if not first:
+            self._update_terrain_curriculum(ids)
+        n = ids.numel()
+        idx = ids.numpy()
+        origin = self.env_origins[ids].numpy().astype(np.float64)
+        qpos = np.zeros((n, self.mj_model.nq))
+        qvel = np.zeros((n, self.mj_model.nv))
+        qpos[:, :3] = origin
+        qpos[:, 2] += spec.trunk_height + 0.03
+        qpos[:, 3] = 1.0
+        qpos[:, 7:] = spec.default_pos
+        if rnd.init_state:
+            u = torch.rand((n, 2 + spec.num_joints + 6), generator=self.gen).numpy()
+            qpos[:, :2] += u[:, :2] * 2 - 1
+            qpos[:, 7:] = spec.default_pos * (0.5 + u[:, 2:2 + spec.num_joints])
+            qvel[:, :6] = u[:, 2 + spec.num_joints:] - 0.5
+            lo, hi = self.mj_model.jnt_range[1:, 0], self.mj_model.jnt_range[1:, 1]
+            qpos[:, 7:] = np.clip(qpos[:, 7:], lo, hi)
+        self._qpos[idx] = qpos
+        self._qvel[idx] = qvel
+        self._ctrl[idx] = spec.default_pos
+        if self._ground_friction is not None:
+            lo, hi = rnd.friction_range
+            mu = lo + (hi - lo) * torch.rand(n, generator=self.gen).numpy()
+            self._ground_friction[idx, self._terrain_geom, 0] = mu
+        self.batch.forward(ids=idx, stage=int(mujoco.mjtStage.mjSTAGE_VEL))
+        self.episode_length_buf[ids] = 0
+        self.actions[ids] = 0.0
+        self.last_actions[ids] = 0.0
+        self.last_dof_vel[ids] = 0.0
+        self.feet_air_time[ids] = 0.0
+        self.last_contacts[ids] = False
+        self.commanded_distance[ids] = 0.0
+        for s in self.episode_sums.values():
+            s[ids] = 0.0
+        st = self._read_state()
+        self._state = st
+        dev_ids = ids.to(self.device)
+        obs = self._compute_obs(st, dev_ids)
+        self.director.reset(dev_ids, obs)  # s_t of the first interaction: the spawn state
+        # The observation carries the new first goals (commands are noise-free).
+        g0 = 9
+        obs[:, g0:g0 + self.goal_space.dim] = self._scaled_commands(dev_ids)
+        if first:
+            self._obs = obs
+        else:
+            self._obs[dev_ids] = obs
+
+    def _episode_log(self, ids: Tensor, crashed: Tensor) -> dict[str, float]:
+        log = {f"Episode_Reward/{t}": float(s[ids].mean()) / self.cfg.episode_length_s
+               for t, s in self.episode_sums.items()}
+        log["Episode/crash_fraction"] = float(crashed[ids].float().mean())
+        log["Episode/terrain_level"] = float(self.terrain_levels.float().mean())
+        return log
+
+    def _push_if_due(self) -> None:
+        rnd = self.cfg.randomization
+        if not rnd.push_robots:
+            return
+        self._steps_since_push += 1
+        if self._steps_since_push * self.cfg.control_dt < rnd.push_interval_s:
+            return
+        self._steps_since_push = 0
+        v = (torch.rand((self.num_envs, 2), generator=self.gen) * 2 - 1) * rnd.max_push_vel_xy
+        self._qvel[:, :2] = v.numpy()
