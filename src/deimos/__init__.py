@@ -5,6 +5,8 @@ Public API::
     from deimos import GoalSpace, Interactions, Director, make_sampler, SAMPLERS
 """
 
+from typing import Any
+
 from deimos.goals import (
     SAMPLERS,
     Director,
@@ -18,6 +20,17 @@ from deimos.goals import (
 
 __version__ = "0.1.0"
 
+
+def make_env(task: str, num_envs: int, **kwargs: Any) -> Any:
+    """Build a MuJoCo goal-tracking task: see :func:`deimos.tasks.make_env`.
+
+    Imported lazily, so that the goal-selection core loads neither MuJoCo nor rsl_rl.
+    """
+    from deimos.tasks import make_env as _make_env
+
+    return _make_env(task, num_envs, **kwargs)
+
+
 __all__ = [
     "SAMPLERS",
     "Director",
@@ -26,6 +39,7 @@ __all__ = [
     "Interactions",
     "__version__",
     "hyperparameters",
+    "make_env",
     "make_sampler",
     "roc_auc",
 ]

@@ -1,1 +1,58 @@
-"""MuJoCo tasks: robot models and legged_gym-style terrain (the batched env is in progress)."""
+"""MuJoCo goal-tracking tasks: robot models, legged_gym terrain and the batched env."""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+from typing import Any
+
+import torch
+
+from deimos.tasks.config import EnvConfig, NoiseConfig, RandomizationConfig
+from deimos.tasks.env import GoalTrackingEnv
+
+__all__ = ["EnvConfig", "GoalTrackingEnv", "NoiseConfig", "RandomizationConfig", "make_env"]
+
+TASKS = ("quad", "quad-arm")
+
+
+def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
+             sampler_kwargs: dict[str, Any] | None = None, terrain: str = "curriculum",
+             goal_period_s: float = 10.0, seed: int = 0, device: torch.device | str = "cpu",
+             **overrides: Any) -> GoalTrackingEnv:
+    """Build a batched goal-tracking task whose goals are chosen by ``sampler``.
+
+    Args:
+        task: ``"quad"`` (goals vx, vy, yaw rate) or ``"quad-arm"`` (plus end-effector x, y, z).
+        num_envs: Number of envs stepped as one batch.
+        sampler: A registered sampler name (see ``deimos.SAMPLERS``).
+        sampler_kwargs: The sampler's hyper-parameters.
+        terrain: ``"curriculum"`` (training, 10 levels) or ``"flat" | "easy" | "medium" |
+            "hard"`` (evaluation presets).
+        goal_period_s: Seconds between goal changes (the paper's T).
+        seed: Seeds the terrain, the env's randomness and the sampler.
+        device: Torch device of observations and rewards (physics runs on the CPU).
+        **overrides: Any other :class:`~deimos.tasks.config.EnvConfig` field, e.g.
+            ``episode_length_s=20.0`` or ``randomization=RandomizationConfig(push_robots=False)``.
+
+    Returns:
+        An ``rsl_rl.env.VecEnv`` with ``director``, ``goal_space``, ``mj_model`` and ``cfg``.
+
+    Raises:
+        ValueError: For unknown tasks, terrains, config fields or invalid values.
+
+    """
+    known = {f.name for f in fields(EnvConfig)}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(f"make_env: unknown config field(s) {unknown}; EnvConfig has: "
+                         f"{', '.join(sorted(known))}")
+    cfg = replace(EnvConfig(), task=task, num_envs=num_envs, terrain=terrain,
+                  goal_period_s=goal_period_s, seed=seed, **overrides)
+    return GoalTrackingEnv(cfg, sampler=sampler, sampler_kwargs=sampler_kwargs, device=device)
+
+
+def evaluation_overrides() -> dict[str, Any]:
+    """Config overrides of the evaluation protocol: no randomisation, pushes or noise."""
+    return {"noise": NoiseConfig(enabled=False),
+            "randomization": RandomizationConfig(init_state=False, friction=False,
+                                                 push_robots=False)}

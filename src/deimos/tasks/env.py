@@ -105,8 +105,13 @@ class GoalTrackingEnv(VecEnv):
         self.batch = mujoco.batch.Batch(m, nsim=e, nthread=nthread)
         self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
-        self._sensordata = self.batch.bind("sensordata")
-        self._act_force = self.batch.bind("actuator_force")
+        self._time = self.batch.bind("time")
+        self._sensordata = self.batch.bind("sensordata")  # current after forward() at resets
+        # Per-substep records of one control step: contacts count if they occur in any
+        # substep (each state is seen once, one substep behind, as MuJoCo sensors are).
+        self._record: dict[str, np.ndarray] = {
+            "sensordata": np.zeros((e, cfg.decimation, m.nsensordata)),
+            "actuator_force": np.zeros((e, cfg.decimation, m.nu))}
         self._ground_friction = (self.batch.expand("geom_friction")
                                  if cfg.randomization.friction else None)
         self._terrain_geom = m.geom("terrain").id
@@ -195,17 +200,9 @@ class GoalTrackingEnv(VecEnv):
         targets = self.actions * spec.action_scale + self.default_dof_pos
         self._ctrl[:] = targets.cpu().numpy()
         self._push_if_due()
-        try:
-            self.batch.step(nstep=cfg.decimation, stage=int(mujoco.mjtStage.mjSTAGE_VEL))
-        except mujoco.batch.SimulationError as exc:
-            raise RuntimeError(f"MuJoCo failed in envs {list(exc.ids)[:20]}: "
-                               f"{self.batch.error(int(exc.ids[0]))}") from exc
+        self._simulate()
         self.episode_length_buf += 1
         st = self._read_state()
-        blown = ~torch.isfinite(st["qpos"]).all(dim=1) | ~torch.isfinite(st["qvel"]).all(dim=1)
-        if bool(blown.any()):
-            raise RuntimeError(f"simulation blew up (NaN state) in envs "
-                               f"{blown.nonzero().flatten().tolist()[:20]}")
 
         crashed = st["crash_contact"] | (st["projected_gravity"][:, 2]
                                          > -math.cos(math.radians(cfg.max_tilt_deg)))
@@ -254,6 +251,22 @@ class GoalTrackingEnv(VecEnv):
         extras["log"].update(self._last_director_stats)
         return self.get_observations(), reward, done, extras
 
+    def _simulate(self) -> None:
+        """``decimation`` physics substeps for every env, recording sensors per substep."""
+        start = self._time.copy()
+        try:
+            self.batch.rollout(self.cfg.decimation, record=tuple(self._record),
+                               out=self._record)
+        except mujoco.batch.SimulationError as exc:
+            raise RuntimeError(f"MuJoCo failed in envs {list(exc.ids)[:20]}: "
+                               f"{self.batch.error(int(exc.ids[0]))}") from exc
+        # A simulation whose warnings rise (e.g. unstable accelerations) stops stepping.
+        stalled = np.abs(self._time - start - self.cfg.control_dt) > 1e-9
+        bad = stalled | ~np.isfinite(self._qpos).all(axis=1) | ~np.isfinite(self._qvel).all(axis=1)
+        if bad.any():
+            raise RuntimeError(f"simulation blew up (MuJoCo warning or NaN state) in envs "
+                               f"{np.flatnonzero(bad).tolist()[:20]}")
+
     # ================================================================== director
     def update_director(self) -> dict[str, float]:
         """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``."""
@@ -279,7 +292,9 @@ class GoalTrackingEnv(VecEnv):
 
         def grab(arr: np.ndarray) -> Tensor:  # a float32 copy of a live MuJoCo array
             return torch.from_numpy(arr.astype(np.float32)).to(self.device)
-        qpos, qvel, sens = grab(self._qpos), grab(self._qvel), grab(self._sensordata)
+        qpos, qvel = grab(self._qpos), grab(self._qvel)
+        sens_steps = grab(self._record["sensordata"])
+        sens, touched = sens_steps[:, -1], (sens_steps > 0).any(dim=1)
         quat = qpos[:, 3:7]
         gravity = torch.tensor([[0.0, 0.0, -1.0]], **f).expand(self.num_envs, 3)
         ground = self._ground_height(qpos[:, 0], qpos[:, 1])
@@ -291,10 +306,10 @@ class GoalTrackingEnv(VecEnv):
             "projected_gravity": quat_rotate_inverse(quat, gravity),
             "base_height": qpos[:, 2] - ground,
             "dof_pos": qpos[:, 7:], "dof_vel": qvel[:, 6:],
-            "torques": grab(self._act_force),
-            "crash_contact": (sens[:, self._crash_sensors] > 0).any(dim=1),
-            "penalised_contacts": sens[:, self._penalised_sensors] > 0,
-            "foot_contact": sens[:, self._foot_sensors] > 0,
+            "torques": grab(self._record["actuator_force"][:, -1]),
+            "crash_contact": touched[:, self._crash_sensors].any(dim=1),
+            "penalised_contacts": touched[:, self._penalised_sensors],
+            "foot_contact": touched[:, self._foot_sensors],
             "ee_pos": (sens[:, self._ee_sensor:self._ee_sensor + 3]
                        if self._ee_sensor is not None else None),
         }
@@ -395,6 +410,9 @@ class GoalTrackingEnv(VecEnv):
             mu = lo + (hi - lo) * torch.rand(n, generator=self.gen).numpy()
             self._ground_friction[idx, self._terrain_geom, 0] = mu
         self.batch.forward(ids=idx, stage=int(mujoco.mjtStage.mjSTAGE_VEL))
+        # Sensors of the fresh spawn state stand in for the substep records of these envs.
+        self._record["sensordata"][idx] = self._sensordata[idx][:, None, :]
+        self._record["actuator_force"][idx] = 0.0
         self.episode_length_buf[ids] = 0
         self.actions[ids] = 0.0
         self.last_actions[ids] = 0.0

@@ -1,0 +1,183 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+from rsl_rl.env import VecEnv
+
+import deimos
+from deimos.tasks import evaluation_overrides
+from deimos.tasks.config import GOAL_TERMS
+
+EVAL = evaluation_overrides()
+
+
+def env_for(task: str = "quad", num_envs: int = 4, **kw):  # type: ignore[no-untyped-def]
+    opts = {"terrain": "flat", **EVAL, **kw}
+    return deimos.make_env(task, num_envs, **opts)
+
+
+@pytest.mark.parametrize(("task", "obs_dim", "goal_dim", "groups"),
+                         [("quad", 235, 3, ["base"]), ("quad-arm", 250, 6, ["base", "arm"])])
+def test_env_speaks_vecenv_with_documented_shapes(task: str, obs_dim: int, goal_dim: int,
+                                                   groups: list[str]) -> None:
+    env = env_for(task)
+    assert isinstance(env, VecEnv)
+    obs = env.get_observations()
+    assert obs["policy"].shape == (4, obs_dim) and obs["critic"].shape == (4, obs_dim)
+    assert env.goal_space.dim == goal_dim and list(env.goal_space.groups) == groups
+    assert env.director.goals.shape == (4, goal_dim)
+    assert env.mj_model.nu == env.num_actions
+    obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert rew.shape == (4,) and done.dtype == torch.bool
+    assert extras["time_outs"].shape == (4,)
+
+
+def test_robot_stands_at_zero_action_for_five_seconds() -> None:
+    env = env_for("quad-arm", goal_period_s=100.0)
+    for _ in range(250):
+        _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
+        assert not bool(done.any())
+    assert env.crash_count == 0
+
+
+def test_goal_changes_exactly_every_t_steps_and_at_resets() -> None:
+    env = env_for("quad", goal_period_s=0.1)  # 5 control steps
+    assert env.cfg.goal_period_steps == 5
+    last = env.director.goals.clone()
+    changes = []
+    for t in range(1, 13):
+        env.step(torch.zeros(4, env.num_actions))
+        goals = env.director.goals
+        if not torch.equal(goals[0], last[0]):
+            changes.append(t)
+        last = goals.clone()
+    assert changes == [5, 10]
+    # The command part of the observation follows the goal (vx, vy scaled by 2).
+    obs = env.get_observations()["policy"]
+    torch.testing.assert_close(obs[:, 9:11], env.director.goals[:, :2] * 2.0)
+
+
+def test_trunk_on_the_ground_is_a_crash_on_the_next_step() -> None:
+    env = env_for("quad")
+    env._qpos[1, 2] = 0.03  # env 1: trunk box (half-height 0.05) into the ground
+    observed = []
+    original = env.director.sampler.observe
+    env.director.sampler.observe = lambda b: (observed.append(b), original(b))
+    _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [False, True, False, False]
+    assert not bool(extras["time_outs"].any())
+    assert len(observed) == 1 and observed[0].crashed.tolist() == [True]
+    # The crashed env was reset onto its spawn point and got a first goal.
+    assert env.episode_length_buf[1] == 0 and float(env._qpos[1, 2]) > 0.3
+
+
+def test_tilt_past_the_limit_is_a_crash() -> None:
+    env = env_for("quad")
+    angle = math.radians(80)  # roll 80 degrees, limit 60
+    env._qpos[2, 3:7] = [math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
+    env._qpos[2, 2] = 1.0  # in the air, no contact: only the tilt rule can fire
+    _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [False, False, True, False]
+
+
+def test_time_out_is_separate_from_crashes() -> None:
+    env = env_for("quad", episode_length_s=0.2, goal_period_s=10.0)  # 10 control steps
+    for t in range(1, 11):
+        _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
+        assert bool(done.all()) == (t == 10)
+    assert extras["time_outs"].all()
+    stats = env.update_director()
+    assert stats["director/censored"] == 4  # windows cut by the time-out before T
+    assert stats["director/crash_fraction"] == 0.0
+
+
+def test_goal_reward_handed_to_the_director_is_the_tracking_terms() -> None:
+    env = env_for("quad-arm", goal_period_s=0.04)  # windows of 2 steps
+    seen = []
+    original = env.director.sampler.observe
+    env.director.sampler.observe = lambda b: (seen.append(b), original(b))
+    for _ in range(2):
+        env.step(torch.zeros(4, env.num_actions))
+    batch = seen[-1]
+    assert batch.goal_reward.shape == (4, 2)
+    # Each step's group reward lies in [0, sum of the group's scales * dt].
+    for k, group in enumerate(["base", "arm"]):
+        top = sum(env.cfg.reward_scales[t] for t in GOAL_TERMS[group]) * env.cfg.control_dt
+        assert bool((batch.goal_reward[:, k] >= 0).all())
+        assert bool((batch.goal_reward[:, k] <= top + 1e-6).all())
+
+
+def test_same_seed_gives_identical_trajectories() -> None:
+    def run(seed: int) -> torch.Tensor:
+        env = deimos.make_env("quad", 6, terrain="easy", seed=seed, sampler="deimos",
+                              goal_period_s=0.2)
+        gen = torch.Generator().manual_seed(0)
+        for _ in range(30):
+            obs, *_ = env.step(torch.randn((6, 12), generator=gen) * 0.5)
+        return obs["policy"]
+    a, b = run(3), run(3)
+    assert torch.equal(a, b)
+    assert not torch.equal(a, run(4))
+
+
+def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
+    env = deimos.make_env("quad", 4, terrain="curriculum", **EVAL)
+    env.terrain_levels[:] = torch.tensor([3, 3, 3, 3])
+    env.env_origins[:] = env._tile_centres[env.terrain_levels, env.terrain_types]
+    pos = env.env_origins.clone()
+    pos[0, 0] += 5.0  # walked more than half a tile (4 m): up
+    pos[2, 0] += 0.5  # commanded 10 m, walked 0.5: down
+    pos[3, 0] += 3.0  # commanded 4 m, walked 3 (>= half): stays
+    env._state = {**env._state, "base_pos": pos}
+    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0])
+    env._update_terrain_curriculum(torch.arange(4))
+    assert env.terrain_levels.tolist() == [4, 3, 2, 3]
+
+
+def test_bad_actions_and_config_are_named() -> None:
+    env = env_for("quad")
+    with pytest.raises(ValueError, match=r"expected \(4, 12\)"):
+        env.step(torch.zeros(4, 15))
+    bad = torch.zeros(4, 12)
+    bad[2, 0] = float("nan")
+    with pytest.raises(ValueError, match=r"env ids \[2\]"):
+        env.step(bad)
+    with pytest.raises(ValueError, match="terrain='steep'"):
+        deimos.make_env("quad", 2, terrain="steep")
+    with pytest.raises(ValueError, match="reward_scales has unknown terms"):
+        deimos.make_env("quad", 2, reward_scales={"jump": 1.0})
+
+
+def test_terrain_presets_place_robots_on_tiles() -> None:
+    env = deimos.make_env("quad", 18, terrain="medium", **EVAL)
+    levels = {env.terrain.levels[i] for i in env.terrain_levels.tolist()}
+    assert levels == {4, 5, 6}
+    assert set(env.terrain_types.tolist()) == set(range(6))
+    ground = env.terrain.height_at(env._qpos[:, 0], env._qpos[:, 1])
+    np.testing.assert_allclose(env._qpos[:, 2] - ground, env.spec.trunk_height + 0.03, atol=1e-4)
+
+
+def test_two_iteration_rsl_rl_training_smoke() -> None:
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = deimos.make_env("quad-arm", 16, terrain="curriculum", sampler="deimos")
+    cfg = {
+        "num_steps_per_env": 8, "save_interval": 100, "seed": 0,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": {"class_name": "PPO", "num_learning_epochs": 1, "num_mini_batches": 2},
+        "actor": {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu",
+                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0}},
+        "critic": {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu"},
+    }
+    runner = OnPolicyRunner(env, cfg, log_dir=None, device="cpu")
+    update = runner.alg.update
+
+    def update_with_director():  # type: ignore[no-untyped-def]
+        losses = update()
+        env.update_director()
+        return losses
+    runner.alg.update = update_with_director
+    runner.learn(num_learning_iterations=2)
+    assert runner.current_learning_iteration == 1
+    assert env.director.update()["director/goal_changes"] >= 0
