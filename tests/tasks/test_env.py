@@ -181,3 +181,12 @@ def test_two_iteration_rsl_rl_training_smoke() -> None:
     runner.learn(num_learning_iterations=2)
     assert runner.current_learning_iteration == 1
     assert env.director.update()["director/goal_changes"] >= 0
+
+
+def test_goals_map_affinely_to_physical_commands() -> None:
+    env = env_for("quad-arm", lin_vel_range=1.5, yaw_rate_range=0.5)
+    env.director._goals[0] = torch.tensor([1.0, -1.0, 1.0, -1.0, 1.0, 0.0])
+    cmd = env.commands[0]
+    lo, hi = env.cfg.ee_low, env.cfg.ee_high
+    expected = [1.5, -1.5, 0.5, lo[0], hi[1], (lo[2] + hi[2]) / 2]
+    torch.testing.assert_close(cmd, torch.tensor(expected))

@@ -137,11 +137,21 @@ class GoalTrackingEnv(VecEnv):
         else:
             self.goal_space = GoalSpace.symmetric(3, names=["vx", "vy", "yaw_rate"],
                                                   groups={"base": [0, 1, 2]})
-        self._ee_low = torch.as_tensor(cfg.ee_low, **f32)
-        self._ee_high = torch.as_tensor(cfg.ee_high, **f32)
+        # Goals in [-1, 1] map affinely to commands: velocities scale, the ee box is centred.
+        gain = [cfg.lin_vel_range, cfg.lin_vel_range, cfg.yaw_rate_range]
+        offset = [0.0, 0.0, 0.0]
+        obs_scale = [cfg.lin_vel_scale, cfg.lin_vel_scale, cfg.ang_vel_scale]
+        if spec.has_arm:
+            gain += [(h - lo) / 2 for lo, h in zip(cfg.ee_low, cfg.ee_high, strict=True)]
+            offset += [(h + lo) / 2 for lo, h in zip(cfg.ee_low, cfg.ee_high, strict=True)]
+            obs_scale += [1.0, 1.0, 1.0]
+        self._cmd_gain = torch.tensor(gain, **f32)
+        self._cmd_offset = torch.tensor(offset, **f32)
+        self._cmd_obs_scale = torch.tensor(obs_scale, **f32)
         gx, gy = torch.meshgrid(torch.tensor(cfg.height_scan_x), torch.tensor(cfg.height_scan_y),
                                 indexing="ij")
         self._scan_points = torch.stack([gx.flatten(), gy.flatten()], dim=1).float()
+        self._scan_np = self._scan_points.T.numpy().copy()  # (2, 187) float32
         self.num_obs = (3 + 3 + 3 + self.goal_space.dim + 3 * nj
                         + (3 if spec.has_arm else 0) + self._scan_points.shape[0])
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
@@ -277,14 +287,7 @@ class GoalTrackingEnv(VecEnv):
     @property
     def commands(self) -> Tensor:
         """Physical commands ``(E, 3 | 6)``: vx, vy (m/s), yaw rate (rad/s)[, ee target (m)]."""
-        g = self.director.goals
-        scale = torch.tensor([self.cfg.lin_vel_range, self.cfg.lin_vel_range,
-                              self.cfg.yaw_rate_range], device=self.device)
-        base = g[:, :3] * scale
-        if not self.spec.has_arm:
-            return base
-        ee = self._ee_low + (g[:, 3:6] + 1) / 2 * (self._ee_high - self._ee_low)
-        return torch.cat([base, ee], dim=1)
+        return self.director.goals * self._cmd_gain + self._cmd_offset
 
     # ================================================================== state and observations
     def _read_state(self) -> dict[str, Tensor]:
@@ -319,22 +322,27 @@ class GoalTrackingEnv(VecEnv):
         return torch.as_tensor(h, dtype=torch.float32, device=self.device)
 
     def _height_scan(self, st: dict[str, Tensor]) -> Tensor:
-        q = st["quat"]
-        yaw = torch.atan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]),
-                          1 - 2 * (q[:, 2].square() + q[:, 3].square()))
-        c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
-        px, py = self._scan_points[:, 0], self._scan_points[:, 1]
-        wx = st["base_pos"][:, :1] + c * px - s * py
-        wy = st["base_pos"][:, 1:2] + s * px + c * py
-        h = self._ground_height(wx.flatten(), wy.flatten()).reshape(wx.shape)
-        return (st["base_pos"][:, 2:3] - 0.5 - h).clamp(-1.0, 1.0) * self.cfg.height_scale
+        """legged_gym's height measurements, ``clip(z_base - 0.5 - h, -1, 1) · scale``.
+
+        Sampled on the 17 x 11 grid turned by the base's yaw, in numpy float32 (small
+        elementwise torch ops cost more here than the lookups themselves).
+        """
+        q = st["quat"].cpu().numpy()
+        pos = st["base_pos"].cpu().numpy()
+        yaw = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]),
+                         1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        px, py = self._scan_np[0], self._scan_np[1]
+        wx = pos[:, :1] + c * px - s * py
+        wy = pos[:, 1:2] + s * px + c * py
+        h = self.terrain.height_at(wx, wy)
+        scan = np.clip(pos[:, 2:3] - 0.5 - h, -1.0, 1.0) * np.float32(self.cfg.height_scale)
+        return torch.from_numpy(scan).to(self.device)
 
     def _scaled_commands(self, ids: Tensor | None = None) -> Tensor:
+        """Commands as the policy sees them (legged_gym's ``commands_scale``)."""
         cmd = self.commands if ids is None else self.commands[ids]
-        cfg = self.cfg
-        scale = torch.tensor([cfg.lin_vel_scale, cfg.lin_vel_scale, cfg.ang_vel_scale]
-                             + [1.0] * (cmd.shape[1] - 3), device=self.device)
-        return cmd * scale
+        return cmd * self._cmd_obs_scale
 
     def _compute_obs(self, st: dict[str, Tensor], ids: Tensor | None = None) -> Tensor:
         """Observations of all envs, or of the envs ``ids`` (rows in that order)."""

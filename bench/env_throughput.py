@@ -1,0 +1,119 @@
+"""Env throughput against the raw physics bound, for quad and quad-arm on flat and medium terrain.
+
+Run:  python bench/env_throughput.py [--envs 256 1024] [--steps 30] [--quick]
+
+For each task x terrain x E it prints control steps per second (env-steps/s) of
+
+- ``raw``: the same MuJoCo model stepped by ``mujoco.batch.Batch.rollout`` (the env's own
+  stepping call) for ``decimation`` substeps with the same PD targets, and nothing else: no
+  observations, rewards, resets or goal selection;
+- ``uniform`` / ``deimos``: ``env.step`` with that sampler (the director choosing goals every
+  T = 10 s), with the director's ``update()`` amortised once per 24 steps as in PPO;
+
+measured in interleaved rounds (raw, uniform, deimos, raw, ...) keeping each one's best, since
+this shared machine's speed drifts by tens of percent between seconds;
+
+and the ratios env / raw (target >= 0.85). Actions are ``0.1 · N(0, 1)`` around the default
+pose, the same stream for every row, so the robots move alike in both measurements.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import mujoco  # noqa: E402
+import mujoco.batch  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+import deimos  # noqa: E402
+from deimos.tasks import evaluation_overrides  # noqa: E402
+
+ACTION_STD = 0.1
+"""Small actions keep the robots standing in both measurements, so that both simulate the same
+kind of contact state (fallen robots lie still in the raw run but respawn in the env)."""
+
+
+class RawPhysics:
+    """The bare physics of ``env``'s model: same E, decimation, stepping call and records."""
+
+    def __init__(self, env: deimos.tasks.GoalTrackingEnv) -> None:
+        m, e = env.mj_model, env.num_envs
+        self.env = env
+        self.batch = mujoco.batch.Batch(m, nsim=e, nthread=env.batch.nthread)
+        self.qpos, self.qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self.ctrl = self.batch.bind("ctrl")
+        self.qpos[:] = env._qpos
+        self.qvel[:] = env._qvel
+        self.batch.forward()
+        self.record = {"sensordata": np.zeros((e, env.cfg.decimation, m.nsensordata))}
+
+    def step(self, action: torch.Tensor) -> None:
+        """One control step of physics only."""
+        spec = self.env.spec
+        self.ctrl[:] = action.numpy() * spec.action_scale + spec.default_pos
+        self.batch.rollout(self.env.cfg.decimation, record=("sensordata",), out=self.record)
+
+
+def rate(step: object, actions: list[torch.Tensor], num_envs: int,
+         update: object | None = None) -> float:
+    """Env-steps/s of calling ``step(a)`` for each action (``update()`` every 24 steps)."""
+    t0 = time.perf_counter()
+    for i, a in enumerate(actions):
+        step(a)  # type: ignore[operator]
+        if update is not None and (i + 1) % 24 == 0:
+            update()  # type: ignore[operator]
+    return num_envs * len(actions) / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    """Print the throughput table."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--envs", type=int, nargs="+", default=[256, 1024])
+    ap.add_argument("--steps", type=int, default=24, help="control steps per round")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; best is kept")
+    ap.add_argument("--quick", action="store_true", help="one small cell (smoke run)")
+    args = ap.parse_args()
+    cells = [("quad", "flat"), ("quad", "medium"), ("quad-arm", "flat"), ("quad-arm", "medium")]
+    envs, steps, rounds = args.envs, args.steps, args.rounds
+    if args.quick:
+        cells, envs, steps, rounds = [("quad-arm", "medium")], [32], 8, 1
+    print(f"deimos {deimos.__version__}, mujoco {mujoco.__version__}, torch {torch.__version__}; "
+          f"env-steps/s, best of {rounds} interleaved rounds of {steps} control steps")
+    print(f"{'task':<10}{'terrain':<8}{'E':>6}{'raw':>10}{'uniform':>10}{'deimos':>10}"
+          f"{'uni/raw':>9}{'dei/raw':>9}{'crashes':>9}")
+    for task, terrain in cells:
+        for e in envs:
+            gen = torch.Generator().manual_seed(0)
+            envs_by = {s: deimos.make_env(task, e, terrain=terrain, sampler=s,
+                                          **evaluation_overrides())
+                       for s in ("uniform", "deimos")}
+            nu = envs_by["uniform"].num_actions
+            actions = [torch.randn((e, nu), generator=gen) * ACTION_STD
+                       for _ in range(steps * rounds + 4)]
+            for env in envs_by.values():
+                for a in actions[:4]:  # warm-up: first-touch allocations
+                    env.step(a)
+            raw = RawPhysics(envs_by["uniform"])
+            best = {"raw": 0.0, "uniform": 0.0, "deimos": 0.0}
+            for r in range(rounds):
+                chunk = actions[4 + r * steps:4 + (r + 1) * steps]
+                best["raw"] = max(best["raw"], rate(raw.step, chunk, e))
+                for s, env in envs_by.items():
+                    best[s] = max(best[s], rate(env.step, chunk, e, env.update_director))
+            crashes = sum(env.crash_count for env in envs_by.values())
+            print(f"{task:<10}{terrain:<8}{e:>6}{best['raw']:>10.0f}{best['uniform']:>10.0f}"
+                  f"{best['deimos']:>10.0f}{best['uniform'] / best['raw']:>9.2f}"
+                  f"{best['deimos'] / best['raw']:>9.2f}{crashes:>9}")
+
+
+if __name__ == "__main__":
+    main()
