@@ -11,7 +11,9 @@ For each task x terrain x E it prints control steps per second (env-steps/s) of
   T = 10 s), with the director's ``update()`` amortised once per 24 steps as in PPO;
 
 measured in interleaved rounds (raw, uniform, deimos, raw, ...) keeping each one's best, since
-this shared machine's speed drifts by tens of percent between seconds;
+this shared machine's speed drifts by tens of percent between seconds; and, robust to that
+drift, ``phys%``: the share of ``env.step`` wall time spent in its physics call (the raw
+bound's work) on the very same steps, which is what env / raw would be on a quiet machine;
 
 and the ratios env / raw (target >= 0.85). Actions are ``0.1 · N(0, 1)`` around the default
 pose, the same stream for every row, so the robots move alike in both measurements.
@@ -63,6 +65,20 @@ class RawPhysics:
         self.batch.rollout(self.env.cfg.decimation, record=("sensordata",), out=self.record)
 
 
+class PhysicsTimer:
+    """Accumulates the wall time an env spends in its physics call (``_simulate``)."""
+
+    def __init__(self, env: deimos.tasks.GoalTrackingEnv) -> None:
+        self.seconds = 0.0
+        inner = env._simulate
+
+        def timed() -> None:
+            t0 = time.perf_counter()
+            inner()
+            self.seconds += time.perf_counter() - t0
+        env._simulate = timed  # type: ignore[method-assign]
+
+
 def rate(step: object, actions: list[torch.Tensor], num_envs: int,
          update: object | None = None) -> float:
     """Env-steps/s of calling ``step(a)`` for each action (``update()`` every 24 steps)."""
@@ -89,7 +105,7 @@ def main() -> None:
     print(f"deimos {deimos.__version__}, mujoco {mujoco.__version__}, torch {torch.__version__}; "
           f"env-steps/s, best of {rounds} interleaved rounds of {steps} control steps")
     print(f"{'task':<10}{'terrain':<8}{'E':>6}{'raw':>10}{'uniform':>10}{'deimos':>10}"
-          f"{'uni/raw':>9}{'dei/raw':>9}{'crashes':>9}")
+          f"{'uni/raw':>9}{'dei/raw':>9}{'phys% uni':>10}{'phys% dei':>10}{'crashes':>9}")
     for task, terrain in cells:
         for e in envs:
             gen = torch.Generator().manual_seed(0)
@@ -103,16 +119,22 @@ def main() -> None:
                 for a in actions[:4]:  # warm-up: first-touch allocations
                     env.step(a)
             raw = RawPhysics(envs_by["uniform"])
+            timers = {s: PhysicsTimer(env) for s, env in envs_by.items()}
             best = {"raw": 0.0, "uniform": 0.0, "deimos": 0.0}
+            total = {"uniform": 0.0, "deimos": 0.0}
             for r in range(rounds):
                 chunk = actions[4 + r * steps:4 + (r + 1) * steps]
                 best["raw"] = max(best["raw"], rate(raw.step, chunk, e))
                 for s, env in envs_by.items():
-                    best[s] = max(best[s], rate(env.step, chunk, e, env.update_director))
+                    r_s = rate(env.step, chunk, e, env.update_director)
+                    best[s] = max(best[s], r_s)
+                    total[s] += e * len(chunk) / r_s
+            share = {s: timers[s].seconds / total[s] for s in total}
             crashes = sum(env.crash_count for env in envs_by.values())
             print(f"{task:<10}{terrain:<8}{e:>6}{best['raw']:>10.0f}{best['uniform']:>10.0f}"
                   f"{best['deimos']:>10.0f}{best['uniform'] / best['raw']:>9.2f}"
-                  f"{best['deimos'] / best['raw']:>9.2f}{crashes:>9}")
+                  f"{best['deimos'] / best['raw']:>9.2f}{100 * share['uniform']:>9.0f}%"
+                  f"{100 * share['deimos']:>9.0f}%{crashes:>9}")
 
 
 if __name__ == "__main__":
