@@ -190,3 +190,11 @@ def test_goals_map_affinely_to_physical_commands() -> None:
     lo, hi = env.cfg.ee_low, env.cfg.ee_high
     expected = [1.5, -1.5, 0.5, lo[0], hi[1], (lo[2] + hi[2]) / 2]
     torch.testing.assert_close(cmd, torch.tensor(expected))
+
+
+def test_strong_push_is_a_crash_on_the_next_step() -> None:
+    env = env_for("quad")
+    env._qvel[3, 3] = 80.0  # a violent roll kick (rad/s, body frame): > 60 deg within 20 ms
+    _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [False, False, False, True]
+    assert not bool(extras["time_outs"].any())
