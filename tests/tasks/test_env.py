@@ -8,6 +8,7 @@ from rsl_rl.env import VecEnv
 import deimos
 from deimos.tasks import evaluation_overrides
 from deimos.tasks.config import GOAL_TERMS
+from deimos.tasks.env import _FOOTPRINT
 
 EVAL = evaluation_overrides()
 
@@ -122,17 +123,63 @@ def test_same_seed_gives_identical_trajectories() -> None:
 
 
 def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
-    env = deimos.make_env("quad", 4, terrain="curriculum", **EVAL)
-    env.terrain_levels[:] = torch.tensor([3, 3, 3, 3])
-    env.env_origins[:] = env._tile_centres[env.terrain_levels, env.terrain_types]
-    pos = env.env_origins.clone()
+    env = deimos.make_env("quad", 5, terrain="curriculum", **EVAL)
+    env.terrain_levels[:] = 3
+    env.spawn_xy[:] = env._tile_centres[env.terrain_levels, env.terrain_types][:, :2]
+    pos = torch.zeros(5, 3)
+    pos[:, :2] = env.spawn_xy
     pos[0, 0] += 5.0  # walked more than half a tile (4 m): up
     pos[2, 0] += 0.5  # commanded 10 m, walked 0.5: down
     pos[3, 0] += 3.0  # commanded 4 m, walked 3 (>= half): stays
+    pos[4, 0] += 0.8  # crashed after 1 s at 1 m/s: commanded 0.5 + 1 * 19 s -> down
     env._state = {**env._state, "base_pos": pos}
-    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0])
-    env._update_terrain_curriculum(torch.arange(4))
-    assert env.terrain_levels.tolist() == [4, 3, 2, 3]
+    env.episode_length_buf[:] = env.max_episode_length
+    env.episode_length_buf[4] = 50
+    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 0.5])
+    env.director._goals[4, :3] = torch.tensor([1.0, 0.0, 0.0])
+    env.director._goals[:4, :2] = 0.0  # no extrapolation needed for full-length episodes
+    env._update_terrain_curriculum(torch.arange(5))
+    assert env.terrain_levels.tolist() == [4, 3, 2, 3, 2]
+
+
+def test_walking_off_the_map_ends_the_episode_as_a_time_out() -> None:
+    env = env_for("quad")
+    x_edge = env.terrain.origin[0] + 0.5  # inside the 1 m margin of the map's edge
+    env._qpos[0, 0] = x_edge
+    _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [True, False, False, False]
+    assert extras["time_outs"].tolist() == [True, False, False, False]
+
+
+def test_new_goals_reach_the_observation_on_the_step_they_are_drawn() -> None:
+    env = env_for("quad", goal_period_s=0.1)
+    for _ in range(12):
+        obs, *_ = env.step(torch.zeros(4, env.num_actions))
+        torch.testing.assert_close(obs["policy"][:, 9:12], env._scaled_commands())
+
+
+def test_first_interaction_state_shows_the_initial_goal() -> None:
+    env = env_for("quad", episode_length_s=0.1)
+    seen = []
+    original = env.director.reset
+    env.director.reset = lambda ids, s: (seen.append(s.clone()), original(ids, s))[1]
+    for _ in range(5):
+        env.step(torch.zeros(4, env.num_actions))
+    assert seen, "the time-out must have reset the envs"
+    torch.testing.assert_close(seen[-1][:, 9:12], torch.zeros(4, 3))  # centre goal = stand
+
+
+def test_ground_friction_randomisation_reaches_the_contacts() -> None:
+    import mujoco
+
+    env = deimos.make_env("quad", 3, terrain="flat")  # training randomisation on
+    env.step(torch.zeros(3, env.num_actions))
+    for i in range(3):
+        data = env.batch.get_data(i)
+        mu = env._ground_friction[i, env._terrain_geom, 0]
+        mujoco.mj_forward(env.batch.get_model(i), data)
+        frictions = {round(float(c.friction[0]), 6) for c in data.contact[:data.ncon]}
+        assert frictions == {round(float(mu), 6)}
 
 
 def test_bad_actions_and_config_are_named() -> None:
@@ -154,8 +201,13 @@ def test_terrain_presets_place_robots_on_tiles() -> None:
     levels = {env.terrain.levels[i] for i in env.terrain_levels.tolist()}
     assert levels == {4, 5, 6}
     assert set(env.terrain_types.tolist()) == set(range(6))
-    ground = env.terrain.height_at(env._qpos[:, 0], env._qpos[:, 1])
-    np.testing.assert_allclose(env._qpos[:, 2] - ground, env.spec.trunk_height + 0.03, atol=1e-4)
+    # Spawned 3 cm above standing height over the highest ground under the footprint.
+    x, y = env._qpos[:, :1], env._qpos[:, 1:2]
+    footprint = env.terrain.height_at(x + _FOOTPRINT[0], y + _FOOTPRINT[1]).max(axis=1)
+    np.testing.assert_allclose(env._qpos[:, 2] - footprint, env.spec.trunk_height + 0.03,
+                               atol=1e-4)
+    centre = env.terrain.height_at(env._qpos[:, 0], env._qpos[:, 1])
+    assert np.all(env._qpos[:, 2] - centre >= env.spec.trunk_height + 0.03 - 1e-4)
 
 
 def test_two_iteration_rsl_rl_training_smoke() -> None:

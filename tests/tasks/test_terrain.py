@@ -80,8 +80,8 @@ def test_presets_contain_the_documented_levels() -> None:
 def test_curriculum_map_layout_and_spawn_heights() -> None:
     terrain = make_terrain("curriculum", seed=0)
     assert terrain.levels == tuple(range(10))
-    # 10 levels x 6 types of 80 samples, a 40-sample border on each side, one closing sample.
-    assert terrain.heights.shape == (2 * 40 + 10 * 80 + 1, 2 * 40 + 6 * 80 + 1)
+    # 10 levels x 6 types of 80 samples, a 100-sample border on each side, one closing sample.
+    assert terrain.heights.shape == (2 * 100 + 10 * 80 + 1, 2 * 100 + 6 * 80 + 1)
     stairs = TERRAIN_TYPES.index("stairs_up")
     for level in range(10):
         centre = terrain.tile_centres[level, stairs]

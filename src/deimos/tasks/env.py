@@ -16,10 +16,11 @@ Order of one :meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``):
 
 Terrain curriculum (legged_gym): at a reset, a robot that walked farther than half a tile from
 its spawn point moves up a level; one that covered less than half of its *commanded distance*
-moves down. legged_gym judges the commanded distance by the last command only (IsaacLab #3069,
-mjlab #934); with goals changing within an episode we integrate the commanded planar speed over
-the episode instead, so a robot is judged by every goal it was given. Robots that pass the top
-level are sent to a random level.
+moves down. legged_gym judges the commanded distance by the last command only, times the
+episode length (IsaacLab #3069, mjlab #934); with goals changing within an episode we integrate
+the commanded planar speed over the episode and add the last command over the time a crash cut
+off, so a robot is judged by every goal it was given. Robots that pass the top level are sent
+to a random level.
 """
 
 from __future__ import annotations
@@ -66,6 +67,10 @@ def _check_config(cfg: EnvConfig) -> None:
         raise ValueError("invalid EnvConfig: " + "; ".join(problems))
 
 
+_FOOTPRINT = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 3), np.linspace(-0.25, 0.25, 3),
+                                  indexing="ij")).reshape(2, -1)
+"""x, y offsets (m) around the base where the ground is probed for the spawn height."""
+
 _ALL_TERMS = ("action_rate", "ang_vel_xy", "base_height", "collision", "dof_acc", "dof_vel",
               "feet_air_time", "feet_stumble", "lin_vel_z", "orientation", "stand_still",
               "termination", "torques", "dof_pos_limits", "tracking_ang_vel",
@@ -98,7 +103,9 @@ class GoalTrackingEnv(VecEnv):
         self.num_actions = nj = spec.num_joints
         self.max_episode_length = cfg.max_episode_length
         self.episode_length_buf = torch.zeros(e, dtype=torch.long, device=self.device)
-        self.gen = torch.Generator().manual_seed(cfg.seed)
+        # The env's own stream, independent of the sampler's (which is seeded by cfg.seed).
+        env_seed = int(np.random.SeedSequence([cfg.seed, 1]).generate_state(1)[0])
+        self.gen = torch.Generator().manual_seed(env_seed)
 
         # --- physics
         nthread = cfg.nthread or min(os.cpu_count() or 1, 8)
@@ -179,6 +186,14 @@ class GoalTrackingEnv(VecEnv):
         self._steps_since_push = 0
         rows, cols = self.terrain.tile_centres.shape[:2]
         self._tile_centres = torch.as_tensor(self.terrain.tile_centres, **f32)
+        nx, ny = self.terrain.heights.shape
+        hs = self.terrain.horizontal_scale
+        ox, oy = self.terrain.origin
+        self._map_low = torch.tensor([ox + 1.0, oy + 1.0], **f32)
+        self._map_high = torch.tensor([ox + (nx - 1) * hs - 1.0, oy + (ny - 1) * hs - 1.0],
+                                      **f32)
+        self.spawn_xy = torch.zeros((e, 2), **f32)
+        """Where each env's robot was spawned this episode (the curriculum measures from it)."""
         if cfg.terrain == "curriculum":
             top = min(cfg.max_init_terrain_level, rows - 1)
             self.terrain_levels = torch.randint(0, top + 1, (e,), generator=self.gen)
@@ -216,7 +231,11 @@ class GoalTrackingEnv(VecEnv):
 
         crashed = st["crash_contact"] | (st["projected_gravity"][:, 2]
                                          > -math.cos(math.radians(cfg.max_tilt_deg)))
-        timed_out = (self.episode_length_buf >= self.max_episode_length) & ~crashed
+        # Leaving the map (within 1 m of the heightfield's edge) ends the episode like a
+        # time-out: not the policy's failure, bootstrapped by PPO, censored for the director.
+        xy = st["base_pos"][:, :2]
+        off_map = ((xy < self._map_low) | (xy > self._map_high)).any(dim=1)
+        timed_out = ((self.episode_length_buf >= self.max_episode_length) | off_map) & ~crashed
         commands = self.commands
         contact_filt = st["foot_contact"] | self.last_contacts
         first_contact = (self.feet_air_time > 0) & contact_filt
@@ -250,7 +269,9 @@ class GoalTrackingEnv(VecEnv):
         self._state = st
         self._obs = self._compute_obs(st)
 
-        self.director.step(self._obs, crashed, timed_out, goal_reward)
+        _, changed = self.director.step(self._obs, crashed, timed_out, goal_reward)
+        if bool(changed.any()):  # the policy sees a new goal on the step it is drawn
+            self._obs[changed, 9:9 + self.goal_space.dim] = self._scaled_commands()[changed]
         done = crashed | timed_out
         extras: dict[str, Any] = {"time_outs": timed_out.clone(), "log": {}}
         self.crash_count += int(crashed.sum())
@@ -281,7 +302,7 @@ class GoalTrackingEnv(VecEnv):
     def update_director(self) -> dict[str, float]:
         """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``."""
         stats = self.director.update()
-        self._last_director_stats = {f"Director/{k}": v for k, v in stats.items()}
+        self._last_director_stats = dict(stats)
         return stats
 
     @property
@@ -379,9 +400,14 @@ class GoalTrackingEnv(VecEnv):
         if self.cfg.terrain != "curriculum":
             return
         walked = torch.linalg.norm(self._state["base_pos"][ids, :2].cpu()
-                                   - self.env_origins[ids, :2].cpu(), dim=1)
+                                   - self.spawn_xy[ids].cpu(), dim=1)
+        # The commanded distance of the whole episode: what was commanded so far, plus the
+        # current command over the time a crash cut off (legged_gym: |cmd| x episode length).
+        left = (self.max_episode_length - self.episode_length_buf[ids]).clamp(min=0)
+        speed = torch.linalg.norm(self.commands[ids, :2], dim=1)
+        commanded = self.commanded_distance[ids] + speed * left * self.cfg.control_dt
         up = walked > self.terrain.tile_size / 2
-        down = (walked < self.commanded_distance[ids].cpu() * 0.5) & ~up
+        down = (walked < commanded.cpu() * 0.5) & ~up
         levels = self.terrain_levels[ids] + up.long() - down.long()
         top = self._tile_centres.shape[0]
         levels = torch.where(levels >= top, torch.randint(0, top, levels.shape,
@@ -396,11 +422,10 @@ class GoalTrackingEnv(VecEnv):
             self._update_terrain_curriculum(ids)
         n = ids.numel()
         idx = ids.numpy()
-        origin = self.env_origins[ids].numpy().astype(np.float64)
+        origin = self.env_origins[ids].cpu().numpy().astype(np.float64)
         qpos = np.zeros((n, self.mj_model.nq))
         qvel = np.zeros((n, self.mj_model.nv))
-        qpos[:, :3] = origin
-        qpos[:, 2] += spec.trunk_height + 0.03
+        qpos[:, :2] = origin[:, :2]
         qpos[:, 3] = 1.0
         qpos[:, 7:] = spec.default_pos
         if rnd.init_state:
@@ -410,6 +435,12 @@ class GoalTrackingEnv(VecEnv):
             qvel[:, :6] = u[:, 2 + spec.num_joints:] - 0.5
             lo, hi = self.mj_model.jnt_range[1:, 0], self.mj_model.jnt_range[1:, 1]
             qpos[:, 7:] = np.clip(qpos[:, 7:], lo, hi)
+        # Stand on the highest ground under the footprint (rough tiles are not flat).
+        fx = qpos[:, :1] + _FOOTPRINT[0]
+        fy = qpos[:, 1:2] + _FOOTPRINT[1]
+        qpos[:, 2] = self.terrain.height_at(fx, fy).max(axis=1) + spec.trunk_height + 0.03
+        self.spawn_xy[ids] = torch.as_tensor(qpos[:, :2], dtype=torch.float32,
+                                             device=self.device)
         self._qpos[idx] = qpos
         self._qvel[idx] = qvel
         self._ctrl[idx] = spec.default_pos
@@ -434,9 +465,13 @@ class GoalTrackingEnv(VecEnv):
         self._state = st
         dev_ids = ids.to(self.device)
         obs = self._compute_obs(st, dev_ids)
-        self.director.reset(dev_ids, obs)  # s_t of the first interaction: the spawn state
-        # The observation carries the new first goals (commands are noise-free).
+        # s_t of the first interaction: the spawn state with the window's g_t (the director's
+        # initial goal) as its command, not the previous episode's last goal.
         g0 = 9
+        initial = self.director.initial_goal * self._cmd_gain + self._cmd_offset
+        obs[:, g0:g0 + self.goal_space.dim] = initial * self._cmd_obs_scale
+        self.director.reset(dev_ids, obs)
+        # The observation carries the new first goals (commands are noise-free).
         obs[:, g0:g0 + self.goal_space.dim] = self._scaled_commands(dev_ids)
         if first:
             self._obs = obs

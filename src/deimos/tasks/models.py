@@ -7,7 +7,8 @@ Go1-like dimensions, masses and joint limits (Unitree Go1: ≈ 12 kg, 0.213 m th
 ``τ = clip(Kp (q_target − q) − Kd q̇, ±τ_max)``, with ``q_target = a · action_scale + q₀`` set
 once per control step and held over the ``decimation`` physics substeps.
 
-Collision filtering: robot geoms collide with the terrain only (no self-collision). Sensors
+Collision filtering: robot geoms collide with the terrain only (no self-collision). The
+terrain geom has contact priority, so its friction (randomised per env) is the contact's. Sensors
 report contacts with the terrain per body (trunk, thighs, calves, feet, arm links) as MuJoCo
 ``contact`` sensors (``data="found"``: the number of contacts, 0 when none), and the arm's
 end-effector position in the trunk frame (``framepos``).
@@ -176,7 +177,7 @@ def _xml(spec: RobotSpec, hfield_shape: tuple[int, int], hfield_size: tuple[floa
   </asset>
   <worldbody>
     <geom name="terrain" type="hfield" hfield="terrain" pos="0 0 {terrain_z}"
-          contype="1" conaffinity="2"
+          contype="1" conaffinity="2" priority="1"
           friction="1 0.005 0.0001" rgba=".45 .5 .45 1"/>
     <body name="trunk" pos="0 0 {spec.trunk_height + 0.02:.4f}">
       <freejoint name="root"/>

@@ -57,7 +57,7 @@ class TerrainConfig:
     """Metres between height samples."""
     vertical_scale: float = 0.005
     """Height quantum (m)."""
-    border: float = 4.0
+    border: float = 10.0
     """Flat border around the grid (m)."""
     num_levels: int = 10
     """Difficulty levels of the training curriculum."""
