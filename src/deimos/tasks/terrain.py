@@ -93,13 +93,20 @@ class Terrain:
         """Ground height at world points (nearest sample; outside the map: the edge value).
 
         Vectorised with flat indexing into the float32 map (the 17 x 11 height scan of 1024
-        envs is one call).
+        envs is one call); indices are computed in place, in as few passes as possible.
         """
-        hs = self.horizontal_scale
+        inv = 1.0 / self.horizontal_scale
         nx, ny = self.heights.shape
-        i = np.clip(np.rint((np.asarray(x) - self.origin[0]) / hs), 0, nx - 1).astype(np.intp)
-        j = np.clip(np.rint((np.asarray(y) - self.origin[1]) / hs), 0, ny - 1).astype(np.intp)
-        return self._flat[i * ny + j]
+        shape = np.shape(x)
+        x, y = np.asarray(x).reshape(-1), np.asarray(y).reshape(-1)
+        dtype = x.dtype if x.dtype == np.float32 else np.dtype(np.float64)
+        i = (x * dtype.type(inv) + dtype.type(0.5 - self.origin[0] * inv)).astype(np.intp)
+        j = (y * dtype.type(inv) + dtype.type(0.5 - self.origin[1] * inv)).astype(np.intp)
+        np.clip(i, 0, nx - 1, out=i)
+        np.clip(j, 0, ny - 1, out=j)
+        i *= ny
+        i += j
+        return self._flat[i].reshape(shape)
 
     @property
     def _flat(self) -> np.ndarray:
