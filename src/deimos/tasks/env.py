@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import mujoco
@@ -65,6 +67,19 @@ def _check_config(cfg: EnvConfig) -> None:
         problems.append(f"reward_scales has unknown terms {unknown}")
     if problems:
         raise ValueError("invalid EnvConfig: " + "; ".join(problems))
+
+
+@contextmanager
+def _torch_threads(n: int) -> Iterator[None]:
+    """Run a block with ``n`` torch intra-op threads, restoring the previous count after."""
+    previous = torch.get_num_threads()
+    if previous != n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if previous != n:
+            torch.set_num_threads(previous)
 
 
 _FOOTPRINT = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 3), np.linspace(-0.25, 0.25, 3),
@@ -212,7 +227,17 @@ class GoalTrackingEnv(VecEnv):
                           device=self.device)
 
     def step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
-        """Advance every env by one control step (see the module docstring for the order)."""
+        """Advance every env by one control step (see the module docstring for the order).
+
+        The env's own torch work runs on one intra-op thread: its tensors are small, and idle
+        OpenMP threads spinning after parallel torch ops were measured to slow MuJoCo's thread
+        pool by ~20 % (env.step at E=256: 0.68 -> 0.85 of the raw physics rate). The caller's
+        thread count is restored on return.
+        """
+        with _torch_threads(1):
+            return self._step(actions)
+
+    def _step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
         cfg, spec = self.cfg, self.spec
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions have shape {tuple(actions.shape)}; expected "
