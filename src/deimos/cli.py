@@ -87,6 +87,112 @@ def demo(args: DemoArgs, console: Console | None = None) -> None:
 
 
 @dataclass(frozen=True)
+class TrainArgs:
+    """Train one policy with PPO (rsl_rl) while a sampler chooses its training goals."""
+
+    task: str = "quad-arm"
+    """quad or quad-arm."""
+    sampler: str = "deimos"
+    """A registered sampler (see `deimos samplers`)."""
+    seed: int = 0
+    steps: float = 3e6
+    """Env-steps to train for."""
+    num_envs: int = 512
+    goal_period: float = 10.0
+    """Training goal period T (s)."""
+    out: str | None = None
+    """Run directory; default runs/<task>-<sampler>-s<seed>."""
+    resume: bool = False
+    """Continue from the newest checkpoint in the run directory."""
+    checkpoint_every: int = 50
+    """Iterations between checkpoints."""
+    eval_every: int = 50
+    """Iterations between evaluations appended to eval.jsonl (0: never)."""
+    sampler_args: str = ""
+    """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
+
+
+def _parse_kv(text: str) -> dict[str, object]:
+    import ast
+
+    out: dict[str, object] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SystemExit(f"error: sampler argument {item!r} is not k=v")
+        try:
+            out[key.strip()] = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            out[key.strip()] = value.strip()
+    return out
+
+
+def run_train(args: TrainArgs) -> None:
+    """Train and say where the run lives."""
+    from deimos.train import TrainConfig, train
+
+    out = args.out or f"runs/{args.task}-{args.sampler}-s{args.seed}"
+    cfg = TrainConfig(task=args.task, sampler=args.sampler, seed=args.seed,
+                      steps=int(args.steps), num_envs=args.num_envs,
+                      goal_period=args.goal_period, out=out, resume=args.resume,
+                      checkpoint_every=args.checkpoint_every, eval_every=args.eval_every,
+                      sampler_kwargs=_parse_kv(args.sampler_args))
+    try:
+        path = train(cfg)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    Console().print(f"run written to [bold]{path}[/] (checkpoints/, tb/, progress.csv, "
+                    "eval.jsonl)")
+
+
+@dataclass(frozen=True)
+class EvalArgs:
+    """Evaluate a saved policy with the paper's protocol and print the table."""
+
+    checkpoint: str
+    """A model_<it>.pt inside a run's checkpoints/ folder."""
+    cells: str = ""
+    """Cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
+    0.5/2/10 s."""
+    env_steps: int = 20_000
+    """Env-steps per cell."""
+    num_envs: int = 100
+
+
+def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
+    """Load the checkpoint's policy, run the protocol, print a table."""
+    import json
+    from pathlib import Path
+
+    from deimos.train.evaluate import EvalConfig, evaluate
+    from deimos.train.trainer import load_policy
+
+    console = console or Console()
+    ckpt = Path(args.checkpoint)
+    if not ckpt.is_file():
+        raise SystemExit(f"error: checkpoint {ckpt} does not exist")
+    config = json.loads((ckpt.parent.parent / "config.json").read_text())
+    policy = load_policy(ckpt)
+    cells = None
+    if args.cells:
+        try:
+            cells = [(c.split(":")[0], float(c.split(":")[1])) for c in args.cells.split(",")]
+        except (IndexError, ValueError):
+            raise SystemExit(f"error: --cells {args.cells!r}: use terrain:T pairs") from None
+    records = evaluate(policy, config["task"],
+                       EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs), cells)
+    table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")
+    keys = [k for k in records[0] if k not in ("env_steps",)]
+    for k in keys:
+        table.add_column(k, justify="right")
+    for rec in records:
+        table.add_row(*[f"{rec[k]:.3f}" if isinstance(rec[k], float) else str(rec[k])
+                        for k in keys])
+    console.print(table)
+    return records
+
+
+@dataclass(frozen=True)
 class SamplersArgs:
     """List the registered samplers and their hyper-parameters with defaults."""
 
@@ -108,11 +214,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``deimos`` command."""
     command = tyro.cli(
         Annotated[DemoArgs, tyro.conf.subcommand("demo")]
+        | Annotated[TrainArgs, tyro.conf.subcommand("train")]
+        | Annotated[EvalArgs, tyro.conf.subcommand("eval")]
         | Annotated[SamplersArgs, tyro.conf.subcommand("samplers")],
         args=argv, prog="deimos",
         description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
     if isinstance(command, DemoArgs):
         demo(command)
+    elif isinstance(command, TrainArgs):
+        run_train(command)
+    elif isinstance(command, EvalArgs):
+        run_eval(command)
     else:
         list_samplers(command)
 

@@ -288,6 +288,8 @@ class GoalTrackingEnv(VecEnv):
         goal_reward = torch.stack(
             [sum(terms[t] * self._scales[t] for t in GOAL_TERMS[g])
              for g in self.goal_space.group_names], dim=1)
+        self.last_goal_reward = goal_reward
+        """(E, n_groups) goal-matching reward of the last step (tracking terms x scale x dt)."""
         self.commanded_distance += torch.linalg.norm(commands[:, :2], dim=1) * cfg.control_dt
         self.last_actions = self.actions.clone()
         self.last_dof_vel = st["dof_vel"].clone()
@@ -329,6 +331,12 @@ class GoalTrackingEnv(VecEnv):
         stats = self.director.update()
         self._last_director_stats = dict(stats)
         return stats
+
+    @property
+    def max_goal_reward(self) -> Tensor:
+        """(n_groups,) the largest per-step goal reward of each group (perfect tracking)."""
+        return torch.tensor([sum(self._scales[t] for t in GOAL_TERMS[g])
+                             for g in self.goal_space.group_names], device=self.device)
 
     @property
     def commands(self) -> Tensor:

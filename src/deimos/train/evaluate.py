@@ -1,0 +1,85 @@
+"""The paper's evaluation protocol (§4, appendix 7.2.3) on a policy.
+
+Deterministic policy (the actor's mean action); domain, friction and push randomisation and
+observation noise off; goals uniform over G; goal period T ∈ {0.5, 2, 10} s; terrain easy,
+medium, hard; a fixed number of env-steps per (T, terrain) cell. A crashed robot is reset and
+the count goes on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from deimos.tasks import evaluation_overrides, make_env
+
+__all__ = ["EvalConfig", "evaluate"]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Which cells to evaluate and how long."""
+
+    goal_periods: tuple[float, ...] = (0.5, 2.0, 10.0)
+    """Goal periods T (s)."""
+    terrains: tuple[str, ...] = ("easy", "medium", "hard")
+    """Terrain presets."""
+    env_steps: int = 20_000
+    """Env-steps per cell (num_envs x control steps)."""
+    num_envs: int = 100
+    seed: int = 0
+
+
+def evaluate(policy: Callable[[Tensor], Tensor], task: str,
+             cfg: EvalConfig | None = None,
+             cells: Sequence[tuple[str, float]] | None = None) -> list[dict[str, float | str]]:
+    """Run the protocol; one record per (terrain, T) cell.
+
+    Args:
+        policy: Maps the observation ``(E, obs_dim)`` to actions (deterministic).
+        task: ``"quad"`` or ``"quad-arm"``.
+        cfg: Cells and budget.
+        cells: Optional explicit ``(terrain, T)`` list instead of ``cfg``'s grid.
+
+    Returns:
+        Records with ``terrain``, ``goal_period``, ``crashes`` (count), ``episode_length_s``
+        (mean over finished episodes, or the cell's duration if none finished),
+        ``goal_reward/<group>`` (mean per-step goal reward as a fraction of its maximum) and
+        ``env_steps``.
+
+    """
+    cfg = cfg or EvalConfig()
+    grid = list(cells) if cells is not None else [(t, p) for t in cfg.terrains
+                                                  for p in cfg.goal_periods]
+    records: list[dict[str, float | str]] = []
+    for terrain, period in grid:
+        env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,
+                       goal_period_s=period, seed=cfg.seed, **evaluation_overrides())
+        steps = math.ceil(cfg.env_steps / cfg.num_envs)
+        obs = env.get_observations()["policy"]
+        crashes = 0
+        lengths: list[float] = []
+        reward_sum = torch.zeros(env.goal_space.n_groups)
+        with torch.inference_mode():
+            for _ in range(steps):
+                ep_len = env.episode_length_buf.clone()
+                td, _, done, extras = env.step(policy(obs))
+                obs = td["policy"]
+                crashes += int((done & ~extras["time_outs"]).sum())
+                reward_sum += env.last_goal_reward.sum(dim=0).cpu()
+                if bool(done.any()):
+                    lengths += ((ep_len[done] + 1).float() * env.cfg.control_dt).tolist()
+        rec: dict[str, float | str] = {
+            "terrain": terrain, "goal_period": float(period), "crashes": float(crashes),
+            "env_steps": float(steps * cfg.num_envs),
+            "episode_length_s": (sum(lengths) / len(lengths)) if lengths
+            else steps * env.cfg.control_dt}
+        fraction = reward_sum / (steps * cfg.num_envs) / env.max_goal_reward.cpu()
+        for name, value in zip(env.goal_space.group_names, fraction.tolist(), strict=True):
+            rec[f"goal_reward/{name}"] = value
+        records.append(rec)
+    return records

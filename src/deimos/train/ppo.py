@@ -1,0 +1,61 @@
+"""PPO hyper-parameters: legged_gym's, adapted to a 2-core CPU, as an rsl_rl runner config."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["PPOConfig"]
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """legged_gym's ``LeggedRobotCfgPPO`` values, except where noted.
+
+    CPU changes: hidden layers ``(256, 128, 64)`` instead of ``(512, 256, 128)`` (one PPO update
+    over 98 k samples takes ≈ 6 s instead of ≈ 16 s on 2 cores, the network size, not physics,
+    bounds CPU training).
+    """
+
+    num_steps_per_env: int = 24
+    """Rollout length per env and iteration."""
+    actor_hidden_dims: tuple[int, ...] = (256, 128, 64)
+    critic_hidden_dims: tuple[int, ...] = (256, 128, 64)
+    activation: str = "elu"
+    init_noise_std: float = 1.0
+    learning_rate: float = 1e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.01
+    max_grad_norm: float = 1.0
+    desired_kl: float = 0.01
+    schedule: str = "adaptive"
+
+    def runner_config(self, save_interval: int, seed: int) -> dict[str, Any]:
+        """The ``train_cfg`` dict of rsl_rl 5's ``OnPolicyRunner``."""
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": save_interval,
+            "seed": seed,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {
+                "class_name": "PPO", "learning_rate": self.learning_rate,
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": self.num_mini_batches, "clip_param": self.clip_param,
+                "gamma": self.gamma, "lam": self.lam, "value_loss_coef": self.value_loss_coef,
+                "entropy_coef": self.entropy_coef, "max_grad_norm": self.max_grad_norm,
+                "desired_kl": self.desired_kl, "schedule": self.schedule,
+            },
+            "actor": {
+                "class_name": "MLPModel", "hidden_dims": list(self.actor_hidden_dims),
+                "activation": self.activation,
+                "distribution_cfg": {"class_name": "GaussianDistribution",
+                                     "init_std": self.init_noise_std},
+            },
+            "critic": {"class_name": "MLPModel", "hidden_dims": list(self.critic_hidden_dims),
+                       "activation": self.activation},
+        }

@@ -1,0 +1,246 @@
+"""``deimos train``: PPO (rsl_rl's OnPolicyRunner) with a Director choosing the training goals.
+
+The director's ``update()`` runs once per PPO iteration, on-policy, by wrapping
+``runner.alg.update`` (rsl_rl has no per-iteration callback); its statistics are returned with
+PPO's losses, so rsl_rl logs them to TensorBoard. Checkpoints add to rsl_rl's own (policy,
+critic, optimiser, iteration) the sampler's state, the terrain curriculum and the RNG states,
+written atomically; ``resume`` continues from the newest one. Every ``eval_every`` iterations
+the policy runs the evaluation protocol on separate env instances and one line per cell is
+appended to ``eval.jsonl``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import re
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from deimos.tasks import make_env
+from deimos.train.evaluate import EvalConfig, evaluate
+from deimos.train.ppo import PPOConfig
+
+__all__ = ["TrainConfig", "latest_checkpoint", "load_policy", "train"]
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    task: str = "quad-arm"
+    """``quad`` or ``quad-arm``."""
+    sampler: str = "deimos"
+    """A registered sampler name."""
+    seed: int = 0
+    steps: int = 3_000_000
+    """Env-steps to train for (rounded up to whole PPO iterations)."""
+    num_envs: int = 512
+    goal_period: float = 10.0
+    """Training goal period T (s)."""
+    out: str = "runs/run"
+    """Run directory (config.json, progress.csv, eval.jsonl, checkpoints, tb/)."""
+    resume: bool = False
+    """Continue from the newest checkpoint in ``out``."""
+    checkpoint_every: int = 50
+    """Iterations between checkpoints."""
+    eval_every: int = 50
+    """Iterations between evaluations (0: never)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    sampler_kwargs: dict[str, Any] = field(default_factory=dict)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    progress: bool = True
+    """Show a progress bar (steps/s, ETA)."""
+
+    @property
+    def iterations(self) -> int:
+        """PPO iterations covering ``steps``."""
+        return max(1, math.ceil(self.steps / (self.num_envs * self.ppo.num_steps_per_env)))
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
+    folder = Path(out) / "checkpoints"
+    found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
+             if (m := _CKPT.search(p.name))]
+    return max(found)[1] if found else None
+
+
+def load_policy(checkpoint: str | Path) -> Any:
+    """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
+    from rsl_rl.runners import OnPolicyRunner
+    from tensordict import TensorDict
+
+    checkpoint = Path(checkpoint)
+    config = json.loads((checkpoint.parent.parent / "config.json").read_text())
+    ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
+                       for k, v in config["ppo"].items()})
+    env = make_env(config["task"], 1, terrain="flat")
+    runner = OnPolicyRunner(env, ppo.runner_config(1, config["seed"]), log_dir=None,
+                            device="cpu")
+    runner.load(str(checkpoint))
+    actor = runner.get_inference_policy()
+    actor.eval()
+
+    def policy(obs: torch.Tensor) -> torch.Tensor:
+        return actor(TensorDict({"policy": obs, "critic": obs}, batch_size=[obs.shape[0]]))
+    return policy
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def train(cfg: TrainConfig) -> Path:
+    """Train one run; return its directory. Re-running with ``resume`` continues it."""
+    from rsl_rl.runners import OnPolicyRunner  # imported here: the CLI's help stays fast
+
+    out = Path(cfg.out)
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / "config.json",
+                  lambda p: p.write_text(json.dumps(asdict(cfg), indent=2, default=str)))
+    torch.manual_seed(cfg.seed)
+    env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
+                   terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed)
+    runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
+                            log_dir=str(out / "tb"), device="cpu")
+    _quiet_rsl_rl_console(runner)
+    _add_state_to_checkpoints(runner, env, out)
+    start = 0
+    ckpt = latest_checkpoint(out) if cfg.resume else None
+    if ckpt is not None:
+        infos = runner.load(str(ckpt))
+        _restore(env, infos)
+        start = runner.current_learning_iteration + 1
+        runner.current_learning_iteration = start
+    remaining = cfg.iterations - start
+    if remaining <= 0:
+        return out
+    bar = _Progress(cfg, start) if cfg.progress else None
+    update = runner.alg.update
+    done = [start]  # iterations completed; rsl_rl sets its own counter only after update()
+
+    def update_with_director() -> dict[str, float]:
+        losses = update()
+        stats = env.update_director()
+        it = done[0]
+        done[0] += 1
+        _append_progress(out / "progress.csv", it, losses, stats)
+        if cfg.eval_every and (it + 1) % cfg.eval_every == 0:
+            _evaluate(runner, cfg, out, it)
+        if bar is not None:
+            bar.advance(it + 1)
+        return {**losses, **{f"director:{k}": v for k, v in stats.items()}}
+
+    runner.alg.update = update_with_director  # type: ignore[method-assign]
+    try:
+        runner.learn(num_learning_iterations=remaining)
+    finally:
+        if bar is not None:
+            bar.close()
+    return out
+
+
+def _quiet_rsl_rl_console(runner: Any) -> None:
+    """rsl_rl prints a block per iteration; keep its TensorBoard logging, drop the print."""
+    log = runner.logger.log
+
+    def quiet_log(*args: Any, **kwargs: Any) -> None:
+        with contextlib.redirect_stdout(io.StringIO()):
+            log(*args, **kwargs)
+    runner.logger.log = quiet_log
+
+
+def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
+    """Add the director, curriculum and RNG states to rsl_rl's checkpoints.
+
+    rsl_rl saves with ``infos=None``; every checkpoint is also written atomically into
+    ``out/checkpoints``.
+    """
+    save = runner.save
+
+    def save_with_state(path: str, infos: dict | None = None) -> None:
+        target = out / "checkpoints" / Path(path).name
+        state = {
+            "director": env.director.state_dict(),
+            "terrain_levels": env.terrain_levels.clone(),
+            "env_rng": env.gen.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            **(infos or {}),
+        }
+        _atomic_write(target, lambda p: save(str(p), infos=state))
+    runner.save = save_with_state
+
+
+def _restore(env: Any, infos: dict | None) -> None:
+    if not infos:
+        return
+    env.director.sampler.load_state_dict(infos["director"]["sampler"])
+    env.terrain_levels[:] = infos["terrain_levels"]
+    env.env_origins[:] = env._tile_centres[env.terrain_levels, env.terrain_types]
+    env.gen.set_state(infos["env_rng"])
+    torch.set_rng_state(infos["torch_rng"])
+    # Respawn on the restored levels (first=True: no curriculum step for these resets).
+    env._reset_envs(torch.arange(env.num_envs), first=True)
+
+
+def _append_progress(path: Path, it: int, losses: dict, stats: dict) -> None:
+    row = {"iteration": it, "time": time.time(), **losses,
+           **{k: v for k, v in stats.items() if k.startswith("director/")}}
+    new = not path.exists()
+    with path.open("a") as f:
+        if new:
+            f.write(",".join(row) + "\n")
+        f.write(",".join(f"{v}" for v in row.values()) + "\n")
+
+
+def _evaluate(runner: Any, cfg: TrainConfig, out: Path, it: int) -> None:
+    actor = runner.get_inference_policy()
+    was_training = actor.training
+    actor.eval()
+
+    def policy(obs: torch.Tensor) -> torch.Tensor:
+        from tensordict import TensorDict
+        return actor(TensorDict({"policy": obs, "critic": obs}, batch_size=[obs.shape[0]]))
+    records = evaluate(policy, cfg.task, cfg.eval)
+    actor.train(was_training)
+    with (out / "eval.jsonl").open("a") as f:
+        for rec in records:
+            f.write(json.dumps({"iteration": it, **rec}) + "\n")
+
+
+class _Progress:
+    def __init__(self, cfg: TrainConfig, start: int) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+        self.per_it = cfg.num_envs * cfg.ppo.num_steps_per_env
+        self.t0, self.start = time.time(), start
+        self.bar = Progress(TextColumn(f"{cfg.task} {cfg.sampler} seed {cfg.seed}"), BarColumn(),
+                            MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                            TimeElapsedColumn(), TimeRemainingColumn())
+        self.task = self.bar.add_task("train", total=cfg.iterations, completed=start, rate="")
+        self.bar.start()
+
+    def advance(self, done: int) -> None:
+        rate = (done - self.start) * self.per_it / max(time.time() - self.t0, 1e-9)
+        self.bar.update(self.task, completed=done, rate=f"{rate:,.0f} steps/s")
+
+    def close(self) -> None:
+        self.bar.stop()

@@ -1,0 +1,91 @@
+import csv
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+import deimos
+from deimos.cli import main
+from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, train
+from deimos.train.trainer import _restore
+
+TINY_PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(32,), critic_hidden_dims=(32,),
+                     num_learning_epochs=1, num_mini_batches=2)
+TINY_EVAL = EvalConfig(env_steps=80, num_envs=8, goal_periods=(2.0,), terrains=("easy",))
+
+
+def tiny(out: Path, iterations: int, **kw) -> TrainConfig:  # type: ignore[no-untyped-def]
+    base = {"task": "quad", "sampler": "deimos", "num_envs": 16, "out": str(out),
+            "checkpoint_every": 1, "eval_every": 2, "eval": TINY_EVAL, "ppo": TINY_PPO,
+            "progress": False, "steps": 16 * 8 * iterations,
+            "sampler_kwargs": {"min_samples": 4}}
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_train_writes_a_complete_run(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 2))
+    assert json.loads((out / "config.json").read_text())["sampler"] == "deimos"
+    assert [r["iteration"] for r in rows(out / "progress.csv")] == ["0", "1"]
+    assert any((out / "tb").glob("events.out.tfevents.*"))
+    assert latest_checkpoint(out) == out / "checkpoints" / "model_1.pt"
+    ckpt = torch.load(out / "checkpoints" / "model_1.pt", weights_only=False)
+    assert ckpt["iter"] == 1
+    infos = ckpt["infos"]
+    assert set(infos) >= {"director", "terrain_levels", "env_rng", "torch_rng"}
+    assert infos["director"]["sampler"]["name"] == "deimos"
+    evals = [json.loads(line) for line in (out / "eval.jsonl").read_text().splitlines()]
+    assert [(e["iteration"], e["terrain"], e["goal_period"]) for e in evals] == [(1, "easy", 2.0)]
+    assert not list((out / "checkpoints").glob("*.tmp"))  # atomic writes leave no temp files
+
+
+def test_resume_continues_iterations_and_restores_the_sampler(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 2))
+    saved = torch.load(latest_checkpoint(out), weights_only=False)["infos"]
+    train(tiny(out, 4, resume=True))
+    assert [r["iteration"] for r in rows(out / "progress.csv")] == ["0", "1", "2", "3"]
+    assert latest_checkpoint(out) == out / "checkpoints" / "model_3.pt"
+    # A rerun with nothing left to do is a no-op.
+    train(tiny(out, 4, resume=True))
+    assert len(rows(out / "progress.csv")) == 4
+    # _restore puts the sampler's FIFO, warm flag and the curriculum back.
+    env = deimos.make_env("quad", 16, sampler="deimos", sampler_kwargs={"min_samples": 4})
+    _restore(env, saved)
+    restored = env.director.sampler.state_dict()
+    saved_fifo = saved["director"]["sampler"]["buffer"]
+    assert torch.equal(restored["buffer"]["labels"], saved_fifo["labels"])
+    assert restored["warm"] == saved["director"]["sampler"]["warm"]
+    assert torch.equal(env.terrain_levels, saved["terrain_levels"])
+
+
+def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cli"
+    main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps",
+          "192", "--out", str(out), "--eval-every", "0", "--checkpoint-every", "1"])
+    assert "run written to" in capsys.readouterr().out
+    ckpt = latest_checkpoint(out)
+    assert ckpt is not None
+    main(["eval", "--checkpoint", str(ckpt), "--cells", "medium:2,hard:0.5", "--env-steps",
+          "40", "--num-envs", "4"])
+    text = capsys.readouterr().out
+    assert "medium" in text and "hard" in text and "crashes" in text
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["eval", "--checkpoint", str(tmp_path / "nope.pt")])
+    with pytest.raises(SystemExit, match="terrain:T"):
+        main(["eval", "--checkpoint", str(ckpt), "--cells", "medium"])
+
+
+def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="not k=v"):
+        main(["train", "--sampler-args", "threshold", "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="threshold=2"):
+        main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10",
+              "--sampler-args", "threshold=2", "--out", str(tmp_path / "y")])
