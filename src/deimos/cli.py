@@ -193,6 +193,49 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
 
 
 @dataclass(frozen=True)
+class StudyArgs:
+    """Train a grid of samplers x seeds, one run directory each; re-running resumes it."""
+
+    task: str = "quad-arm"
+    samplers: str = "uniform,deimos"
+    """Comma-separated sampler names."""
+    seeds: str = "0-1"
+    """Seeds: a range "0-29", a list "0,3,7" or both."""
+    steps: float = 3e6
+    """Env-steps per run."""
+    num_envs: int = 512
+    goal_period: float = 10.0
+    backend: str = "local"
+    """local (one run after the other, no Ray needed) or ray."""
+    workers: int = 1
+    """Runs at once on the ray backend."""
+    address: str | None = None
+    """An existing Ray cluster's address (ray backend)."""
+    out: str = "runs/study"
+    checkpoint_every: int = 50
+    eval_every: int = 50
+
+
+def run_study_cli(args: StudyArgs) -> None:
+    """Run the study and print where it is."""
+    from deimos.study import StudyConfig, parse_seeds, run_study
+
+    try:
+        cfg = StudyConfig(task=args.task, samplers=tuple(_parse_samplers(args.samplers)),
+                          seeds=parse_seeds(args.seeds), steps=int(args.steps),
+                          num_envs=args.num_envs, goal_period=args.goal_period,
+                          out=args.out, backend=args.backend, workers=args.workers,
+                          address=args.address, checkpoint_every=args.checkpoint_every,
+                          eval_every=args.eval_every)
+        result = run_study(cfg)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if result["failed"]:
+        Console().print(f"[red]{len(result['failed'])} run(s) failed[/]: see "
+                        f"{args.out}/failures.jsonl")
+
+
+@dataclass(frozen=True)
 class SamplersArgs:
     """List the registered samplers and their hyper-parameters with defaults."""
 
@@ -216,6 +259,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         Annotated[DemoArgs, tyro.conf.subcommand("demo")]
         | Annotated[TrainArgs, tyro.conf.subcommand("train")]
         | Annotated[EvalArgs, tyro.conf.subcommand("eval")]
+        | Annotated[StudyArgs, tyro.conf.subcommand("study")]
         | Annotated[SamplersArgs, tyro.conf.subcommand("samplers")],
         args=argv, prog="deimos",
         description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
@@ -225,6 +269,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         run_train(command)
     elif isinstance(command, EvalArgs):
         run_eval(command)
+    elif isinstance(command, StudyArgs):
+        run_study_cli(command)
     else:
         list_samplers(command)
 

@@ -1,0 +1,96 @@
+import json
+from pathlib import Path
+
+import pytest
+
+import deimos.study.runner as runner_mod
+from deimos.cli import main
+from deimos.study import StudyConfig, parse_seeds, run_study
+from deimos.train import EvalConfig, PPOConfig
+
+TINY = {"task": "quad", "num_envs": 8, "steps": 8 * 8 * 2, "checkpoint_every": 1,
+        "eval_every": 0, "ppo": PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
+                                          critic_hidden_dims=(16,), num_learning_epochs=1,
+                                          num_mini_batches=1),
+        "eval": EvalConfig(env_steps=16, num_envs=4)}
+
+
+def study(out: Path, **kw) -> StudyConfig:  # type: ignore[no-untyped-def]
+    return StudyConfig(**{"samplers": ("uniform", "deimos"), "seeds": (0, 1), "out": str(out),
+                          **TINY, **kw})
+
+
+def test_parse_seeds() -> None:
+    assert parse_seeds("0-3") == (0, 1, 2, 3)
+    assert parse_seeds("0,3,7") == (0, 3, 7)
+    assert parse_seeds("0-1,10") == (0, 1, 10)
+    for bad in ("", "a", "1-x", "0,0", "-1"):
+        with pytest.raises(ValueError, match="seeds"):
+            parse_seeds(bad)
+
+
+def test_two_by_two_study_then_rerun_skips_everything(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    result = run_study(study(out), report=lambda _m: None)
+    assert sorted(result["done"]) == [("deimos", 0), ("deimos", 1), ("uniform", 0), ("uniform", 1)]
+    for sampler in ("uniform", "deimos"):
+        for seed in (0, 1):
+            run = out / sampler / f"seed{seed}"
+            assert (run / "done.json").exists() and (run / "progress.csv").exists()
+            assert json.loads((run / "config.json").read_text())["seed"] == seed
+    again = run_study(study(out), report=lambda _m: None)
+    assert again["done"] == [] and len(again["skipped"]) == 4
+
+
+def test_interrupted_study_resumes_without_losing_work(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "s"
+    real_train = runner_mod.train
+    calls = []
+
+    def killed_midway(cfg):  # type: ignore[no-untyped-def]
+        calls.append(cfg.sampler)
+        if len(calls) == 2:  # the second run is killed after its first iteration
+            real_train(type(cfg)(**{**cfg.__dict__, "steps": 8 * 8}))
+            raise KeyboardInterrupt
+        return real_train(cfg)
+    monkeypatch.setattr(runner_mod, "train", killed_midway)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study(out, seeds=(0,)), report=lambda _m: None)
+    first, second = out / "uniform" / "seed0", out / "deimos" / "seed0"
+    assert (first / "done.json").exists() and not (second / "done.json").exists()
+    assert (second / "checkpoints" / "model_0.pt").exists()
+    monkeypatch.setattr(runner_mod, "train", real_train)
+    result = run_study(study(out, seeds=(0,)), report=lambda _m: None)
+    assert result["skipped"] == [("uniform", 0)] and result["done"] == [("deimos", 0)]
+    iterations = [line.split(",")[0] for line in
+                  (second / "progress.csv").read_text().splitlines()[1:]]
+    assert iterations == ["0", "1"]  # resumed at iteration 1, nothing redone or lost
+
+
+def test_failing_run_is_retried_once_and_recorded(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "s"
+    real_train = runner_mod.train
+    attempts = []
+
+    def flaky(cfg):  # type: ignore[no-untyped-def]
+        if cfg.sampler == "deimos":
+            attempts.append(cfg.seed)
+            raise RuntimeError("simulated crash of a run")
+        return real_train(cfg)
+    monkeypatch.setattr(runner_mod, "train", flaky)
+    messages: list[str] = []
+    result = run_study(study(out, seeds=(0,)), report=messages.append)
+    assert attempts == [0, 0]  # tried, then retried once
+    assert result["done"] == [("uniform", 0)] and result["failed"] == [("deimos", 0)]
+    failure = json.loads((out / "failures.jsonl").read_text().splitlines()[0])
+    assert failure["sampler"] == "deimos" and "simulated crash" in failure["error"]
+    assert any("attempt 2 failed" in m for m in messages)
+
+
+def test_study_cli_validates_input(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="bogus"):
+        main(["study", "--samplers", "uniform,bogus", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="seeds"):
+        main(["study", "--seeds", "x", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="backend"):
+        main(["study", "--backend", "slurm", "--out", str(tmp_path)])
