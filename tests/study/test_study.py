@@ -94,3 +94,15 @@ def test_study_cli_validates_input(tmp_path: Path) -> None:
         main(["study", "--seeds", "x", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="backend"):
         main(["study", "--backend", "slurm", "--out", str(tmp_path)])
+
+
+def test_two_run_study_on_a_local_ray(tmp_path: Path) -> None:
+    ray = pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    try:
+        result = run_study(study(out, samplers=("uniform",), backend="ray", workers=2),
+                           report=lambda _m: None)
+    finally:
+        ray.shutdown()
+    assert sorted(result["done"]) == [("uniform", 0), ("uniform", 1)]
+    assert (out / "uniform" / "seed1" / "done.json").exists()
