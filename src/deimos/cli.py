@@ -236,6 +236,27 @@ def run_study_cli(args: StudyArgs) -> None:
 
 
 @dataclass(frozen=True)
+class ReportArgs:
+    """Aggregate a study as in the paper and write report.md, CSV tables and PNG figures."""
+
+    study_dir: tyro.conf.Positional[str]
+    """The study's directory (as given to `deimos study --out`)."""
+    reference: str = "deimos"
+    """The method whose probability of improvement over each other method is reported."""
+
+
+def run_report(args: ReportArgs) -> None:
+    """Write the report and say where it is."""
+    from deimos.study.report import write_report
+
+    try:
+        path = write_report(args.study_dir, reference=args.reference)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    Console().print(f"report written to [bold]{path}[/]")
+
+
+@dataclass(frozen=True)
 class SamplersArgs:
     """List the registered samplers and their hyper-parameters with defaults."""
 
@@ -260,6 +281,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         | Annotated[TrainArgs, tyro.conf.subcommand("train")]
         | Annotated[EvalArgs, tyro.conf.subcommand("eval")]
         | Annotated[StudyArgs, tyro.conf.subcommand("study")]
+        | Annotated[ReportArgs, tyro.conf.subcommand("report")]
         | Annotated[SamplersArgs, tyro.conf.subcommand("samplers")],
         args=argv, prog="deimos",
         description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
@@ -271,6 +293,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         run_eval(command)
     elif isinstance(command, StudyArgs):
         run_study_cli(command)
+    elif isinstance(command, ReportArgs):
+        run_report(command)
     else:
         list_samplers(command)
 

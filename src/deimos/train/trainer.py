@@ -195,14 +195,22 @@ def _restore(env: Any, infos: dict | None) -> None:
     env._reset_envs(torch.arange(env.num_envs), first=True)
 
 
+_DIRECTOR_COLUMNS = ("director/closed", "director/crash_fraction", "director/censored",
+                     "director/goal_changes", "director/mean_chosen_score",
+                     "director/goal_reward/base", "director/goal_reward/arm", "sampler/warm")
+
+
 def _append_progress(path: Path, it: int, losses: dict, stats: dict) -> None:
-    row = {"iteration": it, "time": time.time(), **losses,
-           **{k: v for k, v in stats.items() if k.startswith("director/")}}
-    new = not path.exists()
+    """One CSV row per iteration with a fixed header (empty where a value is absent)."""
+    values = {"iteration": it, "time": time.time(), **losses, **stats}
+    if path.exists():
+        with path.open() as f:
+            header = f.readline().strip().split(",")
+    else:
+        header = ["iteration", "time", *sorted(losses), *_DIRECTOR_COLUMNS]
+        path.write_text(",".join(header) + "\n")
     with path.open("a") as f:
-        if new:
-            f.write(",".join(row) + "\n")
-        f.write(",".join(f"{v}" for v in row.values()) + "\n")
+        f.write(",".join("" if values.get(k) is None else f"{values[k]}" for k in header) + "\n")
 
 
 def _evaluate(runner: Any, cfg: TrainConfig, out: Path, it: int) -> None:
