@@ -80,14 +80,14 @@ def test_selector_demo_needs_two_iterations() -> None:
 
 
 def test_cli_demo_prints_a_table(capsys: pytest.CaptureFixture[str]) -> None:
-    main(["demo", "--iterations", "4", "--num-envs", "16", "--samplers", "uniform,deimos"])
+    main(["selector-demo", "--iterations", "4", "--num-envs", "16", "--samplers", "uniform,deimos"])
     out = capsys.readouterr().out
     assert "uniform" in out and "deimos" in out and "fear AUC" in out
 
 
 def test_cli_demo_rejects_unknown_sampler() -> None:
     with pytest.raises(SystemExit, match="bogus"):
-        main(["demo", "--samplers", "uniform,bogus"])
+        main(["selector-demo", "--samplers", "uniform,bogus"])
 
 
 def test_cli_lists_all_samplers(capsys: pytest.CaptureFixture[str]) -> None:

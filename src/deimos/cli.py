@@ -17,7 +17,7 @@ __all__ = ["DemoArgs", "main"]
 
 
 @dataclass(frozen=True)
-class DemoArgs:
+class SelectorDemoArgs:
     """Compare the goal samplers in a synthetic crash world whose crash probability is known."""
 
     samplers: str = ",".join(SAMPLERS)
@@ -43,7 +43,7 @@ def _parse_samplers(text: str) -> list[str]:
     return names
 
 
-def demo(args: DemoArgs, console: Console | None = None) -> None:
+def selector_demo(args: SelectorDemoArgs, console: Console | None = None) -> None:
     """Run the selector demo and print its table."""
     from deimos.demo import run_selector_demo
     from deimos.synthetic import CrashWorldConfig
@@ -84,6 +84,43 @@ def demo(args: DemoArgs, console: Console | None = None) -> None:
         "narrow; deimos picks feared goals at random above its threshold, so it stays diverse; "
         "cl starts narrow and widens; rnd seeks novel interactions. fear AUC ranks the "
         "network's fear against true crashes on fresh goals (0.5 = chance).")
+
+
+@dataclass(frozen=True)
+class DemoArgs:
+    """The first thing to run: a small study and its report (about 10 minutes on 2 cores).
+
+    uniform vs deimos, 2 seeds, quad-arm.
+    """
+
+    out: str = "runs/demo"
+    """Where the study and its report go."""
+    steps: float = 5e5
+    """Env-steps per run (the paper trains 8 M per run; this shows the pipeline, not the
+    final result)."""
+    num_envs: int = 512
+    seeds: str = "0-1"
+
+
+def demo(args: DemoArgs) -> None:
+    """Run the demo study, write its report, and say where it is."""
+    from deimos.study import StudyConfig, parse_seeds, run_study
+    from deimos.study.report import write_report
+    from deimos.train import EvalConfig
+
+    console = Console()
+    cfg = StudyConfig(task="quad-arm", samplers=("uniform", "deimos"),
+                      seeds=parse_seeds(args.seeds), steps=int(args.steps),
+                      num_envs=args.num_envs, out=args.out, checkpoint_every=10, eval_every=5,
+                      eval=EvalConfig(goal_periods=(2.0, 10.0), terrains=("medium",),
+                                      env_steps=8 * 500, num_envs=8))
+    console.print("[bold]deimos demo[/]: PPO on quad-arm, goals chosen by uniform and by DEIMOS, "
+                  f"seeds {args.seeds}, {int(args.steps):,} env-steps each, evaluated every 5 "
+                  f"iterations on medium terrain at T = 2 and 10 s. Output: {args.out}")
+    run_study(cfg, report=console.print)
+    path = write_report(args.out)
+    console.print(f"[bold green]done[/]: report at [bold]{path}[/] (tables, IQM, figures); "
+                  f"TensorBoard: tensorboard --logdir {args.out}")
 
 
 @dataclass(frozen=True)
@@ -154,9 +191,9 @@ class EvalArgs:
     cells: str = ""
     """Cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
     0.5/2/10 s."""
-    env_steps: int = 20_000
-    """Env-steps per cell."""
-    num_envs: int = 100
+    env_steps: int = 64_000
+    """Env-steps per cell (spread over num_envs envs; each must run longer than T)."""
+    num_envs: int = 64
 
 
 def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
@@ -179,8 +216,11 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
             cells = [(c.split(":")[0], float(c.split(":")[1])) for c in args.cells.split(",")]
         except (IndexError, ValueError):
             raise SystemExit(f"error: --cells {args.cells!r}: use terrain:T pairs") from None
-    records = evaluate(policy, config["task"],
-                       EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs), cells)
+    try:
+        records = evaluate(policy, config["task"],
+                           EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs), cells)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
     table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")
     keys = [k for k in records[0] if k not in ("env_steps",)]
     for k in keys:
@@ -278,6 +318,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``deimos`` command."""
     command = tyro.cli(
         Annotated[DemoArgs, tyro.conf.subcommand("demo")]
+        | Annotated[SelectorDemoArgs, tyro.conf.subcommand("selector-demo")]
         | Annotated[TrainArgs, tyro.conf.subcommand("train")]
         | Annotated[EvalArgs, tyro.conf.subcommand("eval")]
         | Annotated[StudyArgs, tyro.conf.subcommand("study")]
@@ -287,6 +328,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
     if isinstance(command, DemoArgs):
         demo(command)
+    elif isinstance(command, SelectorDemoArgs):
+        selector_demo(command)
     elif isinstance(command, TrainArgs):
         run_train(command)
     elif isinstance(command, EvalArgs):

@@ -12,7 +12,7 @@ from deimos.train.trainer import _restore
 
 TINY_PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(32,), critic_hidden_dims=(32,),
                      num_learning_epochs=1, num_mini_batches=2)
-TINY_EVAL = EvalConfig(env_steps=80, num_envs=8, goal_periods=(2.0,), terrains=("easy",))
+TINY_EVAL = EvalConfig(env_steps=8 * 30, num_envs=8, goal_periods=(0.5,), terrains=("easy",))
 
 
 def tiny(out: Path, iterations: int, **kw) -> TrainConfig:  # type: ignore[no-untyped-def]
@@ -42,7 +42,7 @@ def test_train_writes_a_complete_run(tmp_path: Path) -> None:
     assert set(infos) >= {"director", "terrain_levels", "env_rng", "torch_rng"}
     assert infos["director"]["sampler"]["name"] == "deimos"
     evals = [json.loads(line) for line in (out / "eval.jsonl").read_text().splitlines()]
-    assert [(e["iteration"], e["terrain"], e["goal_period"]) for e in evals] == [(1, "easy", 2.0)]
+    assert [(e["iteration"], e["terrain"], e["goal_period"]) for e in evals] == [(1, "easy", 0.5)]
     assert not list((out / "checkpoints").glob("*.tmp"))  # atomic writes leave no temp files
 
 
@@ -74,13 +74,17 @@ def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     ckpt = latest_checkpoint(out)
     assert ckpt is not None
     main(["eval", "--checkpoint", str(ckpt), "--cells", "medium:2,hard:0.5", "--env-steps",
-          "40", "--num-envs", "4"])
+          "400", "--num-envs", "4"])
     text = capsys.readouterr().out
     assert "medium" in text and "hard" in text and "crashes" in text
     with pytest.raises(SystemExit, match="does not exist"):
         main(["eval", "--checkpoint", str(tmp_path / "nope.pt")])
     with pytest.raises(SystemExit, match="terrain:T"):
         main(["eval", "--checkpoint", str(ckpt), "--cells", "medium"])
+    # A cell shorter than its goal period would never change goal: refused, naming T.
+    with pytest.raises(SystemExit, match=r"T=10\.0"):
+        main(["eval", "--checkpoint", str(ckpt), "--cells", "medium:10", "--env-steps", "400",
+              "--num-envs", "4"])
 
 
 def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:

@@ -28,9 +28,10 @@ class EvalConfig:
     """Goal periods T (s)."""
     terrains: tuple[str, ...] = ("easy", "medium", "hard")
     """Terrain presets."""
-    env_steps: int = 20_000
-    """Env-steps per cell (num_envs x control steps)."""
-    num_envs: int = 100
+    env_steps: int = 64_000
+    """Env-steps per cell (num_envs x control steps): by default 1000 control steps (20 s, one
+    full episode, two goal periods of 10 s) for each of 64 envs."""
+    num_envs: int = 64
     seed: int = 0
 
 
@@ -55,6 +56,13 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     cfg = cfg or EvalConfig()
     grid = list(cells) if cells is not None else [(t, p) for t in cfg.terrains
                                                   for p in cfg.goal_periods]
+    seconds = math.ceil(cfg.env_steps / cfg.num_envs) * 0.02
+    too_long = [p for _, p in grid if p > seconds]
+    if too_long:
+        raise ValueError(
+            f"evaluation: env_steps={cfg.env_steps} over num_envs={cfg.num_envs} gives "
+            f"{seconds:.2f} s per env, shorter than the goal period T={max(too_long)} s: the goal "
+            "would never change in that cell; raise env_steps or lower num_envs")
     records: list[dict[str, float | str]] = []
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,

@@ -113,8 +113,9 @@ def train(cfg: TrainConfig) -> Path:
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
                    terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed)
-    runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
-                            log_dir=str(out / "tb"), device="cpu")
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
+        runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
+                                log_dir=str(out / "tb"), device="cpu")
     _quiet_rsl_rl_console(runner)
     _add_state_to_checkpoints(runner, env, out)
     start = 0
@@ -154,12 +155,13 @@ def train(cfg: TrainConfig) -> Path:
 
 def _quiet_rsl_rl_console(runner: Any) -> None:
     """rsl_rl prints a block per iteration; keep its TensorBoard logging, drop the print."""
-    log = runner.logger.log
+    for name in ("log", "init_logging_writer"):
+        method = getattr(runner.logger, name)
 
-    def quiet_log(*args: Any, **kwargs: Any) -> None:
-        with contextlib.redirect_stdout(io.StringIO()):
-            log(*args, **kwargs)
-    runner.logger.log = quiet_log
+        def quiet(*args: Any, _method: Any = method, **kwargs: Any) -> Any:
+            with contextlib.redirect_stdout(io.StringIO()):
+                return _method(*args, **kwargs)
+        setattr(runner.logger, name, quiet)
 
 
 def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
