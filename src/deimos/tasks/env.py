@@ -39,6 +39,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 from torch import Tensor
 
+from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
 from deimos.goals.samplers.registry import make_sampler
 from deimos.goals.space import GoalSpace
@@ -170,6 +171,8 @@ class GoalTrackingEnv(VecEnv):
         self._cmd_gain = torch.tensor(gain, **f32)
         self._cmd_offset = torch.tensor(offset, **f32)
         self._cmd_obs_scale = torch.tensor(obs_scale, **f32)
+        # Observation columns of the commands: after lin vel, ang vel and gravity (3 + 3 + 3).
+        self._cmd_cols = slice(9, 9 + self.goal_space.dim)
         gx, gy = torch.meshgrid(torch.tensor(cfg.height_scan_x), torch.tensor(cfg.height_scan_y),
                                 indexing="ij")
         self._scan_points = torch.stack([gx.flatten(), gy.flatten()], dim=1).float()
@@ -221,10 +224,15 @@ class GoalTrackingEnv(VecEnv):
         self._reset_envs(torch.arange(e), first=True)
 
     # ================================================================== rsl_rl API
+    @staticmethod
+    def observation_groups(obs: Tensor) -> TensorDict:
+        """The rsl_rl observation groups of an observation batch: ``policy`` and ``critic``."""
+        return TensorDict({"policy": obs, "critic": obs}, batch_size=[obs.shape[0]],
+                          device=obs.device)
+
     def get_observations(self) -> TensorDict:
         """The observation groups: ``policy`` (also the director's ``s_t``) and ``critic``."""
-        return TensorDict({"policy": self._obs, "critic": self._obs}, batch_size=[self.num_envs],
-                          device=self.device)
+        return self.observation_groups(self._obs)
 
     def step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
         """Advance every env by one control step (see the module docstring for the order).
@@ -242,8 +250,8 @@ class GoalTrackingEnv(VecEnv):
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions have shape {tuple(actions.shape)}; expected "
                              f"({self.num_envs}, {self.num_actions})")
-        if not bool(torch.isfinite(actions).all()):
-            bad = (~torch.isfinite(actions).all(dim=1)).nonzero().flatten().tolist()
+        bad = nonfinite_rows(actions)
+        if bad:
             raise ValueError(f"actions are NaN/inf for env ids {bad[:20]}")
         self.actions = actions.detach().to(self.device, torch.float32).clamp(
             -cfg.clip_actions, cfg.clip_actions)
@@ -298,7 +306,7 @@ class GoalTrackingEnv(VecEnv):
 
         _, changed = self.director.step(self._obs, crashed, timed_out, goal_reward)
         if bool(changed.any()):  # the policy sees a new goal on the step it is drawn
-            self._obs[changed, 9:9 + self.goal_space.dim] = self._scaled_commands()[changed]
+            self._obs[changed, self._cmd_cols] = self._scaled_commands()[changed]
         done = crashed | timed_out
         extras: dict[str, Any] = {"time_outs": timed_out.clone(), "log": {}}
         self.crash_count += int(crashed.sum())
@@ -500,12 +508,11 @@ class GoalTrackingEnv(VecEnv):
         obs = self._compute_obs(st, dev_ids)
         # s_t of the first interaction: the spawn state with the window's g_t (the director's
         # initial goal) as its command, not the previous episode's last goal.
-        g0 = 9
         initial = self.director.initial_goal * self._cmd_gain + self._cmd_offset
-        obs[:, g0:g0 + self.goal_space.dim] = initial * self._cmd_obs_scale
+        obs[:, self._cmd_cols] = initial * self._cmd_obs_scale
         self.director.reset(dev_ids, obs)
         # The observation carries the new first goals (commands are noise-free).
-        obs[:, g0:g0 + self.goal_space.dim] = self._scaled_commands(dev_ids)
+        obs[:, self._cmd_cols] = self._scaled_commands(dev_ids)
         if first:
             self._obs = obs
         else:

@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from deimos.tasks import make_env
+from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
 
@@ -78,7 +78,6 @@ def latest_checkpoint(out: str | Path) -> Path | None:
 def load_policy(checkpoint: str | Path) -> Any:
     """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
     from rsl_rl.runners import OnPolicyRunner
-    from tensordict import TensorDict
 
     checkpoint = Path(checkpoint)
     config = json.loads((checkpoint.parent.parent / "config.json").read_text())
@@ -90,9 +89,13 @@ def load_policy(checkpoint: str | Path) -> Any:
     runner.load(str(checkpoint))
     actor = runner.get_inference_policy()
     actor.eval()
+    return _as_policy(actor)
 
+
+def _as_policy(actor: Any) -> Any:
+    """``obs (E, D) -> actions``: the actor's mean action on the env's observation groups."""
     def policy(obs: torch.Tensor) -> torch.Tensor:
-        return actor(TensorDict({"policy": obs, "critic": obs}, batch_size=[obs.shape[0]]))
+        return actor(GoalTrackingEnv.observation_groups(obs))
     return policy
 
 
@@ -219,11 +222,7 @@ def _evaluate(runner: Any, cfg: TrainConfig, out: Path, it: int) -> None:
     actor = runner.get_inference_policy()
     was_training = actor.training
     actor.eval()
-
-    def policy(obs: torch.Tensor) -> torch.Tensor:
-        from tensordict import TensorDict
-        return actor(TensorDict({"policy": obs, "critic": obs}, batch_size=[obs.shape[0]]))
-    records = evaluate(policy, cfg.task, cfg.eval)
+    records = evaluate(_as_policy(actor), cfg.task, cfg.eval)
     actor.train(was_training)
     with (out / "eval.jsonl").open("a") as f:
         for rec in records:
