@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Any, Union
 
 import tyro
 from rich.console import Console
@@ -316,30 +316,22 @@ def list_samplers(args: SamplersArgs, console: Console | None = None) -> None:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``deimos`` command."""
-    command = tyro.cli(
-        Annotated[DemoArgs, tyro.conf.subcommand("demo")]
-        | Annotated[SelectorDemoArgs, tyro.conf.subcommand("selector-demo")]
-        | Annotated[TrainArgs, tyro.conf.subcommand("train")]
-        | Annotated[EvalArgs, tyro.conf.subcommand("eval")]
-        | Annotated[StudyArgs, tyro.conf.subcommand("study")]
-        | Annotated[ReportArgs, tyro.conf.subcommand("report")]
-        | Annotated[SamplersArgs, tyro.conf.subcommand("samplers")],
-        args=argv, prog="deimos",
-        description="DEIMOS: fear-driven training-goal selection for goal-conditioned RL.")
-    if isinstance(command, DemoArgs):
-        demo(command)
-    elif isinstance(command, SelectorDemoArgs):
-        selector_demo(command)
-    elif isinstance(command, TrainArgs):
-        run_train(command)
-    elif isinstance(command, EvalArgs):
-        run_eval(command)
-    elif isinstance(command, StudyArgs):
-        run_study_cli(command)
-    elif isinstance(command, ReportArgs):
-        run_report(command)
-    else:
-        list_samplers(command)
+    subcommands: dict[str, tuple[type, Callable[[Any], object]]] = {
+        "demo": (DemoArgs, demo),
+        "selector-demo": (SelectorDemoArgs, selector_demo),
+        "train": (TrainArgs, run_train),
+        "eval": (EvalArgs, run_eval),
+        "study": (StudyArgs, run_study_cli),
+        "report": (ReportArgs, run_report),
+        "samplers": (SamplersArgs, list_samplers),
+    }
+    choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]
+                    for name, (cls, _) in subcommands.items())
+    command = tyro.cli(Union[choices], args=argv, prog="deimos",  # noqa: UP007
+                       description="DEIMOS: fear-driven training-goal selection for "
+                                   "goal-conditioned RL.")
+    handlers = {cls: handler for cls, handler in subcommands.values()}
+    handlers[type(command)](command)
 
 
 if __name__ == "__main__":
