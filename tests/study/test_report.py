@@ -8,6 +8,7 @@ from scipy import stats
 
 from deimos.cli import main
 from deimos.study.report import (
+    _training_curves,
     bootstrap_ci,
     iqm,
     load_evals,
@@ -80,6 +81,32 @@ def test_report_tables_match_hand_computed_aggregates(tmp_path: Path) -> None:
     for name in ("table_paper.csv", "table_robust.csv", "crashes_boxplot.png",
                  "training_curves.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_repeated_evaluation_after_resume_counts_once(tmp_path: Path) -> None:
+    _write_study(tmp_path)
+    # A run killed between its evaluation at iteration 2 and the next checkpoint evaluates
+    # iteration 2 again after --resume: the later record replaces the earlier one.
+    with (tmp_path / "uniform" / "seed0" / "eval.jsonl").open("a") as f:
+        f.write(json.dumps({"iteration": 2, "terrain": "medium", "goal_period": 2.0,
+                            "crashes": 0, "goal_reward/base": 0.5, "env_steps": 100}) + "\n")
+    text = write_report(tmp_path).read_text()
+    # uniform seed 0 is now [10, 8, 0] -> rolling [10, 9, 6] = 25; seed 1 = 33 -> 29 ± 4
+    assert "| uniform | 2 | 29.00 ± 4.00 |" in text
+
+
+def test_training_curves_align_by_iteration(tmp_path: Path) -> None:
+    run = tmp_path / "deimos" / "seed0"
+    run.mkdir(parents=True)
+    # Iteration 0 has no crash fraction yet (no window closed); iteration 1 was repeated by a
+    # resume; the later row wins and empty cells become NaN instead of shifting the series.
+    (run / "progress.csv").write_text(
+        "iteration,time,director/crash_fraction,director/goal_reward/base\n"
+        "0,1.0,,0.1\n1,2.0,0.9,0.2\n1,3.0,0.8,0.25\n2,4.0,0.7,0.3\n")
+    (curves,) = _training_curves(tmp_path)["deimos"]
+    np.testing.assert_array_equal(curves["director/crash_fraction"], [np.nan, 0.8, 0.7])
+    np.testing.assert_array_equal(curves["director/goal_reward/base"], [0.1, 0.25, 0.3])
+    assert "time" not in curves
 
 
 def test_report_cli_and_empty_study(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -92,13 +92,14 @@ def load_evals(study: str | Path) -> list[dict]:
 
 def _per_run(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, float]]:
     """Cell -> (sampler, seed) -> paper aggregate of ``metric``."""
-    series: dict[tuple, dict[tuple, list[tuple[int, float]]]] = defaultdict(
-        lambda: defaultdict(list))
+    # iteration -> value: a run killed between an evaluation and its next checkpoint repeats
+    # that evaluation after --resume; the later record replaces the earlier one.
+    series: dict[tuple, dict[tuple, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
     for r in rows:
         if metric in r:
-            series[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])].append(
-                (r["iteration"], r[metric]))
-    return {cell: {run: paper_aggregate([v for _, v in sorted(points)])
+            series[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])][
+                int(r["iteration"])] = r[metric]
+    return {cell: {run: paper_aggregate([points[i] for i in sorted(points)])
                    for run, points in runs.items()} for cell, runs in series.items()}
 
 
@@ -207,8 +208,7 @@ def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
                     continue
                 n = min(len(x) for x in series)
                 arr = np.array([x[:n] for x in series])
-                mean = arr.mean(axis=0)
-                se = arr.std(axis=0, ddof=1) / math.sqrt(len(arr)) if len(arr) > 1 else 0 * mean
+                mean, se = _nan_mean_se(arr)
                 ax.plot(mean, label=s)
                 ax.fill_between(range(n), mean - se, mean + se, alpha=0.25)
             ax.set_xlabel("iteration")
@@ -221,17 +221,34 @@ def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
     return names
 
 
-def _training_curves(study: Path) -> dict[str, list[dict[str, list[float]]]]:
-    out: dict[str, list[dict[str, list[float]]]] = defaultdict(list)
+def _nan_mean_se(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard error over axis 0, ignoring NaN (NaN where no run has a value)."""
+    count = np.sum(~np.isnan(arr), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nansum(arr, axis=0) / np.where(count > 0, count, np.nan)
+        dev = np.nansum((arr - mean) ** 2, axis=0)
+        se = np.where(count > 1, np.sqrt(dev / np.maximum(count - 1, 1)) / np.sqrt(count), 0.0)
+    return mean, se
+
+
+def _training_curves(study: Path) -> dict[str, list[dict[str, np.ndarray]]]:
+    """Sampler -> one ``{column: values by iteration}`` per run (NaN where a row is empty).
+
+    Rows repeated by a resume (same iteration) keep the last one.
+    """
+    out: dict[str, list[dict[str, np.ndarray]]] = defaultdict(list)
     for path in sorted(study.glob("*/seed*/progress.csv")):
         with path.open() as f:
-            rows = list(csv.DictReader(f))
-        cols: dict[str, list[float]] = defaultdict(list)
-        for r in rows:
+            by_it = {int(float(r["iteration"])): r for r in csv.DictReader(f)
+                     if r.get("iteration")}
+        if not by_it:
+            continue
+        n = max(by_it) + 1
+        cols: dict[str, np.ndarray] = {}
+        for it, r in by_it.items():
             for k, v in r.items():
-                try:
-                    cols[k].append(float(v))
-                except (TypeError, ValueError):
-                    pass
-        out[path.parent.parent.name].append(dict(cols))
+                if k in ("iteration", "time") or v in (None, ""):
+                    continue
+                cols.setdefault(k, np.full(n, np.nan))[it] = float(v)
+        out[path.parent.parent.name].append(cols)
     return out
