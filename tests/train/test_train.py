@@ -93,3 +93,23 @@ def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="threshold=2"):
         main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10",
               "--sampler-args", "threshold=2", "--out", str(tmp_path / "y")])
+
+
+def test_initial_policy_is_seeded_and_samples_with_the_initial_std() -> None:
+    from deimos.train import initial_policy
+
+    env = deimos.make_env("quad", 8, terrain="flat")
+    obs = env.get_observations()["policy"]
+    with torch.inference_mode():
+        a = initial_policy("quad", seed=3)(obs)
+        assert torch.equal(a, initial_policy("quad", seed=3)(obs))
+        assert not torch.equal(a, initial_policy("quad", seed=4)(obs))
+        # The stochastic one draws mean + std * noise with std = init_noise_std.
+        ppo = PPOConfig(init_noise_std=0.3)
+        sample = initial_policy("quad", seed=3, ppo=ppo, stochastic=True)
+        draws = torch.stack([sample(obs) for _ in range(8)])  # 768 draws
+        mean = initial_policy("quad", seed=3, ppo=ppo)(obs)
+    noise = draws - mean
+    assert noise.std().item() == pytest.approx(0.3, rel=0.15)
+    assert noise.mean().abs().item() < 0.05  # 4.5 standard errors
+    assert not torch.equal(draws[0], draws[1])

@@ -2,6 +2,13 @@
 
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
-from deimos.train.trainer import TrainConfig, latest_checkpoint, train
+from deimos.train.trainer import (
+    TrainConfig,
+    initial_policy,
+    latest_checkpoint,
+    load_policy,
+    train,
+)
 
-__all__ = ["EvalConfig", "PPOConfig", "TrainConfig", "evaluate", "latest_checkpoint", "train"]
+__all__ = ["EvalConfig", "PPOConfig", "TrainConfig", "evaluate", "initial_policy",
+           "latest_checkpoint", "load_policy", "train"]

@@ -28,7 +28,7 @@ from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["TrainConfig", "latest_checkpoint", "load_policy", "train"]
+__all__ = ["TrainConfig", "initial_policy", "latest_checkpoint", "load_policy", "train"]
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
@@ -77,25 +77,50 @@ def latest_checkpoint(out: str | Path) -> Path | None:
 
 def load_policy(checkpoint: str | Path) -> Any:
     """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
-    from rsl_rl.runners import OnPolicyRunner
-
     checkpoint = Path(checkpoint)
     config = json.loads((checkpoint.parent.parent / "config.json").read_text())
     ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
                        for k, v in config["ppo"].items()})
-    env = make_env(config["task"], 1, terrain="flat")
-    runner = OnPolicyRunner(env, ppo.runner_config(1, config["seed"]), log_dir=None,
-                            device="cpu")
+    runner = _inference_runner(config["task"], ppo, config["seed"])
     runner.load(str(checkpoint))
+    return _deterministic(runner)
+
+
+def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
+                   stochastic: bool = False) -> Any:
+    """A freshly initialised actor (``ppo``'s networks, seeded by ``seed``).
+
+    The "untrained policy" that learning checks compare a trained one against. Its mean action
+    (``stochastic=False``) is small, so the robot mostly stands; ``stochastic=True`` samples
+    from the initial action distribution (std ``ppo.init_noise_std``), i.e. how PPO's first
+    rollouts behave.
+    """
+    torch.manual_seed(seed)
+    runner = _inference_runner(task, ppo or PPOConfig(), seed)
+    if not stochastic:
+        return _deterministic(runner)
+    return _as_policy(runner.get_inference_policy(), stochastic=True)
+
+
+def _inference_runner(task: str, ppo: PPOConfig, seed: int) -> Any:
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = make_env(task, 1, terrain="flat")
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
+        return OnPolicyRunner(env, ppo.runner_config(1, seed), log_dir=None, device="cpu")
+
+
+def _deterministic(runner: Any) -> Any:
     actor = runner.get_inference_policy()
     actor.eval()
     return _as_policy(actor)
 
 
-def _as_policy(actor: Any) -> Any:
-    """``obs (E, D) -> actions``: the actor's mean action on the env's observation groups."""
+def _as_policy(actor: Any, stochastic: bool = False) -> Any:
+    """``obs (E, D) -> actions``: the actor's mean action (or a sample) on the observation."""
     def policy(obs: torch.Tensor) -> torch.Tensor:
-        return actor(GoalTrackingEnv.observation_groups(obs))
+        groups = GoalTrackingEnv.observation_groups(obs)
+        return actor(groups, stochastic_output=True) if stochastic else actor(groups)
     return policy
 
 

@@ -1,0 +1,133 @@
+"""It must learn: PPO with uniform goals on quad and quad-arm against the untrained policy.
+
+Run:  python bench/learning.py [--task quad|quad-arm|both] [--steps N] [--out DIR] [--quick]
+
+For each task, trains the ``uniform`` sampler at the CPU default configuration (``deimos
+train``'s defaults: 512 envs, T = 10 s, terrain curriculum) for ``--steps`` env-steps, then runs
+the evaluation protocol (deterministic actor, no randomisation, uniform goals) on the trained
+policy and on a freshly initialised one, and prints per cell: goal-matching reward per group as
+a fraction of its maximum, and crashes. Targets (issue 4):
+
+- base tracking >= 0.6 of its maximum on flat and on easy terrain (T = 10 s),
+- arm tracking >= 0.5 of its maximum (quad-arm; flat and easy, T = 10 s),
+- at least 5x fewer crashes than the untrained policy on medium terrain at T = 10 s.
+
+The run directory is kept (default ``bench_runs/learning/<task>``): re-running resumes an
+interrupted training and re-evaluates a finished one. Figures are also written to
+``<out>/<task>/learning.json``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import os  # noqa: E402
+import time  # noqa: E402
+
+from deimos.train import (  # noqa: E402
+    EvalConfig,
+    TrainConfig,
+    evaluate,
+    initial_policy,
+    latest_checkpoint,
+    load_policy,
+    train,
+)
+
+CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
+DEFAULT_STEPS = {"quad": 10_000_000, "quad-arm": 10_000_000}
+"""Env-steps per task: each fits the 40-minute budget on 2 cores (see the closing figures)."""
+
+
+def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConfig,
+             progress: bool) -> dict:
+    """Train (or resume) one task, evaluate trained and untrained; return the figures."""
+    cfg = TrainConfig(task=task, sampler="uniform", seed=0, steps=steps, num_envs=num_envs,
+                      out=str(out), resume=True, eval_every=0, checkpoint_every=50,
+                      progress=progress)
+    t0 = time.perf_counter()
+    train(cfg)
+    train_s = time.perf_counter() - t0
+    ckpt = latest_checkpoint(out)
+    if ckpt is None:
+        raise RuntimeError(f"{task}: training wrote no checkpoint into {out}/checkpoints")
+    trained = evaluate(load_policy(ckpt), task, eval_cfg, cells=CELLS)
+    untrained = evaluate(initial_policy(task, seed=0, ppo=cfg.ppo), task, eval_cfg, cells=CELLS)
+    return {"task": task, "steps": cfg.iterations * num_envs * cfg.ppo.num_steps_per_env,
+            "checkpoint": str(ckpt), "train_seconds_this_call": train_s,
+            "trained": trained, "untrained": untrained}
+
+
+def verdicts(result: dict) -> list[tuple[str, float, float, bool]]:
+    """(target, measured, required, met) for the issue's targets."""
+    by_cell = {(r["terrain"], r["goal_period"]): r for r in result["trained"]}
+    base = {(r["terrain"], r["goal_period"]): r for r in result["untrained"]}
+    out = []
+    for terrain in ("flat", "easy"):
+        r = by_cell[(terrain, 10.0)]
+        out.append((f"base tracking on {terrain}", r["goal_reward/base"], 0.6,
+                    r["goal_reward/base"] >= 0.6))
+        if "goal_reward/arm" in r:
+            out.append((f"arm tracking on {terrain}", r["goal_reward/arm"], 0.5,
+                        r["goal_reward/arm"] >= 0.5))
+    trained_c = by_cell[("medium", 10.0)]["crashes"]
+    untrained_c = base[("medium", 10.0)]["crashes"]
+    factor = untrained_c / max(trained_c, 1.0)
+    out.append(("untrained / trained crashes on medium", factor, 5.0,
+                untrained_c >= 5.0 * trained_c and untrained_c > 0))
+    return out
+
+
+def print_result(result: dict) -> None:
+    """The per-cell table and the verdicts."""
+    print(f"\n{result['task']}: uniform sampler, {result['steps']:,} env-steps "
+          f"({result['checkpoint']})")
+    groups = [k for k in result["trained"][0] if k.startswith("goal_reward/")]
+    head = "  cell             policy     crashes  ep. length  " + "  ".join(
+        f"{g[len('goal_reward/'):]:>6}" for g in groups)
+    print(head)
+    for name in ("untrained", "trained"):
+        for r in result[name]:
+            cell = f"{r['terrain']}, T={r['goal_period']:g}s"
+            print(f"  {cell:<16} {name:<10} {r['crashes']:>7.0f}  {r['episode_length_s']:>8.1f} s  "
+                  + "  ".join(f"{r[g]:>6.3f}" for g in groups))
+    for target, value, required, met in verdicts(result):
+        print(f"  {'PASS' if met else 'MISS'}  {target}: {value:.3f} (target >= {required:g})")
+
+
+def main() -> None:
+    """Train, evaluate and print."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--task", choices=("quad", "quad-arm", "both"), default="both")
+    ap.add_argument("--steps", type=float, default=None,
+                    help=f"env-steps per task (default: {DEFAULT_STEPS})")
+    ap.add_argument("--num-envs", type=int, default=512)
+    ap.add_argument("--out", default="bench_runs/learning")
+    ap.add_argument("--quick", action="store_true", help="tiny smoke run (checks the pipeline)")
+    args = ap.parse_args()
+    tasks = ("quad", "quad-arm") if args.task == "both" else (args.task,)
+    eval_cfg = EvalConfig()
+    num_envs = args.num_envs
+    if args.quick:
+        num_envs, eval_cfg = 16, EvalConfig(num_envs=4, env_steps=4 * 500)
+    for task in tasks:
+        steps = int(args.steps) if args.steps else (num_envs * 24 * 2 if args.quick
+                                                     else DEFAULT_STEPS[task])
+        out = Path(args.out) / task
+        result = run_task(task, steps, out, num_envs, eval_cfg, progress=not args.quick)
+        result["verdicts"] = verdicts(result)
+        tmp = out / "learning.json.tmp"
+        tmp.write_text(json.dumps(result, indent=2))
+        os.replace(tmp, out / "learning.json")
+        print_result(result)
+
+
+if __name__ == "__main__":
+    main()
