@@ -4,8 +4,13 @@ Run:  python bench/train_overhead.py [--num-envs 512] [--iterations 8] [--quick]
 
 Prints training env-steps/s (rollout + PPO update + the director's update, no evaluation) for
 each sampler at the CPU default configuration, the DEIMOS / uniform wall-time ratio (target
-<= 1.03) and training env-steps/s over the env-only bound (``env.step`` with the uniform sampler
-and the same actions, no policy; target >= 0.6).
+<= 1.03) and training env-steps/s over the env-only bound (target >= 0.6).
+
+The env-only bound is measured inside the same training runs: the env-steps divided by the
+time spent in ``env.step`` of the uniform run (physics, rewards, observations, resets and the
+uniform director; no policy, no PPO). It is the rate the same states and actions would step at
+without learning, unlike an env driven by random actions, which crashes and resets far more
+often than a policy does after its first iterations.
 """
 
 from __future__ import annotations
@@ -23,46 +28,46 @@ import io  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
-import torch  # noqa: E402
-
-import deimos  # noqa: E402
 from deimos.train import TrainConfig, train  # noqa: E402
 
 
-def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> float:
-    """Training env-steps/s over ``iterations`` PPO iterations (one warm-up excluded)."""
+def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[float, float]:
+    """Training env-steps/s over ``iterations`` PPO iterations (one warm-up excluded), and the
+    env-steps/s of ``env.step`` alone over the same iterations."""
     per_it = num_envs * 24
     cfg = TrainConfig(task="quad-arm", sampler=sampler, num_envs=num_envs, seed=0,
                       steps=per_it * (iterations + 1), out=out, eval_every=0,
                       checkpoint_every=10_000, progress=False)
     stamps: list[float] = []
+    in_step = [0.0]
+    step_at_stamp: list[float] = []
     import deimos.train.trainer as trainer
+    from deimos.tasks.env import GoalTrackingEnv
 
-    append = trainer._append_progress
+    append, step = trainer._append_progress, GoalTrackingEnv.step
 
     def stamp(*args, **kwargs):  # type: ignore[no-untyped-def]
         stamps.append(time.perf_counter())
+        step_at_stamp.append(in_step[0])
         return append(*args, **kwargs)
+
+    def timed_step(self, actions):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        try:
+            return step(self, actions)
+        finally:
+            in_step[0] += time.perf_counter() - t0
     trainer._append_progress = stamp
+    GoalTrackingEnv.step = timed_step  # type: ignore[method-assign]
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             train(cfg)
     finally:
         trainer._append_progress = append
-    return per_it * (len(stamps) - 1) / (stamps[-1] - stamps[0])
-
-
-def env_rate(num_envs: int, steps: int) -> float:
-    """env.step env-steps/s with random actions and the uniform sampler."""
-    env = deimos.make_env("quad-arm", num_envs, sampler="uniform", terrain="curriculum")
-    gen = torch.Generator().manual_seed(0)
-    actions = [torch.randn((num_envs, env.num_actions), generator=gen) for _ in range(steps)]
-    for a in actions[:4]:
-        env.step(a)
-    t0 = time.perf_counter()
-    for a in actions[4:]:
-        env.step(a)
-    return num_envs * (steps - 4) / (time.perf_counter() - t0)
+        GoalTrackingEnv.step = step  # type: ignore[method-assign]
+    steps = per_it * (len(stamps) - 1)
+    return (steps / (stamps[-1] - stamps[0]),
+            steps / (step_at_stamp[-1] - step_at_stamp[0]))
 
 
 def main() -> None:
@@ -75,12 +80,14 @@ def main() -> None:
     e, its = (16, 2) if args.quick else (args.num_envs, args.iterations)
     with tempfile.TemporaryDirectory() as tmp:
         rates = {s: train_rate(s, e, its, f"{tmp}/{s}") for s in ("uniform", "deimos", "rnd")}
-    bound = env_rate(e, 24 * its)
+    bound = rates["uniform"][1]
     print(f"quad-arm, {e} envs, {its} iterations of 24 steps (after one warm-up iteration)")
-    for s, r in rates.items():
-        print(f"  train {s:<8} {r:>8.0f} env-steps/s   / env-only bound {r / bound:.2f}")
-    print(f"  env-only bound  {bound:>8.0f} env-steps/s")
-    ratio = rates["uniform"] / rates["deimos"]
+    for s, (r, own) in rates.items():
+        print(f"  train {s:<8} {r:>8.0f} env-steps/s   / env-only bound {r / bound:.2f}   "
+              f"(its own env.step: {own:.0f} env-steps/s)")
+    print(f"  env-only bound  {bound:>8.0f} env-steps/s (env.step of the uniform run, "
+          "target: train / bound >= 0.6)")
+    ratio = rates["uniform"][0] / rates["deimos"][0]
     print(f"  DEIMOS / uniform wall time: {ratio:.3f} (target <= 1.03)")
 
 
