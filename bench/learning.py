@@ -3,7 +3,7 @@
 Run:  python bench/learning.py [--task quad|quad-arm|both] [--steps N] [--out DIR] [--quick]
 
 For each task, trains the ``uniform`` sampler at the CPU default configuration (``deimos
-train``'s defaults: 512 envs, T = 10 s, terrain curriculum) for ``--steps`` env-steps, then runs
+train``'s defaults: 2048 envs, T = 10 s, terrain curriculum) for ``--steps`` env-steps, then runs
 the evaluation protocol (deterministic actor, no randomisation, uniform goals) on the trained
 policy and on a freshly initialised one, and prints per cell: goal-matching reward per group as
 a fraction of its maximum, and crashes. Targets (issue 4):
@@ -116,7 +116,7 @@ def main() -> None:
     ap.add_argument("--task", choices=("quad", "quad-arm", "both"), default="both")
     ap.add_argument("--steps", type=float, default=None,
                     help=f"env-steps per task (default: {DEFAULT_STEPS})")
-    ap.add_argument("--num-envs", type=int, default=512)
+    ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--out", default="bench_runs/learning")
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (checks the pipeline)")
     args = ap.parse_args()

@@ -1,6 +1,6 @@
 """PPO training throughput on quad-arm for uniform, deimos and rnd, against the env-only bound.
 
-Run:  python bench/train_overhead.py [--num-envs 512] [--iterations 8] [--quick]
+Run:  python bench/train_overhead.py [--num-envs 2048] [--iterations 8] [--quick]
 
 Prints training env-steps/s (rollout + PPO update + the director's update, no evaluation) for
 each sampler at the CPU default configuration, the DEIMOS / uniform wall-time ratio (target
@@ -73,7 +73,7 @@ def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[
 def main() -> None:
     """Print the figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--num-envs", type=int, default=512)
+    ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--iterations", type=int, default=8)
     ap.add_argument("--quick", action="store_true", help="tiny smoke run")
     args = ap.parse_args()

@@ -134,7 +134,7 @@ class TrainArgs:
     seed: int = 0
     steps: float = 3e6
     """Env-steps to train for."""
-    num_envs: int = 512
+    num_envs: int = 2048
     goal_period: float = 10.0
     """Training goal period T (s)."""
     out: str | None = None
@@ -243,7 +243,7 @@ class StudyArgs:
     """Seeds: a range "0-29", a list "0,3,7" or both."""
     steps: float = 3e6
     """Env-steps per run."""
-    num_envs: int = 512
+    num_envs: int = 2048
     goal_period: float = 10.0
     backend: str = "local"
     """local (one run after the other, no Ray needed) or ray."""

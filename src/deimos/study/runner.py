@@ -47,7 +47,7 @@ class StudyConfig:
     samplers: tuple[str, ...] = ("uniform", "deimos")
     seeds: tuple[int, ...] = (0, 1)
     steps: int = 3_000_000
-    num_envs: int = 512
+    num_envs: int = 2048
     goal_period: float = 10.0
     out: str = "runs/study"
     backend: str = "local"
