@@ -1,6 +1,6 @@
 """PPO training throughput on quad-arm for uniform, deimos and rnd, against the env-only bound.
 
-Run:  python bench/train_overhead.py [--num-envs 2048] [--iterations 8] [--quick]
+Run:  python bench/train_overhead.py [--num-envs 2048] [--iterations 8] [--repeats 2] [--quick]
 
 Prints training env-steps/s (rollout + PPO update + the director's update, no evaluation) for
 each sampler at the CPU default configuration, the DEIMOS / uniform wall-time ratio (target
@@ -75,13 +75,23 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--iterations", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=2,
+                    help="interleaved runs per sampler; the fastest counts (machine drift)")
     ap.add_argument("--quick", action="store_true", help="tiny smoke run")
     args = ap.parse_args()
-    e, its = (16, 2) if args.quick else (args.num_envs, args.iterations)
+    e, its, reps = (16, 2, 1) if args.quick else (args.num_envs, args.iterations, args.repeats)
+    samplers = ("uniform", "deimos", "rnd")
+    runs: dict[str, list[tuple[float, float]]] = {s: [] for s in samplers}
     with tempfile.TemporaryDirectory() as tmp:
-        rates = {s: train_rate(s, e, its, f"{tmp}/{s}") for s in ("uniform", "deimos", "rnd")}
-    bound = rates["uniform"][1]
-    print(f"quad-arm, {e} envs, {its} iterations of 24 steps (after one warm-up iteration)")
+        for k in range(reps):
+            for s in samplers:
+                runs[s].append(train_rate(s, e, its, f"{tmp}/{s}-{k}"))
+    rates = {s: max(r) for s, r in runs.items()}
+    bound = max(own for _, own in runs["uniform"])
+    print(f"quad-arm, {e} envs, {its} iterations of 24 steps (after one warm-up iteration), "
+          f"best of {reps} interleaved runs per sampler")
+    for s, r in runs.items():
+        print(f"  {s:<8} runs: " + ", ".join(f"{x:.0f}" for x, _ in r) + " env-steps/s")
     for s, (r, own) in rates.items():
         print(f"  train {s:<8} {r:>8.0f} env-steps/s   / env-only bound {r / bound:.2f}   "
               f"(its own env.step: {own:.0f} env-steps/s)")
