@@ -141,9 +141,9 @@ class TrainArgs:
     """Run directory; default runs/<task>-<sampler>-s<seed>."""
     resume: bool = False
     """Continue from the newest checkpoint in the run directory."""
-    checkpoint_every: int = 50
+    checkpoint_every: int = 12
     """Iterations between checkpoints."""
-    eval_every: int = 50
+    eval_every: int = 12
     """Iterations between evaluations appended to eval.jsonl (0: never)."""
     sampler_args: str = ""
     """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
@@ -252,8 +252,8 @@ class StudyArgs:
     address: str | None = None
     """An existing Ray cluster's address (ray backend)."""
     out: str = "runs/study"
-    checkpoint_every: int = 50
-    eval_every: int = 50
+    checkpoint_every: int = 12
+    eval_every: int = 12
 
 
 def run_study_cli(args: StudyArgs) -> None:

@@ -56,8 +56,8 @@ class StudyConfig:
     """Runs at once (ray backend)."""
     address: str | None = None
     """Ray cluster address (ray backend); None starts a local Ray."""
-    checkpoint_every: int = 50
-    eval_every: int = 50
+    checkpoint_every: int = 12
+    eval_every: int = 12
     eval: EvalConfig = field(default_factory=EvalConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
 

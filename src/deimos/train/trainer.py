@@ -55,10 +55,11 @@ class TrainConfig:
     """Run directory (config.json, progress.csv, eval.jsonl, checkpoints, tb/)."""
     resume: bool = False
     """Continue from the newest checkpoint in ``out``."""
-    checkpoint_every: int = 50
-    """Iterations between checkpoints."""
-    eval_every: int = 50
-    """Iterations between evaluations (0: never)."""
+    checkpoint_every: int = 12
+    """Iterations between checkpoints (12 x 2048 x 24 = 0.59 M env-steps)."""
+    eval_every: int = 12
+    """Iterations between evaluations (0: never); 8.2 M steps give 13 evaluation points, enough
+    for the paper's rolling-5 / last-10 aggregation."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     sampler_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: PPOConfig = field(default_factory=PPOConfig)
