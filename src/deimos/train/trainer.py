@@ -88,7 +88,7 @@ def load_policy(checkpoint: str | Path) -> Any:
                        for k, v in config["ppo"].items()})
     runner = _inference_runner(config["task"], ppo, config["seed"])
     runner.load(str(checkpoint))
-    return _deterministic(runner)
+    return _as_policy(runner.get_inference_policy())
 
 
 def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
@@ -102,23 +102,16 @@ def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
     """
     torch.manual_seed(seed)
     runner = _inference_runner(task, ppo or PPOConfig(), seed)
-    if not stochastic:
-        return _deterministic(runner)
-    return _as_policy(runner.get_inference_policy(), stochastic=True)
+    return _as_policy(runner.get_inference_policy(), stochastic=stochastic)
 
 
 def _inference_runner(task: str, ppo: PPOConfig, seed: int) -> Any:
+    """An rsl_rl runner on a 1-env task; its ``get_inference_policy()`` is in eval mode."""
     from rsl_rl.runners import OnPolicyRunner
 
     env = make_env(task, 1, terrain="flat")
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
         return OnPolicyRunner(env, ppo.runner_config(1, seed), log_dir=None, device="cpu")
-
-
-def _deterministic(runner: Any) -> Any:
-    actor = runner.get_inference_policy()
-    actor.eval()
-    return _as_policy(actor)
 
 
 def _as_policy(actor: Any, stochastic: bool = False) -> Any:
