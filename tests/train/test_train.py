@@ -113,3 +113,26 @@ def test_initial_policy_is_seeded_and_samples_with_the_initial_std() -> None:
     assert noise.std().item() == pytest.approx(0.3, rel=0.15)
     assert noise.mean().abs().item() < 0.05  # 4.5 standard errors
     assert not torch.equal(draws[0], draws[1])
+
+
+def test_training_and_resume_start_episodes_at_random_lengths(tmp_path: Path,
+                                                                monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # All envs spawn together; unless their episode clocks are spread, every time-out (and
+    # every censored director window) would arrive on the same step, again after each resume.
+    from deimos.tasks.env import GoalTrackingEnv
+    first_clocks: list[torch.Tensor] = []
+    step = GoalTrackingEnv.step
+
+    def spy(self, actions):  # type: ignore[no-untyped-def]
+        if not getattr(self, "_spied", False):
+            self._spied = True
+            first_clocks.append(self.episode_length_buf.clone())
+        return step(self, actions)
+    monkeypatch.setattr(GoalTrackingEnv, "step", spy)
+    out = tmp_path / "run"
+    train(tiny(out, 1, eval_every=0))
+    train(tiny(out, 2, eval_every=0, resume=True))
+    assert len(first_clocks) == 2
+    for clocks in first_clocks:
+        assert clocks.min() >= 0 and clocks.max() < 1000  # 20 s episodes at 50 Hz
+        assert len(set(clocks.tolist())) > 8  # 16 envs, spread rather than all at 0

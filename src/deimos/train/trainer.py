@@ -172,7 +172,10 @@ def train(cfg: TrainConfig) -> Path:
 
     runner.alg.update = update_with_director  # type: ignore[method-assign]
     try:
-        runner.learn(num_learning_iterations=remaining)
+        # Episodes start at random lengths (legged_gym's train script does the same): time-outs,
+        # the director's censored windows and curriculum steps then spread over iterations
+        # instead of arriving together. A resume respawns every env, so it needs this too.
+        runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     finally:
         if bar is not None:
             bar.close()
