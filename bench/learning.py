@@ -31,9 +31,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import os  # noqa: E402
 import time  # noqa: E402
 
+from deimos.atomic import write_text_atomic  # noqa: E402
 from deimos.train import (  # noqa: E402
     EvalConfig,
     TrainConfig,
@@ -131,9 +131,7 @@ def main() -> None:
         out = Path(args.out) / task
         result = run_task(task, steps, out, num_envs, eval_cfg, progress=not args.quick)
         result["verdicts"] = verdicts(result)
-        tmp = out / "learning.json.tmp"
-        tmp.write_text(json.dumps(result, indent=2))
-        os.replace(tmp, out / "learning.json")
+        write_text_atomic(out / "learning.json", json.dumps(result, indent=2))
         print_result(result)
 
 

@@ -15,6 +15,7 @@ baseline run.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections import defaultdict
@@ -22,6 +23,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from deimos.atomic import write_atomic, write_text_atomic
 
 __all__ = [
     "bootstrap_ci",
@@ -164,17 +167,18 @@ def write_report(study: str | Path, reference: str = "deimos") -> Path:
     lines += ["", "## Figures", ""]
     for name in _figures(study, crashes, samplers):
         lines.append(f"![{name}]({name})")
-    (study / "report.md").write_text("\n".join(lines) + "\n")
+    write_text_atomic(study / "report.md", "\n".join(lines) + "\n")
     return study / "report.md"
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
     if not rows:
         return
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    write_atomic(path, lambda p: p.write_text(buf.getvalue(), newline=""))
 
 
 def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
@@ -193,7 +197,7 @@ def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
         ax.set_title(f"{cell[0]}, T={cell[1]} s", fontsize=9)
         ax.set_ylabel("total evaluation crashes")
     fig.tight_layout()
-    fig.savefig(study / "crashes_boxplot.png", dpi=120)
+    write_atomic(study / "crashes_boxplot.png", lambda p: fig.savefig(p, dpi=120, format="png"))
     plt.close(fig)
     names.append("crashes_boxplot.png")
 
@@ -215,7 +219,8 @@ def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
             ax.set_ylabel(label)
         axes[0].legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(study / "training_curves.png", dpi=120)
+        write_atomic(study / "training_curves.png",
+                     lambda p: fig.savefig(p, dpi=120, format="png"))
         plt.close(fig)
         names.append("training_curves.png")
     return names

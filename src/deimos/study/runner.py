@@ -10,13 +10,13 @@ study.
 from __future__ import annotations
 
 import json
-import os
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from deimos.atomic import write_text_atomic
 from deimos.goals.samplers.registry import SAMPLERS
 from deimos.train.evaluate import EvalConfig
 from deimos.train.ppo import PPOConfig
@@ -93,9 +93,8 @@ def _runs(cfg: StudyConfig) -> list[RunSpec]:
 
 def _run_once(spec: RunSpec) -> None:
     train(spec.train)
-    tmp = spec.out / "done.json.tmp"
-    tmp.write_text(json.dumps({"finished": time.time(), "iterations": spec.train.iterations}))
-    os.replace(tmp, spec.out / "done.json")
+    write_text_atomic(spec.out / "done.json", json.dumps(
+        {"finished": time.time(), "iterations": spec.train.iterations}))
 
 
 def _attempt(spec: RunSpec, report: Callable[[str], None]) -> str | None:

@@ -15,7 +15,6 @@ import contextlib
 import io
 import json
 import math
-import os
 import re
 import time
 from dataclasses import asdict, dataclass, field
@@ -24,6 +23,7 @@ from typing import Any
 
 import torch
 
+from deimos.atomic import write_atomic, write_text_atomic
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
@@ -122,20 +122,13 @@ def _as_policy(actor: Any, stochastic: bool = False) -> Any:
     return policy
 
 
-def _atomic_write(path: Path, write: Any) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
 def train(cfg: TrainConfig) -> Path:
     """Train one run; return its directory. Re-running with ``resume`` continues it."""
     from rsl_rl.runners import OnPolicyRunner  # imported here: the CLI's help stays fast
 
     out = Path(cfg.out)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "config.json",
-                  lambda p: p.write_text(json.dumps(asdict(cfg), indent=2, default=str)))
+    write_text_atomic(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
                    terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed)
@@ -210,7 +203,7 @@ def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
             "torch_rng": torch.get_rng_state(),
             **(infos or {}),
         }
-        _atomic_write(target, lambda p: save(str(p), infos=state))
+        write_atomic(target, lambda p: save(str(p), infos=state))
     runner.save = save_with_state
 
 
