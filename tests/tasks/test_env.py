@@ -19,7 +19,7 @@ def env_for(task: str = "quad", num_envs: int = 4, **kw):  # type: ignore[no-unt
 
 
 @pytest.mark.parametrize(("task", "obs_dim", "goal_dim", "groups"),
-                         [("quad", 235, 3, ["base"]), ("quad-arm", 250, 6, ["base", "arm"])])
+                         [("quad", 237, 3, ["base"]), ("quad-arm", 252, 6, ["base", "arm"])])
 def test_env_speaks_vecenv_with_documented_shapes(task: str, obs_dim: int, goal_dim: int,
                                                    groups: list[str]) -> None:
     env = env_for(task)
@@ -194,6 +194,8 @@ def test_bad_actions_and_config_are_named() -> None:
         deimos.make_env("quad", 2, terrain="steep")
     with pytest.raises(ValueError, match="reward_scales has unknown terms"):
         deimos.make_env("quad", 2, reward_scales={"jump": 1.0})
+    with pytest.raises(ValueError, match=r"gait_clock_hz=-1\.0"):
+        deimos.make_env("quad", 2, gait_clock_hz=-1.0)
 
 
 def test_terrain_presets_place_robots_on_tiles() -> None:
@@ -250,3 +252,17 @@ def test_strong_push_is_a_crash_on_the_next_step() -> None:
     _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
     assert done.tolist() == [False, False, False, True]
     assert not bool(extras["time_outs"].any())
+
+
+def test_gait_clock_ends_the_observation_and_restarts_with_the_episode() -> None:
+    env = env_for("quad", gait_clock_hz=2.5)
+    assert torch.equal(env.get_observations()["policy"][:, -2:],
+                       torch.tensor([[0.0, 1.0]] * 4))  # phase 0 at the spawn
+    for k in range(1, 4):
+        obs, *_ = env.step(torch.zeros(4, 12))
+        phase = 2 * math.pi * 2.5 * 0.02 * k  # 50 Hz control
+        expected = torch.tensor([[math.sin(phase), math.cos(phase)]] * 4)
+        torch.testing.assert_close(obs["policy"][:, -2:], expected)
+    env._reset_envs(torch.tensor([1]))
+    assert torch.equal(env._obs[1, -2:], torch.tensor([0.0, 1.0]))
+    assert env_for("quad", gait_clock_hz=0.0).num_obs == 235  # the paper's observation

@@ -97,6 +97,13 @@ class EnvConfig:
     ee_low: tuple[float, float, float] = (0.20, -0.20, 0.05)
     ee_high: tuple[float, float, float] = (0.45, 0.20, 0.30)
     """End-effector target box (m) in the trunk frame for quad-arm (within the arm's reach)."""
+    gait_clock_hz: float = 2.5
+    """Frequency of a gait clock, ``sin`` and ``cos`` of ``2π f t`` (t: time in the episode),
+    appended to the observation; 0 leaves it out (legged_gym's and the paper's observation).
+    Not in the paper: without it, PPO on 2 cores first learns to stand, and a deterministic gait
+    (a limit cycle the policy must build from joint feedback) appeared only after ≈ 8 M
+    env-steps; a clock makes a periodic gait one linear read-out away (walk-these-ways, Margolis
+    & Agrawal 2022, feeds such clocks too)."""
     # rewards
     reward_scales: dict[str, float] = field(default_factory=lambda: dict(PAPER_REWARD_SCALES))
     tracking_sigma: float = 0.25

@@ -61,6 +61,8 @@ def _check_config(cfg: EnvConfig) -> None:
         problems.append(f"num_envs={cfg.num_envs!r} (an int >= 1)")
     if not (cfg.goal_period_s > 0 and math.isfinite(cfg.goal_period_s)):
         problems.append(f"goal_period_s={cfg.goal_period_s!r} (> 0)")
+    if not (cfg.gait_clock_hz >= 0 and math.isfinite(cfg.gait_clock_hz)):
+        problems.append(f"gait_clock_hz={cfg.gait_clock_hz!r} (>= 0; 0 for no clock)")
     if not cfg.episode_length_s >= cfg.control_dt:
         problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
     unknown = sorted(set(cfg.reward_scales) - set(_ALL_TERMS))
@@ -178,7 +180,8 @@ class GoalTrackingEnv(VecEnv):
         self._scan_points = torch.stack([gx.flatten(), gy.flatten()], dim=1).float()
         self._scan_np = self._scan_points.T.numpy().copy()  # (2, 187) float32
         self.num_obs = (3 + 3 + 3 + self.goal_space.dim + 3 * nj
-                        + (3 if spec.has_arm else 0) + self._scan_points.shape[0])
+                        + (3 if spec.has_arm else 0) + self._scan_points.shape[0]
+                        + (2 if cfg.gait_clock_hz > 0 else 0))
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
                                    seed=cfg.seed, **(sampler_kwargs or {}))
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=self.device)
@@ -419,6 +422,10 @@ class GoalTrackingEnv(VecEnv):
         if st["ee_pos"] is not None:
             parts.append(st["ee_pos"])
         parts.append(self._height_scan(st))
+        if cfg.gait_clock_hz > 0:
+            clock = self.episode_length_buf if ids is None else self.episode_length_buf[ids]
+            phase = (2 * math.pi * cfg.gait_clock_hz * cfg.control_dt) * clock.float()
+            parts.append(torch.stack([phase.sin(), phase.cos()], dim=1))
         obs = torch.cat(parts, dim=1)
         if cfg.noise.enabled:
             u = torch.rand(obs.shape, generator=self.gen).to(self.device) * 2 - 1
@@ -434,6 +441,8 @@ class GoalTrackingEnv(VecEnv):
         if self.spec.has_arm:
             parts.append([n.ee_pos] * 3)
         parts.append([n.height * cfg.height_scale] * self._scan_points.shape[0])
+        if cfg.gait_clock_hz > 0:
+            parts.append([0.0, 0.0])
         return torch.tensor([v for p in parts for v in p], device=self.device) * n.level
 
     # ================================================================== resets
