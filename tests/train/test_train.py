@@ -136,3 +136,16 @@ def test_training_and_resume_start_episodes_at_random_lengths(tmp_path: Path,
     for clocks in first_clocks:
         assert clocks.min() >= 0 and clocks.max() < 1000  # 20 s episodes at 50 Hz
         assert len(set(clocks.tolist())) > 8  # 16 envs, spread rather than all at 0
+
+
+def test_a_checkpoint_from_another_observation_layout_is_named(tmp_path: Path,
+                                                                monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "run"
+    train(tiny(out, 1, eval_every=0))
+    import deimos.train.trainer as trainer
+    make_env = trainer.make_env
+    # This version's task without its gait clock: 235 observation values instead of 237.
+    monkeypatch.setattr(trainer, "make_env",
+                        lambda *a, **kw: make_env(*a, **{**kw, "gait_clock_hz": 0.0}))
+    with pytest.raises(ValueError, match=r"model_0\.pt does not fit .*'quad'.*235 observation"):
+        trainer.load_policy(latest_checkpoint(out))

@@ -87,8 +87,22 @@ def load_policy(checkpoint: str | Path) -> Any:
     ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
                        for k, v in config["ppo"].items()})
     runner = _inference_runner(config["task"], ppo, config["seed"])
-    runner.load(str(checkpoint))
+    _load(runner, checkpoint)
     return _as_policy(runner.get_inference_policy())
+
+
+def _load(runner: Any, checkpoint: Path) -> Any:
+    """``runner.load``, with a clear error for a checkpoint whose networks do not fit the task."""
+    try:
+        return runner.load(str(checkpoint))
+    except RuntimeError as exc:
+        if "size mismatch" not in str(exc):
+            raise
+        raise ValueError(
+            f"checkpoint {checkpoint} does not fit this version's {runner.env.cfg.task!r} task "
+            f"({runner.env.num_obs} observation values, {runner.env.num_actions} actions): it was "
+            "trained with a different observation (the gait clock added 2 values) or network; "
+            "retrain it") from exc
 
 
 def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
@@ -140,7 +154,7 @@ def train(cfg: TrainConfig) -> Path:
     start = 0
     ckpt = latest_checkpoint(out) if cfg.resume else None
     if ckpt is not None:
-        infos = runner.load(str(ckpt))
+        infos = _load(runner, ckpt)
         _restore(env, infos)
         start = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start
