@@ -149,3 +149,19 @@ def test_a_checkpoint_from_another_observation_layout_is_named(tmp_path: Path,
                         lambda *a, **kw: make_env(*a, **{**kw, "gait_clock_hz": 0.0}))
     with pytest.raises(ValueError, match=r"model_0\.pt does not fit .*'quad'.*235 observation"):
         trainer.load_policy(latest_checkpoint(out))
+
+
+def test_training_stays_in_train_mode_after_a_periodic_evaluation(tmp_path: Path,
+                                                                  monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # The evaluation borrows the policy through get_inference_policy (eval mode); PPO's
+    # updates after it must run in train mode again (dropout, observation normalisers).
+    from rsl_rl.algorithms import PPO
+    modes: list[bool] = []
+    update = PPO.update
+
+    def spy(self):  # type: ignore[no-untyped-def]
+        modes.append(self.get_policy().training)
+        return update(self)
+    monkeypatch.setattr(PPO, "update", spy)
+    train(tiny(tmp_path / "run", 3, eval_every=1))
+    assert modes == [True, True, True]

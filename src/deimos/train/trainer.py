@@ -252,11 +252,10 @@ def _append_progress(path: Path, it: int, losses: dict, stats: dict) -> None:
 
 
 def _evaluate(runner: Any, cfg: TrainConfig, out: Path, it: int) -> None:
-    actor = runner.get_inference_policy()
-    was_training = actor.training
-    actor.eval()
-    records = evaluate(_as_policy(actor), cfg.task, cfg.eval)
-    actor.train(was_training)
+    records = evaluate(_as_policy(runner.get_inference_policy()), cfg.task, cfg.eval)
+    # get_inference_policy put PPO's networks in eval mode, and rsl_rl's learn() sets train
+    # mode only once, before its loop: switch back so training goes on in train mode.
+    runner.alg.train_mode()
     with (out / "eval.jsonl").open("a") as f:
         for rec in records:
             f.write(json.dumps({"iteration": it, **rec}) + "\n")
