@@ -46,8 +46,8 @@ from deimos.train import (  # noqa: E402
 
 CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
 DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 11_000_000}
-"""Env-steps per task that fit the 40-minute budget on 2 cores (quad ≈ 5.0 k env-steps/s,
-quad-arm ≈ 4.7 k: the arm's three joints and links cost physics time)."""
+"""Env-steps per task that fit the 40-minute budget on 2 cores (measured: quad ≈ 5.0 k
+env-steps/s; quad-arm 4.7 k in one session, 5.4 k in the next: 11 M took 34 min)."""
 
 
 def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConfig,
