@@ -125,14 +125,11 @@ def test_same_seed_gives_identical_trajectories() -> None:
 def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
     env = deimos.make_env("quad", 5, terrain="curriculum", **EVAL)
     env.terrain_levels[:] = 3
-    env.spawn_xy[:] = env._tile_centres[env.terrain_levels, env.terrain_types][:, :2]
-    pos = torch.zeros(5, 3)
-    pos[:, :2] = env.spawn_xy
-    pos[0, 0] += 5.0  # walked more than half a tile (4 m): up
-    pos[2, 0] += 0.5  # commanded 10 m, walked 0.5: down
-    pos[3, 0] += 3.0  # commanded 4 m, walked 3 (>= half): stays
-    pos[4, 0] += 0.8  # crashed after 1 s at 1 m/s: commanded 0.5 + 1 * 19 s -> down
-    env._state = {**env._state, "base_pos": pos}
+    env.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8])
+    # 0: walked more than half a tile (4 m) along its commands: up
+    # 2: commanded 10 m, walked 0.5: down
+    # 3: commanded 4 m, walked 3 (>= half): stays
+    # 4: crashed after 1 s at 1 m/s: commanded 0.5 + 1 m/s * 19 s -> down
     env.episode_length_buf[:] = env.max_episode_length
     env.episode_length_buf[4] = 50
     env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 0.5])
@@ -140,6 +137,34 @@ def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
     env.director._goals[:4, :2] = 0.0  # no extrapolation needed for full-length episodes
     env._update_terrain_curriculum(torch.arange(5))
     assert env.terrain_levels.tolist() == [4, 3, 2, 3, 2]
+    # the respawn is on the new level's tile of the env's type
+    torch.testing.assert_close(
+        env.env_origins, env._tile_centres[torch.tensor([4, 3, 2, 3, 2]), env.terrain_types])
+
+
+def test_progress_is_the_walk_along_the_commanded_direction() -> None:
+    env = env_for("quad", 3, goal_period_s=100.0)
+    # commands (m/s): +x, -y at half speed, and the oblique (0.6, 0.8)
+    env.director._goals[:, :3] = torch.tensor([[1.0, 0.0, 0.0], [0.0, -0.5, 0.0],
+                                               [0.6, 0.8, 0.0]])
+    direction = torch.tensor([[1.0, 0.0], [0.0, -1.0], [0.6, 0.8]])
+    env.progress[:] = 0.0
+    env.commanded_distance[:] = 0.0
+    dt, steps = env.cfg.control_dt, 5
+    expected = torch.zeros(3)
+    for _ in range(steps):
+        env._qvel[:, :2] = [1.0, 0.0]  # every base is thrown forwards (world x = body x)
+        env.step(torch.zeros(3, env.num_actions))
+        v = env._state["base_lin_vel"][:, :2]  # the body-frame velocity after the step
+        expected += (v * direction).sum(dim=1) * dt
+    assert (v[:, 0] > 0.5).all(), "the thrown bases must still move forwards"
+    torch.testing.assert_close(env.progress, expected)
+    torch.testing.assert_close(env.commanded_distance,
+                               torch.tensor([1.0, 0.5, 1.0]) * dt * steps)
+    # forwards along +x counts fully, across -y hardly, along the oblique by about 0.6
+    assert env.progress[0] > 0.5 * dt * steps
+    assert env.progress[1].abs() < 0.2 * env.progress[0]
+    assert 0.4 * env.progress[0] < env.progress[2] < 0.8 * env.progress[0]
 
 
 def test_walking_off_the_map_ends_the_episode_as_a_time_out() -> None:

@@ -14,13 +14,16 @@ Order of one :meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``):
 5. reset crashed and timed-out envs (terrain curriculum, spawn, randomisation), draw their
    first goals with ``director.reset`` and recompute their observations.
 
-Terrain curriculum (legged_gym): at a reset, a robot that walked farther than half a tile from
-its spawn point moves up a level; one that covered less than half of its *commanded distance*
-moves down. legged_gym judges the commanded distance by the last command only, times the
-episode length (IsaacLab #3069, mjlab #934); with goals changing within an episode we integrate
-the commanded planar speed over the episode and add the last command over the time a crash cut
-off, so a robot is judged by every goal it was given. Robots that pass the top level are sent
-to a random level.
+Terrain curriculum (legged_gym's rule, with the walk measured along the commands): at a reset,
+a robot that made more than half a tile of *progress* moves up a level; one that made less than
+half of its *commanded distance* moves down. Progress is the integral of the base's planar
+velocity projected on the commanded direction; the commanded distance integrates the commanded
+planar speed, plus the last command over the time a crash cut off, so a robot is judged by every
+goal it was given. legged_gym measures the walk as the distance from the spawn point, which fits
+one heading command per episode; with body-frame goals and a yaw rate changing every
+``goal_period_s`` a perfect tracker walks arcs (two uniform 10 s goals: 5.1 m from the spawn on
+average for 15.3 m of commanded path, so 46 % of perfect trackers would be demoted). Robots that
+pass the top level are sent to a random level.
 """
 
 from __future__ import annotations
@@ -203,6 +206,8 @@ class GoalTrackingEnv(VecEnv):
         self.feet_air_time = z((e, 4), device=self.device)
         self.last_contacts = z((e, 4), dtype=torch.bool, device=self.device)
         self.commanded_distance = z(e, device=self.device)
+        self.progress = z(e, device=self.device)
+        """Metres walked along the commanded direction this episode (the curriculum's walk)."""
         self.crash_count = 0
         self._steps_since_push = 0
         rows, cols = self.terrain.tile_centres.shape[:2]
@@ -213,8 +218,6 @@ class GoalTrackingEnv(VecEnv):
         self._map_low = torch.tensor([ox + 1.0, oy + 1.0], **f32)
         self._map_high = torch.tensor([ox + (nx - 1) * hs - 1.0, oy + (ny - 1) * hs - 1.0],
                                       **f32)
-        self.spawn_xy = torch.zeros((e, 2), **f32)
-        """Where each env's robot was spawned this episode (the curriculum measures from it)."""
         if cfg.terrain == "curriculum":
             top = min(cfg.max_init_terrain_level, rows - 1)
             self.terrain_levels = torch.randint(0, top + 1, (e,), generator=self.gen)
@@ -301,7 +304,10 @@ class GoalTrackingEnv(VecEnv):
              for g in self.goal_space.group_names], dim=1)
         self.last_goal_reward = goal_reward
         """(E, n_groups) goal-matching reward of the last step (tracking terms x scale x dt)."""
-        self.commanded_distance += torch.linalg.norm(commands[:, :2], dim=1) * cfg.control_dt
+        speed = torch.linalg.norm(commands[:, :2], dim=1)
+        self.commanded_distance += speed * cfg.control_dt
+        along = (st["base_lin_vel"][:, :2] * commands[:, :2]).sum(dim=1) / speed.clamp(min=1e-6)
+        self.progress += along * cfg.control_dt
         self.last_actions = self.actions.clone()
         self.last_dof_vel = st["dof_vel"].clone()
         self._state = st
@@ -449,8 +455,7 @@ class GoalTrackingEnv(VecEnv):
     def _update_terrain_curriculum(self, ids: Tensor) -> None:
         if self.cfg.terrain != "curriculum":
             return
-        walked = torch.linalg.norm(self._state["base_pos"][ids, :2].cpu()
-                                   - self.spawn_xy[ids].cpu(), dim=1)
+        walked = self.progress[ids].cpu()
         # The commanded distance of the whole episode: what was commanded so far, plus the
         # current command over the time a crash cut off (legged_gym: |cmd| x episode length).
         left = (self.max_episode_length - self.episode_length_buf[ids]).clamp(min=0)
@@ -489,8 +494,6 @@ class GoalTrackingEnv(VecEnv):
         fx = qpos[:, :1] + _FOOTPRINT[0]
         fy = qpos[:, 1:2] + _FOOTPRINT[1]
         qpos[:, 2] = self.terrain.height_at(fx, fy).max(axis=1) + spec.trunk_height + 0.03
-        self.spawn_xy[ids] = torch.as_tensor(qpos[:, :2], dtype=torch.float32,
-                                             device=self.device)
         self._qpos[idx] = qpos
         self._qvel[idx] = qvel
         self._ctrl[idx] = spec.default_pos
@@ -509,6 +512,7 @@ class GoalTrackingEnv(VecEnv):
         self.feet_air_time[ids] = 0.0
         self.last_contacts[ids] = False
         self.commanded_distance[ids] = 0.0
+        self.progress[ids] = 0.0
         for s in self.episode_sums.values():
             s[ids] = 0.0
         st = self._read_state()
