@@ -45,6 +45,9 @@ from deimos.train import (  # noqa: E402
 )
 
 CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
+REFERENCE_SEEDS = (0, 1, 2)
+"""Initialisation seeds of the untrained sampled policy; its crash count moves with the random
+network (quad, medium: 89 with one init, 48 with another), so the reference is their mean."""
 DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 11_000_000}
 """Env-steps per task that fit the 40-minute budget on 2 cores (measured: quad ≈ 5.0 k
 env-steps/s; quad-arm 4.7 k in one session, 5.4 k in the next: 11 M took 34 min)."""
@@ -64,11 +67,25 @@ def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConf
         raise RuntimeError(f"{task}: training wrote no checkpoint into {out}/checkpoints")
     trained = evaluate(load_policy(ckpt), task, eval_cfg, cells=CELLS)
     untrained = evaluate(initial_policy(task, seed=0, ppo=cfg.ppo), task, eval_cfg, cells=CELLS)
-    sampled = evaluate(initial_policy(task, seed=0, ppo=cfg.ppo, stochastic=True), task,
-                       eval_cfg, cells=CELLS)
+    sampled = mean_records([evaluate(initial_policy(task, seed=s, ppo=cfg.ppo, stochastic=True),
+                                     task, eval_cfg, cells=CELLS) for s in REFERENCE_SEEDS])
     return {"task": task, "steps": cfg.iterations * num_envs * cfg.ppo.num_steps_per_env,
             "checkpoint": str(ckpt), "train_seconds_this_call": train_s,
             "trained": trained, "untrained": untrained, "untrained-sampled": sampled}
+
+
+def mean_records(runs: list[list[dict]]) -> list[dict]:
+    """Cell-wise means of several evaluations of the same cells; ``crashes_per_seed`` keeps
+    each run's crash count."""
+    out = []
+    for cells in zip(*runs, strict=True):
+        rec = dict(cells[0])
+        for key, value in cells[0].items():
+            if isinstance(value, float):
+                rec[key] = sum(float(c[key]) for c in cells) / len(cells)
+        rec["crashes_per_seed"] = [c["crashes"] for c in cells]
+        out.append(rec)
+    return out
 
 
 def verdicts(result: dict) -> list[tuple[str, float, float, bool]]:
@@ -102,11 +119,15 @@ def print_result(result: dict) -> None:
     head = "  cell             policy             crashes  ep. length  " + "  ".join(
         f"{g[len('goal_reward/'):]:>6}" for g in groups)
     print(head)
+    print(f"  (untrained-sampled: mean over init seeds {', '.join(map(str, REFERENCE_SEEDS))})")
     for name in ("untrained", "untrained-sampled", "trained"):
         for r in result[name]:
             cell = f"{r['terrain']}, T={r['goal_period']:g}s"
-            print(f"  {cell:<16} {name:<18} {r['crashes']:>7.0f}  {r['episode_length_s']:>8.1f} s  "
-                  + "  ".join(f"{r[g]:>6.3f}" for g in groups))
+            seeds = r.get("crashes_per_seed")
+            each = f"  (crashes per init seed: {', '.join(f'{c:g}' for c in seeds)})" \
+                if seeds else ""
+            print(f"  {cell:<16} {name:<18} {r['crashes']:>7.1f}  {r['episode_length_s']:>8.1f} s  "
+                  + "  ".join(f"{r[g]:>6.3f}" for g in groups) + each)
     for target, value, required, met in verdicts(result):
         print(f"  {'PASS' if met else 'MISS'}  {target}: {value:.3f} (target >= {required:g})")
 
