@@ -291,3 +291,35 @@ def test_gait_clock_ends_the_observation_and_restarts_with_the_episode() -> None
     env._reset_envs(torch.tensor([1]))
     assert torch.equal(env._obs[1, -2:], torch.tensor([0.0, 1.0]))
     assert env_for("quad", gait_clock_hz=0.0).num_obs == 235  # the paper's observation
+
+
+def test_observation_noise_follows_the_layout_with_legged_gym_scales() -> None:
+    from deimos.tasks import NoiseConfig
+
+    clean = env_for("quad-arm", 64)
+    noisy = env_for("quad-arm", 64, noise=NoiseConfig(enabled=True))
+    assert [b for b, _, _ in clean.obs_layout] == [
+        "base_lin_vel", "base_ang_vel", "projected_gravity", "commands", "dof_pos", "dof_vel",
+        "actions", "ee_pos", "height_scan", "gait_clock"]
+    zero = torch.zeros(64, clean.num_actions)
+    for _ in range(3):  # noise changes observations only: the two envs' states stay equal
+        a, *_ = clean.step(zero)
+        b, *_ = noisy.step(zero)
+    torch.testing.assert_close(noisy._state["qpos"], clean._state["qpos"])
+    dev = (b["policy"] - a["policy"]).abs()
+    # Half-widths by hand: noise_scales x observation scale (legged_gym's noise vector).
+    expected = {"base_lin_vel": 0.1 * 2.0, "base_ang_vel": 0.2 * 0.25,
+                "projected_gravity": 0.05, "commands": 0.0, "dof_pos": 0.01 * 1.0,
+                "dof_vel": 1.5 * 0.05, "actions": 0.0, "ee_pos": 0.01, "height_scan": 0.1 * 5.0,
+                "gait_clock": 0.0}
+    start = 0
+    for block, width, _ in clean.obs_layout:
+        cols = dev[:, start:start + width]
+        bound = expected[block]
+        if bound == 0.0:
+            assert float(cols.max()) == 0.0, block
+        else:  # uniform in [-bound, bound]: never beyond it, and 64 draws come close to it
+            assert float(cols.max()) <= bound * (1 + 1e-5), block
+            assert float(cols.max(dim=0).values.min()) > 0.8 * bound, block
+        start += width
+    assert start == clean.num_obs == 252

@@ -176,15 +176,19 @@ class GoalTrackingEnv(VecEnv):
         self._cmd_gain = torch.tensor(gain, **f32)
         self._cmd_offset = torch.tensor(offset, **f32)
         self._cmd_obs_scale = torch.tensor(obs_scale, **f32)
-        # Observation columns of the commands: after lin vel, ang vel and gravity (3 + 3 + 3).
-        self._cmd_cols = slice(9, 9 + self.goal_space.dim)
         gx, gy = torch.meshgrid(torch.tensor(cfg.height_scan_x), torch.tensor(cfg.height_scan_y),
                                 indexing="ij")
         self._scan_points = torch.stack([gx.flatten(), gy.flatten()], dim=1).float()
         self._scan_np = self._scan_points.T.numpy().copy()  # (2, 187) float32
-        self.num_obs = (3 + 3 + 3 + self.goal_space.dim + 3 * nj
-                        + (3 if spec.has_arm else 0) + self._scan_points.shape[0]
-                        + (2 if cfg.gait_clock_hz > 0 else 0))
+        self.obs_layout = self._observation_layout()
+        """``(block, width, noise)`` of the observation, in column order: one table that sizes
+        the observation, orders its blocks and gives their noise (``_observation_layout``)."""
+        self.num_obs = sum(width for _, width, _ in self.obs_layout)
+        start = 0
+        for block, width, _ in self.obs_layout:
+            if block == "commands":
+                self._cmd_cols = slice(start, start + width)
+            start += width
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
                                    seed=cfg.seed, **(sampler_kwargs or {}))
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=self.device)
@@ -421,35 +425,48 @@ class GoalTrackingEnv(VecEnv):
         if ids is not None:
             st = {k: (v[ids] if v is not None else None) for k, v in st.items()}
         actions = self.actions if ids is None else self.actions[ids]
-        parts = [st["base_lin_vel"] * cfg.lin_vel_scale, st["base_ang_vel"] * cfg.ang_vel_scale,
-                 st["projected_gravity"], self._scaled_commands(ids),
-                 (st["dof_pos"] - self.default_dof_pos) * cfg.dof_pos_scale,
-                 st["dof_vel"] * cfg.dof_vel_scale, actions]
-        if st["ee_pos"] is not None:
-            parts.append(st["ee_pos"])
-        parts.append(self._height_scan(st))
+        blocks = {"base_lin_vel": st["base_lin_vel"] * cfg.lin_vel_scale,
+                  "base_ang_vel": st["base_ang_vel"] * cfg.ang_vel_scale,
+                  "projected_gravity": st["projected_gravity"],
+                  "commands": self._scaled_commands(ids),
+                  "dof_pos": (st["dof_pos"] - self.default_dof_pos) * cfg.dof_pos_scale,
+                  "dof_vel": st["dof_vel"] * cfg.dof_vel_scale, "actions": actions,
+                  "ee_pos": st["ee_pos"], "height_scan": self._height_scan(st)}
         if cfg.gait_clock_hz > 0:
             clock = self.episode_length_buf if ids is None else self.episode_length_buf[ids]
             phase = (2 * math.pi * cfg.gait_clock_hz * cfg.control_dt) * clock.float()
-            parts.append(torch.stack([phase.sin(), phase.cos()], dim=1))
+            blocks["gait_clock"] = torch.stack([phase.sin(), phase.cos()], dim=1)
+        parts = [blocks[block] for block, _, _ in self.obs_layout]
         obs = torch.cat(parts, dim=1)
         if cfg.noise.enabled:
             u = torch.rand(obs.shape, generator=self.gen).to(self.device) * 2 - 1
             obs = obs + u * self._noise_vec
         return obs.clamp(-cfg.clip_observations, cfg.clip_observations)
 
-    def _noise_vector(self) -> Tensor:
+    def _observation_layout(self) -> list[tuple[str, int, float]]:
+        """``(block, width, noise)`` of each observation block, in column order.
+
+        ``noise`` is the half-width of the uniform noise per element, in observation units
+        (legged_gym's ``noise_scales`` times the block's scale), before ``noise.level``.
+        """
         n, cfg, nj = self.cfg.noise, self.cfg, self.num_actions
-        parts = [[n.lin_vel * cfg.lin_vel_scale] * 3, [n.ang_vel * cfg.ang_vel_scale] * 3,
-                 [n.gravity] * 3, [0.0] * self.goal_space.dim,
-                 [n.dof_pos * cfg.dof_pos_scale] * nj, [n.dof_vel * cfg.dof_vel_scale] * nj,
-                 [0.0] * nj]
+        layout = [("base_lin_vel", 3, n.lin_vel * cfg.lin_vel_scale),
+                  ("base_ang_vel", 3, n.ang_vel * cfg.ang_vel_scale),
+                  ("projected_gravity", 3, n.gravity),
+                  ("commands", self.goal_space.dim, 0.0),
+                  ("dof_pos", nj, n.dof_pos * cfg.dof_pos_scale),
+                  ("dof_vel", nj, n.dof_vel * cfg.dof_vel_scale),
+                  ("actions", nj, 0.0)]
         if self.spec.has_arm:
-            parts.append([n.ee_pos] * 3)
-        parts.append([n.height * cfg.height_scale] * self._scan_points.shape[0])
+            layout.append(("ee_pos", 3, n.ee_pos))
+        layout.append(("height_scan", self._scan_points.shape[0], n.height * cfg.height_scale))
         if cfg.gait_clock_hz > 0:
-            parts.append([0.0, 0.0])
-        return torch.tensor([v for p in parts for v in p], device=self.device) * n.level
+            layout.append(("gait_clock", 2, 0.0))
+        return layout
+
+    def _noise_vector(self) -> Tensor:
+        per_column = [noise for _, width, noise in self.obs_layout for _ in range(width)]
+        return torch.tensor(per_column, device=self.device) * self.cfg.noise.level
 
     # ================================================================== resets
     def _update_terrain_curriculum(self, ids: Tensor) -> None:
