@@ -29,12 +29,24 @@ def rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def tensorboard_tags(tb_dir: Path) -> set[str]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(tb_dir))
+    acc.Reload()
+    return set(acc.Tags()["scalars"])
+
+
 def test_train_writes_a_complete_run(tmp_path: Path) -> None:
     out = tmp_path / "run"
     train(tiny(out, 2))
     assert json.loads((out / "config.json").read_text())["sampler"] == "deimos"
     assert [r["iteration"] for r in rows(out / "progress.csv")] == ["0", "1"]
     assert any((out / "tb").glob("events.out.tfevents.*"))
+    tags = tensorboard_tags(out / "tb")
+    # (no episode ends in 16 steps, so no Episode/* yet)
+    assert {"director/goal_changes", "director/closed", "Loss/surrogate", "Policy/mean_std"} <= tags
+    assert not [t for t in tags if t.startswith("Loss/director")]  # logged once, not twice
     assert latest_checkpoint(out) == out / "checkpoints" / "model_1.pt"
     ckpt = torch.load(out / "checkpoints" / "model_1.pt", weights_only=False)
     assert ckpt["iter"] == 1

@@ -175,7 +175,9 @@ def train(cfg: TrainConfig) -> Path:
             _evaluate(runner, cfg, out, it)
         if bar is not None:
             bar.advance(it + 1)
-        return {**losses, **{f"director:{k}": v for k, v in stats.items()}}
+        # The statistics reach TensorBoard once, as director/* through the env's extras["log"]
+        # (at the next iteration); adding them to the losses logged them twice, as Loss/*.
+        return losses
 
     runner.alg.update = update_with_director  # type: ignore[method-assign]
     try:
