@@ -49,8 +49,9 @@ REFERENCE_SEEDS = (0, 1, 2)
 """Initialisation seeds of the untrained sampled policy; its crash count moves with the random
 network (quad, medium: 89 with one init, 48 with another), so the reference is their mean."""
 DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 11_000_000}
-"""Env-steps per task that fit the 40-minute budget on 2 cores (measured: quad ≈ 5.0 k
-env-steps/s; quad-arm 4.7 k in one session, 5.4 k in the next: 11 M took 34 min)."""
+"""Env-steps per task that fit the 40-minute budget on 2 cores at the slowest speed measured
+(quad ≈ 5.0 k env-steps/s, quad-arm 4.7-5.4 k; another machine ran 7.2 k and 6.7 k: 12 M and
+11 M took 28 and 27 min of training there)."""
 
 
 def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConfig,
