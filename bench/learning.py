@@ -47,7 +47,7 @@ from deimos.train import (  # noqa: E402
 CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
 REFERENCE_SEEDS = (0, 1, 2)
 """Initialisation seeds of the untrained sampled policy; its crash count moves with the random
-network (quad, medium: 89 with one init, 48 with another), so the reference is their mean."""
+network (quad, medium: 46 / 53 / 80 crashes for these three), so the reference is their mean."""
 DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 11_000_000}
 """Env-steps per task that fit the 40-minute budget on 2 cores at the slowest speed measured
 (quad ≈ 5.0 k env-steps/s, quad-arm 4.7-5.4 k; another machine ran 7.2 k and 6.7 k: 12 M and
