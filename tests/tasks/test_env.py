@@ -109,6 +109,19 @@ def test_goal_reward_handed_to_the_director_is_the_tracking_terms() -> None:
         assert bool((batch.goal_reward[:, k] <= top + 1e-6).all())
 
 
+def test_default_reward_scales_are_the_papers_with_base_tracking_times_one_and_a_half() -> None:
+    from deimos.tasks.config import CPU_REWARD_SCALES, PAPER_REWARD_SCALES
+
+    tracking = {"tracking_lin_vel": 1.5, "tracking_ang_vel": 0.75}
+    assert {t: CPU_REWARD_SCALES[t] for t in tracking} == tracking
+    assert {t: s for t, s in CPU_REWARD_SCALES.items() if t not in tracking} == {
+        t: s for t, s in PAPER_REWARD_SCALES.items() if t not in tracking}
+    env = env_for("quad-arm")
+    assert env.cfg.reward_scales == CPU_REWARD_SCALES
+    # the goal-reward maxima per step: base (1.5 + 0.75) x 0.02 s, arm the paper's 0.5 x 0.02 s
+    torch.testing.assert_close(env.max_goal_reward.cpu(), torch.tensor([0.045, 0.01]))
+
+
 def test_same_seed_gives_identical_trajectories() -> None:
     def run(seed: int) -> torch.Tensor:
         env = deimos.make_env("quad", 6, terrain="easy", seed=seed, sampler="deimos",
@@ -123,23 +136,25 @@ def test_same_seed_gives_identical_trajectories() -> None:
 
 
 def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
-    env = deimos.make_env("quad", 5, terrain="curriculum", **EVAL)
+    env = deimos.make_env("quad", 6, terrain="curriculum", **EVAL)
     env.terrain_levels[:] = 3
-    env.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8])
+    env.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8, 0.2])
     # 0: walked more than half a tile (4 m) along its commands: up
+    # 1: commanded nothing, walked nothing: stays
     # 2: commanded 10 m, walked 0.5: down
     # 3: commanded 4 m, walked 3 (>= half): stays
-    # 4: crashed after 1 s at 1 m/s: commanded 0.5 + 1 m/s * 19 s -> down
+    # 4: crashed after 1 s at 1 m/s having walked 0.8 of its 1 m: stays (a crash alone is not
+    #    a demotion; legged_gym would count 20 m commanded and demote it)
+    # 5: crashed after 1 s having walked 0.2 of its 1 m: down
     env.episode_length_buf[:] = env.max_episode_length
-    env.episode_length_buf[4] = 50
-    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 0.5])
-    env.director._goals[4, :3] = torch.tensor([1.0, 0.0, 0.0])
-    env.director._goals[:4, :2] = 0.0  # no extrapolation needed for full-length episodes
-    env._update_terrain_curriculum(torch.arange(5))
-    assert env.terrain_levels.tolist() == [4, 3, 2, 3, 2]
+    env.episode_length_buf[4:] = 50
+    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 1.0, 1.0])
+    env.director._goals[:, :3] = torch.tensor([1.0, 0.0, 0.0])
+    env._update_terrain_curriculum(torch.arange(6))
+    assert env.terrain_levels.tolist() == [4, 3, 2, 3, 3, 2]
     # the respawn is on the new level's tile of the env's type
     torch.testing.assert_close(
-        env.env_origins, env._tile_centres[torch.tensor([4, 3, 2, 3, 2]), env.terrain_types])
+        env.env_origins, env._tile_centres[torch.tensor([4, 3, 2, 3, 3, 2]), env.terrain_types])
 
 
 def test_progress_is_the_walk_along_the_commanded_direction() -> None:

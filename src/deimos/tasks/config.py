@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["PAPER_REWARD_SCALES", "EnvConfig", "NoiseConfig", "RandomizationConfig"]
+__all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
+           "EnvConfig", "NoiseConfig", "RandomizationConfig"]
 
 PAPER_REWARD_SCALES: dict[str, float] = {
     "action_rate": -0.01,
@@ -32,6 +33,23 @@ GOAL_TERMS: dict[str, tuple[str, ...]] = {
     "arm": ("tracking_lin_vel_arm",),
 }
 """Goal-matching reward terms per goal group (what the director and the evaluation report)."""
+
+BASE_TRACKING_GAIN = 1.5
+"""Factor on the base's goal-matching terms in :data:`CPU_REWARD_SCALES`: tracking weights 1.5 /
+0.75 as in Isaac Lab's Unitree Go1 (and A1, Go2) rough velocity tasks, which pair them with the
+penalties used here (torques -2e-4, joint accelerations -2.5e-7); legged_gym has 1.0 / 0.5."""
+
+CPU_REWARD_SCALES: dict[str, float] = {
+    t: s * BASE_TRACKING_GAIN if t in GOAL_TERMS["base"] else s
+    for t, s in PAPER_REWARD_SCALES.items()}
+"""The default scales: the paper's, with the base's tracking terms ``× BASE_TRACKING_GAIN`` (their
+ratio, and so the base goal-reward fraction, unchanged). Why: early in training the exploration
+noise's penalties (action rate, joint accelerations, torques) are as large as the tracking
+reward (quad-arm at 5 M env-steps: -0.46 /s against +0.49 /s), so with ``only_positive_rewards``
+a struggling robot is worth as little alive as crashed, and for quad-arm standing still, where
+the arm tracks its target best, beat walking. The arm's term keeps the paper's 0.5: raising it
+too (to 0.75) gave quad-arm a better arm and a worse walk at 11 M env-steps (flat: arm 0.76,
+base 0.41, against 0.74 and 0.48 with the paper's scales)."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +123,7 @@ class EnvConfig:
     env-steps; a clock makes a periodic gait one linear read-out away (walk-these-ways, Margolis
     & Agrawal 2022, feeds such clocks too)."""
     # rewards
-    reward_scales: dict[str, float] = field(default_factory=lambda: dict(PAPER_REWARD_SCALES))
+    reward_scales: dict[str, float] = field(default_factory=lambda: dict(CPU_REWARD_SCALES))
     tracking_sigma: float = 0.25
     ee_tracking_sigma: float = 0.05
     soft_dof_pos_limit: float = 0.9

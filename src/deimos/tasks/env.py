@@ -18,12 +18,17 @@ Terrain curriculum (legged_gym's rule, with the walk measured along the commands
 a robot that made more than half a tile of *progress* moves up a level; one that made less than
 half of its *commanded distance* moves down. Progress is the integral of the base's planar
 velocity projected on the commanded direction; the commanded distance integrates the commanded
-planar speed, plus the last command over the time a crash cut off, so a robot is judged by every
-goal it was given. legged_gym measures the walk as the distance from the spawn point, which fits
-one heading command per episode; with body-frame goals and a yaw rate changing every
-``goal_period_s`` a perfect tracker walks arcs (two uniform 10 s goals: 5.1 m from the spawn on
-average for 15.3 m of commanded path, so 46 % of perfect trackers would be demoted). Robots that
-pass the top level are sent to a random level.
+planar speed over the time the robot lived. legged_gym counts the whole episode's commanded
+distance, so a crash is nearly always a demotion; with 2 cores' budgets (≈ 250 PPO iterations)
+training episodes still end in crashes 40-80 % of the time when the robot starts to walk, the
+mean level sank to ≈ 0.3 and the rough tiles that evaluation uses were barely trained on. Here
+a robot that walks as commanded keeps its level even if it falls (quad's mean level at 12 M
+env-steps: 2.2 instead of 0.27); avoiding falls is left to the value of staying alive and to
+the goal sampler, which is what DEIMOS is about. legged_gym measures the walk as the distance
+from the spawn point, which fits one heading command per episode; with body-frame goals and a
+yaw rate changing every ``goal_period_s`` a perfect tracker walks arcs (two uniform 10 s goals:
+5.1 m from the spawn on average for 15.3 m of commanded path, so 46 % of perfect trackers would
+be demoted). Robots that pass the top level are sent to a random level.
 """
 
 from __future__ import annotations
@@ -473,13 +478,10 @@ class GoalTrackingEnv(VecEnv):
         if self.cfg.terrain != "curriculum":
             return
         walked = self.progress[ids].cpu()
-        # The commanded distance of the whole episode: what was commanded so far, plus the
-        # current command over the time a crash cut off (legged_gym: |cmd| x episode length).
-        left = (self.max_episode_length - self.episode_length_buf[ids]).clamp(min=0)
-        speed = torch.linalg.norm(self.commands[ids, :2], dim=1)
-        commanded = self.commanded_distance[ids] + speed * left * self.cfg.control_dt
+        # Judged over the time the robot lived: a crash is not by itself a demotion.
+        commanded = self.commanded_distance[ids].cpu()
         up = walked > self.terrain.tile_size / 2
-        down = (walked < commanded.cpu() * 0.5) & ~up
+        down = (walked < commanded * 0.5) & ~up
         levels = self.terrain_levels[ids] + up.long() - down.long()
         top = self._tile_centres.shape[0]
         levels = torch.where(levels >= top, torch.randint(0, top, levels.shape,
