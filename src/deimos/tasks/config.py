@@ -49,7 +49,8 @@ reward (quad-arm at 5 M env-steps: -0.46 /s against +0.49 /s), so with ``only_po
 a struggling robot is worth as little alive as crashed, and for quad-arm standing still, where
 the arm tracks its target best, beat walking. The arm's term keeps the paper's 0.5: raising it
 too (to 0.75) gave quad-arm a better arm and a worse walk at 11 M env-steps (flat: arm 0.76,
-base 0.41, against 0.74 and 0.48 with the paper's scales)."""
+base 0.41; base only: arm 0.69, base 0.60; the paper's scales with the older, crash-demoting
+terrain curriculum: arm 0.74, base 0.48; one seed each)."""
 
 
 @dataclass(frozen=True)
