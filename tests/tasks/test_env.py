@@ -7,7 +7,7 @@ from rsl_rl.env import VecEnv
 
 import deimos
 from deimos.tasks import evaluation_overrides
-from deimos.tasks.config import GOAL_TERMS
+from deimos.tasks.config import CPU_REWARD_SCALES, GOAL_TERMS, PAPER_REWARD_SCALES
 from deimos.tasks.env import _FOOTPRINT
 
 EVAL = evaluation_overrides()
@@ -110,8 +110,6 @@ def test_goal_reward_handed_to_the_director_is_the_tracking_terms() -> None:
 
 
 def test_default_reward_scales_are_the_papers_with_base_tracking_times_one_and_a_half() -> None:
-    from deimos.tasks.config import CPU_REWARD_SCALES, PAPER_REWARD_SCALES
-
     tracking = {"tracking_lin_vel": 1.5, "tracking_ang_vel": 0.75}
     assert {t: CPU_REWARD_SCALES[t] for t in tracking} == tracking
     assert {t: s for t, s in CPU_REWARD_SCALES.items() if t not in tracking} == {
