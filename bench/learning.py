@@ -1,6 +1,7 @@
 """It must learn: PPO with uniform goals on quad and quad-arm against the untrained policy.
 
 Run:  python bench/learning.py [--task quad|quad-arm|both] [--steps N] [--out DIR] [--quick]
+                                [--ppo-args K=V,...] [--reward-scales TERM=S,...]
 
 For each task, trains the ``uniform`` sampler at the CPU default configuration (``deimos
 train``'s defaults: 2048 envs, T = 10 s, terrain curriculum) for ``--steps`` env-steps, then runs
@@ -32,8 +33,10 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import argparse  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
+from dataclasses import asdict  # noqa: E402
 
 from deimos.atomic import write_text_atomic  # noqa: E402
+from deimos.cli import parse_ppo_args, parse_reward_scales  # noqa: E402
 from deimos.train import (  # noqa: E402
     EvalConfig,
     TrainConfig,
@@ -43,6 +46,7 @@ from deimos.train import (  # noqa: E402
     load_policy,
     train,
 )
+from deimos.train.ppo import PPOConfig  # noqa: E402
 
 CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
 REFERENCE_SEEDS = (0, 1, 2)
@@ -55,11 +59,15 @@ DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 11_000_000}
 
 
 def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConfig,
-             progress: bool) -> dict:
-    """Train (or resume) one task, evaluate trained and untrained; return the figures."""
+             progress: bool, ppo: PPOConfig | None = None,
+             reward_scales: dict[str, float] | None = None) -> dict:
+    """Train (or resume) one task, evaluate trained and untrained; return the figures.
+
+    ``ppo`` and ``reward_scales`` replace ``deimos train``'s defaults (for experiments)."""
     cfg = TrainConfig(task=task, sampler="uniform", seed=0, steps=steps, num_envs=num_envs,
                       out=str(out), resume=True, eval_every=0, checkpoint_every=50,
-                      progress=progress)
+                      progress=progress, ppo=ppo or PPOConfig(),
+                      reward_scales=dict(reward_scales or {}))
     t0 = time.perf_counter()
     train(cfg)
     train_s = time.perf_counter() - t0
@@ -71,6 +79,7 @@ def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConf
     sampled = mean_records([evaluate(initial_policy(task, seed=s, ppo=cfg.ppo, stochastic=True),
                                      task, eval_cfg, cells=CELLS) for s in REFERENCE_SEEDS])
     return {"task": task, "steps": cfg.iterations * num_envs * cfg.ppo.num_steps_per_env,
+            "ppo": asdict(cfg.ppo), "reward_scales": cfg.reward_scales,
             "checkpoint": str(ckpt), "train_seconds_this_call": train_s,
             "trained": trained, "untrained": untrained, "untrained-sampled": sampled}
 
@@ -119,6 +128,10 @@ def print_result(result: dict) -> None:
     groups = [k for k in result["trained"][0] if k.startswith("goal_reward/")]
     head = "  cell             policy             crashes  ep. length  " + "  ".join(
         f"{g[len('goal_reward/'):]:>6}" for g in groups)
+    changed = {k: v for k, v in result["ppo"].items() if v != asdict(PPOConfig())[k]}
+    if changed or result["reward_scales"]:
+        print(f"  not the defaults: PPO {changed or '-'}, reward scales "
+              f"{result['reward_scales'] or '-'}")
     print(head)
     print(f"  (untrained-sampled: mean over init seeds {', '.join(map(str, REFERENCE_SEEDS))})")
     for name in ("untrained", "untrained-sampled", "trained"):
@@ -142,7 +155,13 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--out", default="bench_runs/learning")
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (checks the pipeline)")
+    ap.add_argument("--ppo-args", default="", help='PPO overrides, e.g. "gamma=0.995" '
+                    "(as deimos train --ppo-args)")
+    ap.add_argument("--reward-scales", default="", help='reward-scale overrides, e.g. '
+                    '"orientation=-2.5" (as deimos train --reward-scales)')
     args = ap.parse_args()
+    ppo = parse_ppo_args(args.ppo_args)
+    scales = parse_reward_scales(args.reward_scales)
     tasks = ("quad", "quad-arm") if args.task == "both" else (args.task,)
     eval_cfg = EvalConfig()
     num_envs = args.num_envs
@@ -152,7 +171,8 @@ def main() -> None:
         steps = int(args.steps) if args.steps else (num_envs * 24 * 2 if args.quick
                                                      else DEFAULT_STEPS[task])
         out = Path(args.out) / task
-        result = run_task(task, steps, out, num_envs, eval_cfg, progress=not args.quick)
+        result = run_task(task, steps, out, num_envs, eval_cfg, progress=not args.quick,
+                          ppo=ppo, reward_scales=scales)
         result["verdicts"] = verdicts(result)
         write_text_atomic(out / "learning.json", json.dumps(result, indent=2))
         print_result(result)

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Annotated, Any, Union
+from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING, Annotated, Any, Union
 
 import tyro
 from rich.console import Console
@@ -12,6 +13,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
+
+if TYPE_CHECKING:
+    from deimos.train.ppo import PPOConfig
 
 __all__ = ["DemoArgs", "main"]
 
@@ -147,20 +151,93 @@ class TrainArgs:
     """Iterations between evaluations appended to eval.jsonl (0: never)."""
     sampler_args: str = ""
     """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
+    ppo_args: str = ""
+    """PPO hyper-parameters (PPOConfig fields) as k=v pairs, e.g. "gamma=0.995,entropy_coef=0.005";
+    pass the same ones again with --resume."""
+    reward_scales: str = ""
+    """Reward scales that replace the defaults, as term=scale pairs, e.g. "orientation=-2.5"."""
 
 
-def _parse_kv(text: str) -> dict[str, object]:
+def _split_top_level(text: str) -> list[str]:
+    """Split at the commas outside brackets: "a=1,b=(2, 3)" -> ["a=1", "b=(2, 3)"]."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += (ch in "([{") - (ch in ")]}")
+        if ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return [*parts, text[start:]]
+
+
+def _parse_kv(text: str, what: str = "sampler argument") -> dict[str, object]:
     import ast
 
     out: dict[str, object] = {}
-    for item in filter(None, (s.strip() for s in text.split(","))):
+    for item in filter(None, (s.strip() for s in _split_top_level(text))):
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise SystemExit(f"error: sampler argument {item!r} is not k=v")
+            raise SystemExit(f"error: {what} {item!r} is not k=v")
         try:
             out[key.strip()] = ast.literal_eval(value.strip())
         except (ValueError, SyntaxError):
             out[key.strip()] = value.strip()
+    return out
+
+
+def parse_ppo_args(text: str) -> PPOConfig:
+    """legged_gym's PPO values with some replaced by the ``k=v`` pairs of ``text``.
+
+    ``text`` names :class:`~deimos.train.ppo.PPOConfig` fields, e.g.
+    ``"gamma=0.995,actor_hidden_dims=(128, 64)"``; "" gives the defaults.
+
+    Raises:
+        SystemExit: For a name that is not a PPOConfig field, or a value of the wrong kind.
+
+    """
+    from deimos.train.ppo import PPOConfig
+
+    overrides = _parse_kv(text, "PPO argument")
+    defaults = PPOConfig()
+    known = {f.name: getattr(defaults, f.name) for f in fields(PPOConfig)}
+    unknown = sorted(set(overrides) - set(known))
+    if unknown:
+        raise SystemExit(f"error: unknown PPO argument(s) {', '.join(unknown)} (known: "
+                         f"{', '.join(known)})")
+    for key, value in overrides.items():
+        default = known[key]
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            overrides[key] = value = float(value)
+        if isinstance(default, tuple) and isinstance(value, list | tuple):
+            overrides[key] = value = tuple(value)
+        if type(value) is not type(default):
+            raise SystemExit(f"error: PPO argument {key}={value!r} should be a "
+                             f"{type(default).__name__} like {default!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise SystemExit(f"error: PPO argument {key}={value!r} is not finite")
+    try:
+        return replace(defaults, **overrides)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+
+
+def parse_reward_scales(text: str) -> dict[str, float]:
+    """Parse ``term=scale`` pairs (e.g. ``"orientation=-2.5"``) for ``TrainConfig.reward_scales``.
+
+    Raises:
+        SystemExit: For an unknown term or a scale that is not a finite number.
+
+    """
+    from deimos.tasks.config import CPU_REWARD_SCALES
+
+    out: dict[str, float] = {}
+    for key, value in _parse_kv(text, "reward scale").items():
+        if key not in CPU_REWARD_SCALES:
+            raise SystemExit(f"error: unknown reward term {key!r} (known: "
+                             f"{', '.join(sorted(CPU_REWARD_SCALES))})")
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value):
+            raise SystemExit(f"error: reward scale {key}={value!r} is not a finite number")
+        out[key] = float(value)
     return out
 
 
@@ -173,7 +250,9 @@ def run_train(args: TrainArgs) -> None:
                       steps=int(args.steps), num_envs=args.num_envs,
                       goal_period=args.goal_period, out=out, resume=args.resume,
                       checkpoint_every=args.checkpoint_every, eval_every=args.eval_every,
-                      sampler_kwargs=_parse_kv(args.sampler_args))
+                      sampler_kwargs=_parse_kv(args.sampler_args),
+                      ppo=parse_ppo_args(args.ppo_args),
+                      reward_scales=parse_reward_scales(args.reward_scales))
     try:
         path = train(cfg)
     except ValueError as exc:

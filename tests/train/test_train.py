@@ -7,7 +7,7 @@ import torch
 
 import deimos
 from deimos.cli import main
-from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, train
+from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, load_policy, train
 from deimos.train.trainer import _restore
 
 TINY_PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(32,), critic_hidden_dims=(32,),
@@ -105,6 +105,71 @@ def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="threshold=2"):
         main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10",
               "--sampler-args", "threshold=2", "--out", str(tmp_path / "y")])
+
+
+def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "over"
+    main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps", "192",
+          "--out", str(out), "--eval-every", "0", "--checkpoint-every", "1",
+          "--ppo-args", "gamma=0.995,actor_hidden_dims=(32, 16),num_learning_epochs=1",
+          "--reward-scales", "orientation=-2.5,feet_air_time=0"])
+    config = json.loads((out / "config.json").read_text())
+    assert config["ppo"]["gamma"] == 0.995
+    assert config["ppo"]["actor_hidden_dims"] == [32, 16]
+    assert config["ppo"]["lam"] == PPOConfig().lam  # the others keep legged_gym's values
+    assert config["reward_scales"] == {"orientation": -2.5, "feet_air_time": 0.0}
+    # The saved checkpoint has the (32, 16) actor, and load_policy rebuilds it from config.json.
+    ckpt = torch.load(latest_checkpoint(out), weights_only=False)
+    shapes = [tuple(v.shape) for k, v in ckpt["actor_state_dict"].items() if k.endswith("weight")]
+    assert [s[0] for s in shapes] == [32, 16, 12]
+    obs = torch.zeros(3, shapes[0][1])
+    assert load_policy(latest_checkpoint(out))(obs).shape == (3, 12)
+
+
+def test_train_uses_the_reward_scale_overrides(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    import deimos.train.trainer as trainer
+
+    built = []
+
+    def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
+        built.append(env := deimos.make_env(*args, **kwargs))
+        return env
+
+    monkeypatch.setattr(trainer, "make_env", spy)
+    train(tiny(tmp_path / "run", 1, reward_scales={"orientation": -2.5, "feet_air_time": 0.0}))
+    env = built[0]
+    dt = env.cfg.control_dt
+    assert env._scales["orientation"] == pytest.approx(-2.5 * dt)
+    assert "feet_air_time" not in env._scales  # a zero scale drops the term
+    assert env._scales["tracking_lin_vel"] == pytest.approx(1.5 * dt)  # the others: defaults
+
+
+@pytest.mark.parametrize(("flag", "value", "message"), [
+    ("--ppo-args", "gama=0.9", "unknown PPO argument.*gama.*known: num_steps_per_env"),
+    ("--ppo-args", "gamma=1.5", r"gamma=1\.5 \(in \(0, 1\]\)"),
+    ("--ppo-args", "num_mini_batches=0", r"num_mini_batches=0 \(an int >= 1\)"),
+    ("--ppo-args", "learning_rate=fast", "learning_rate='fast' should be a float"),
+    ("--ppo-args", "entropy_coef=1e999", "entropy_coef=inf is not finite"),
+    ("--ppo-args", "actor_hidden_dims=(32, 0)", "positive layer widths"),
+    ("--ppo-args", "gamma", "PPO argument 'gamma' is not k=v"),
+    ("--reward-scales", "tilt=-1", "unknown reward term 'tilt'.*known: action_rate"),
+    ("--reward-scales", "orientation=nan", "orientation='nan' is not a finite number"),
+    ("--reward-scales", "orientation=True", "orientation=True is not a finite number"),
+])
+def test_cli_train_rejects_bad_overrides(tmp_path: Path, flag: str, value: str,
+                                         message: str) -> None:
+    with pytest.raises(SystemExit, match=message):
+        main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10", flag, value,
+              "--out", str(tmp_path / "x")])
+    assert not (tmp_path / "x").exists()  # refused before anything is written
+
+
+def test_env_rejects_non_finite_reward_scales() -> None:
+    with pytest.raises(ValueError, match=r"reward_scales must be finite numbers, got "
+                                         r"orientation=inf"):
+        deimos.make_env("quad", 2, reward_scales={"orientation": float("inf")})
 
 
 def test_initial_policy_is_seeded_and_samples_with_the_initial_std() -> None:

@@ -75,7 +75,13 @@ def _check_config(cfg: EnvConfig) -> None:
         problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
     unknown = sorted(set(cfg.reward_scales) - set(_ALL_TERMS))
     if unknown:
-        problems.append(f"reward_scales has unknown terms {unknown}")
+        problems.append(f"reward_scales has unknown terms {unknown} (known: "
+                        f"{', '.join(sorted(_ALL_TERMS))})")
+    bad = sorted(t for t, v in cfg.reward_scales.items()
+                 if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v))
+    if bad:
+        problems.append("reward_scales must be finite numbers, got "
+                        + ", ".join(f"{t}={cfg.reward_scales[t]!r}" for t in bad))
     if problems:
         raise ValueError("invalid EnvConfig: " + "; ".join(problems))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +35,26 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     desired_kl: float = 0.01
     schedule: str = "adaptive"
+
+    def __post_init__(self) -> None:
+        problems = [f"{k}={getattr(self, k)!r} (an int >= 1)"
+                    for k in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches")
+                    if not (isinstance(getattr(self, k), int) and getattr(self, k) >= 1)]
+        problems += [f"{k}={getattr(self, k)!r} (in (0, 1])" for k in ("gamma", "lam")
+                     if not 0.0 < getattr(self, k) <= 1.0]
+        problems += [f"{k}={getattr(self, k)!r} (> 0)"
+                     for k in ("init_noise_std", "learning_rate", "clip_param", "max_grad_norm",
+                               "desired_kl")
+                     if not (getattr(self, k) > 0 and math.isfinite(getattr(self, k)))]
+        problems += [f"{k}={getattr(self, k)!r} (>= 0)" for k in ("value_loss_coef", "entropy_coef")
+                     if not (getattr(self, k) >= 0 and math.isfinite(getattr(self, k)))]
+        problems += [f"{k}={getattr(self, k)!r} (positive layer widths)"
+                     for k in ("actor_hidden_dims", "critic_hidden_dims")
+                     if not all(isinstance(w, int) and w >= 1 for w in getattr(self, k))]
+        if self.schedule not in ("adaptive", "fixed"):
+            problems.append(f"schedule={self.schedule!r} ('adaptive' or 'fixed')")
+        if problems:
+            raise ValueError("invalid PPOConfig: " + "; ".join(problems))
 
     def runner_config(self, save_interval: int, seed: int) -> dict[str, Any]:
         """The ``train_cfg`` dict of rsl_rl 5's ``OnPolicyRunner``."""

@@ -25,6 +25,7 @@ import torch
 
 from deimos.atomic import write_atomic, write_text_atomic
 from deimos.tasks import GoalTrackingEnv, make_env
+from deimos.tasks.config import CPU_REWARD_SCALES
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
 
@@ -63,6 +64,9 @@ class TrainConfig:
     eval: EvalConfig = field(default_factory=EvalConfig)
     sampler_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    reward_scales: dict[str, float] = field(default_factory=dict)
+    """Reward scales that replace the task's defaults (term -> scale, e.g. ``{"orientation":
+    -2.5}``); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
     progress: bool = True
     """Show a progress bar (steps/s, ETA)."""
 
@@ -145,7 +149,8 @@ def train(cfg: TrainConfig) -> Path:
     write_text_atomic(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
-                   terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed)
+                   terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed,
+                   reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales})
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
         runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
                                 log_dir=str(out / "tb"), device="cpu")
