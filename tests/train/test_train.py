@@ -107,8 +107,7 @@ def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
               "--sampler-args", "threshold=2", "--out", str(tmp_path / "y")])
 
 
-def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path) -> None:
     out = tmp_path / "over"
     main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps", "192",
           "--out", str(out), "--eval-every", "0", "--checkpoint-every", "1",
