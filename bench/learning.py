@@ -129,7 +129,8 @@ def print_result(result: dict) -> None:
     groups = [k for k in result["trained"][0] if k.startswith("goal_reward/")]
     head = "  cell             policy             crashes  ep. length  " + "  ".join(
         f"{g[len('goal_reward/'):]:>6}" for g in groups)
-    changed = {k: v for k, v in result["ppo"].items() if v != asdict(PPOConfig())[k]}
+    defaults = asdict(PPOConfig())
+    changed = {k: v for k, v in result["ppo"].items() if v != defaults[k]}
     if changed or result["reward_scales"]:
         print(f"  not the defaults: PPO {changed or '-'}, reward scales "
               f"{result['reward_scales'] or '-'}")

@@ -212,8 +212,6 @@ def parse_ppo_args(text: str) -> PPOConfig:
         if type(value) is not type(default):
             raise SystemExit(f"error: PPO argument {key}={value!r} should be a "
                              f"{type(default).__name__} like {default!r}")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise SystemExit(f"error: PPO argument {key}={value!r} is not finite")
     try:
         return replace(defaults, **overrides)
     except ValueError as exc:

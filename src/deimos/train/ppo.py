@@ -37,20 +37,24 @@ class PPOConfig:
     schedule: str = "adaptive"
 
     def __post_init__(self) -> None:
-        problems = [f"{k}={getattr(self, k)!r} (an int >= 1)"
+        v = self.__dict__
+        problems = [f"{k}={v[k]!r} (an int >= 1)"
                     for k in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches")
-                    if not (isinstance(getattr(self, k), int) and getattr(self, k) >= 1)]
-        problems += [f"{k}={getattr(self, k)!r} (in (0, 1])" for k in ("gamma", "lam")
-                     if not 0.0 < getattr(self, k) <= 1.0]
-        problems += [f"{k}={getattr(self, k)!r} (> 0)"
+                    if not (isinstance(v[k], int) and v[k] >= 1)]
+        reals = ("gamma", "lam", "init_noise_std", "learning_rate", "clip_param", "max_grad_norm",
+                 "desired_kl", "value_loss_coef", "entropy_coef")
+        finite = {k for k in reals if math.isfinite(v[k])}
+        problems += [f"{k}={v[k]!r} is not finite" for k in reals if k not in finite]
+        problems += [f"{k}={v[k]!r} (in (0, 1])" for k in ("gamma", "lam")
+                     if k in finite and not 0.0 < v[k] <= 1.0]
+        problems += [f"{k}={v[k]!r} (> 0)"
                      for k in ("init_noise_std", "learning_rate", "clip_param", "max_grad_norm",
-                               "desired_kl")
-                     if not (getattr(self, k) > 0 and math.isfinite(getattr(self, k)))]
-        problems += [f"{k}={getattr(self, k)!r} (>= 0)" for k in ("value_loss_coef", "entropy_coef")
-                     if not (getattr(self, k) >= 0 and math.isfinite(getattr(self, k)))]
-        problems += [f"{k}={getattr(self, k)!r} (positive layer widths)"
+                               "desired_kl") if k in finite and not v[k] > 0]
+        problems += [f"{k}={v[k]!r} (>= 0)" for k in ("value_loss_coef", "entropy_coef")
+                     if k in finite and not v[k] >= 0]
+        problems += [f"{k}={v[k]!r} (positive layer widths)"
                      for k in ("actor_hidden_dims", "critic_hidden_dims")
-                     if not all(isinstance(w, int) and w >= 1 for w in getattr(self, k))]
+                     if not all(isinstance(w, int) and w >= 1 for w in v[k])]
         if self.schedule not in ("adaptive", "fixed"):
             problems.append(f"schedule={self.schedule!r} ('adaptive' or 'fixed')")
         if problems:
