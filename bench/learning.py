@@ -66,7 +66,8 @@ def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConf
 
     ``ppo`` and ``reward_scales`` replace ``deimos train``'s defaults (for experiments)."""
     cfg = TrainConfig(task=task, sampler="uniform", seed=0, steps=steps, num_envs=num_envs,
-                      out=str(out), resume=True, eval_every=0, checkpoint_every=50,
+                      out=str(out), resume=True, eval_every=0, eval_tail=0,
+                      final_eval_factor=0, checkpoint_every=50,
                       progress=progress, ppo=ppo or PPOConfig(),
                       reward_scales=dict(reward_scales or {}))
     t0 = time.perf_counter()

@@ -36,7 +36,8 @@ def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[
     env-steps/s of ``env.step`` alone over the same iterations."""
     per_it = num_envs * 24
     cfg = TrainConfig(task="quad-arm", sampler=sampler, num_envs=num_envs, seed=0,
-                      steps=per_it * (iterations + 1), out=out, eval_every=0,
+                      steps=per_it * (iterations + 1), out=out, eval_every=0, eval_tail=0,
+                      final_eval_factor=0,
                       checkpoint_every=10_000, progress=False)
     stamps: list[float] = []
     in_step = [0.0]

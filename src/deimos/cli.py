@@ -15,9 +15,10 @@ from rich.table import Table
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 
 if TYPE_CHECKING:
+    from deimos.train import TrainConfig
     from deimos.train.ppo import PPOConfig
 
-__all__ = ["DemoArgs", "main"]
+__all__ = ["DemoArgs", "RunArgs", "StudyArgs", "TrainArgs", "main"]
 
 
 @dataclass(frozen=True)
@@ -110,14 +111,15 @@ def demo(args: DemoArgs) -> None:
     """Run the demo study, write its report, and say where it is."""
     from deimos.study import StudyConfig, parse_seeds, run_study
     from deimos.study.report import write_report
-    from deimos.train import EvalConfig
+    from deimos.train import EvalConfig, TrainConfig
 
     console = Console()
-    cfg = StudyConfig(task="quad-arm", samplers=("uniform", "deimos"),
-                      seeds=parse_seeds(args.seeds), steps=int(args.steps),
-                      num_envs=args.num_envs, out=args.out, checkpoint_every=10, eval_every=5,
+    run = TrainConfig(task="quad-arm", steps=int(args.steps), num_envs=args.num_envs,
+                      checkpoint_every=10, eval_every=5, eval_tail=0, progress=False,
                       eval=EvalConfig(goal_periods=(2.0, 10.0), terrains=("medium",),
                                       env_steps=8 * 500, num_envs=8))
+    cfg = StudyConfig(samplers=("uniform", "deimos"), seeds=parse_seeds(args.seeds),
+                      out=args.out, train=run)
     console.print("[bold]deimos demo[/]: PPO on quad-arm, goals chosen by uniform and by DEIMOS, "
                   f"seeds {args.seeds}, {int(args.steps):,} env-steps each, evaluated every 5 "
                   f"iterations on medium terrain at T = 2 and 10 s. Output: {args.out}")
@@ -128,34 +130,85 @@ def demo(args: DemoArgs) -> None:
 
 
 @dataclass(frozen=True)
-class TrainArgs:
-    """Train one policy with PPO (rsl_rl) while a sampler chooses its training goals."""
+class RunArgs:
+    """What `deimos train` and `deimos study` share: how every run trains and is evaluated."""
 
     task: str = "quad-arm"
     """quad or quad-arm."""
-    sampler: str = "deimos"
-    """A registered sampler (see `deimos samplers`)."""
-    seed: int = 0
     steps: float = 3e6
-    """Env-steps to train for."""
+    """Env-steps to train for (per run)."""
     num_envs: int = 2048
     goal_period: float = 10.0
     """Training goal period T (s)."""
-    out: str | None = None
-    """Run directory; default runs/<task>-<sampler>-s<seed>."""
-    resume: bool = False
-    """Continue from the newest checkpoint in the run directory."""
     checkpoint_every: int = 12
     """Iterations between checkpoints."""
-    eval_every: int = 12
-    """Iterations between evaluations appended to eval.jsonl (0: never)."""
-    sampler_args: str = ""
-    """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
+    eval_every: int = 48
+    """Iterations between the sparse evaluations that draw the training curves (0: none)."""
+    eval_tail: int = 14
+    """Evaluations at the end of training, the last at the final iteration (the paper's
+    aggregation reads the last 14)."""
+    eval_tail_every: int = 2
+    """Iterations between the tail's evaluations."""
+    final_eval_factor: int = 5
+    """The final policy is evaluated once more with this many times each cell's env-steps, into
+    final_eval.jsonl (0: not)."""
+    cells: str = ""
+    """Evaluation cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
+    0.5/2/10 s."""
     ppo_args: str = ""
     """PPO hyper-parameters (PPOConfig fields) as k=v pairs, e.g. "gamma=0.995,entropy_coef=0.005";
     pass the same ones again with --resume."""
     reward_scales: str = ""
     """Reward scales that replace the defaults, as term=scale pairs, e.g. "orientation=-2.5"."""
+
+    def train_config(self, **per_run: Any) -> TrainConfig:
+        """The run configuration these arguments describe, with ``per_run`` fields set."""
+        from deimos.train import EvalConfig, TrainConfig
+
+        steps = self.steps
+        if not (math.isfinite(steps) and steps >= 1):
+            raise SystemExit(f"error: --steps {steps!r} must be a finite number >= 1")
+        try:
+            return TrainConfig(task=self.task, steps=int(steps), num_envs=self.num_envs,
+                               goal_period=self.goal_period,
+                               checkpoint_every=self.checkpoint_every,
+                               eval_every=self.eval_every, eval_tail=self.eval_tail,
+                               eval_tail_every=self.eval_tail_every,
+                               final_eval_factor=self.final_eval_factor,
+                               eval=EvalConfig(cells=parse_cells(self.cells)),
+                               ppo=parse_ppo_args(self.ppo_args),
+                               reward_scales=parse_reward_scales(self.reward_scales), **per_run)
+        except ValueError as exc:
+            raise SystemExit(f"error: {exc}") from None
+
+
+@dataclass(frozen=True)
+class TrainArgs(RunArgs):
+    """Train one policy with PPO (rsl_rl) while a sampler chooses its training goals."""
+
+    sampler: str = "deimos"
+    """A registered sampler (see `deimos samplers`)."""
+    seed: int = 0
+    out: str | None = None
+    """Run directory; default runs/<task>-<sampler>-s<seed>."""
+    resume: bool = False
+    """Continue from the newest checkpoint in the run directory."""
+    sampler_args: str = ""
+    """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
+
+
+def parse_cells(text: str) -> tuple[tuple[str, float], ...]:
+    """``"medium:2,hard:0.5"`` -> ``(("medium", 2.0), ("hard", 0.5))``; "" gives ()."""
+    cells = []
+    for item in filter(None, (c.strip() for c in text.split(","))):
+        terrain, sep, period = item.partition(":")
+        try:
+            cells.append((terrain.strip(), float(period)))
+        except ValueError:
+            sep = ""
+        if not sep or not terrain.strip():
+            raise SystemExit(f"error: cell {item!r}: use terrain:T pairs, e.g. medium:2")
+    return tuple(cells)
 
 
 def _split_top_level(text: str) -> list[str]:
@@ -241,22 +294,17 @@ def parse_reward_scales(text: str) -> dict[str, float]:
 
 def run_train(args: TrainArgs) -> None:
     """Train and say where the run lives."""
-    from deimos.train import TrainConfig, train
+    from deimos.train import train
 
     out = args.out or f"runs/{args.task}-{args.sampler}-s{args.seed}"
-    cfg = TrainConfig(task=args.task, sampler=args.sampler, seed=args.seed,
-                      steps=int(args.steps), num_envs=args.num_envs,
-                      goal_period=args.goal_period, out=out, resume=args.resume,
-                      checkpoint_every=args.checkpoint_every, eval_every=args.eval_every,
-                      sampler_kwargs=_parse_kv(args.sampler_args),
-                      ppo=parse_ppo_args(args.ppo_args),
-                      reward_scales=parse_reward_scales(args.reward_scales))
+    cfg = args.train_config(sampler=args.sampler, seed=args.seed, out=out, resume=args.resume,
+                            sampler_kwargs=_parse_kv(args.sampler_args))
     try:
         path = train(cfg)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     Console().print(f"run written to [bold]{path}[/] (checkpoints/, tb/, progress.csv, "
-                    "eval.jsonl)")
+                    "eval.jsonl, final_eval.jsonl)")
 
 
 @dataclass(frozen=True)
@@ -287,12 +335,7 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
         raise SystemExit(f"error: checkpoint {ckpt} does not exist")
     config = json.loads((ckpt.parent.parent / "config.json").read_text())
     policy = load_policy(ckpt)
-    cells = None
-    if args.cells:
-        try:
-            cells = [(c.split(":")[0], float(c.split(":")[1])) for c in args.cells.split(",")]
-        except (IndexError, ValueError):
-            raise SystemExit(f"error: --cells {args.cells!r}: use terrain:T pairs") from None
+    cells = list(parse_cells(args.cells)) or None
     try:
         records = evaluate(policy, config["task"],
                            EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs), cells)
@@ -310,40 +353,47 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
 
 
 @dataclass(frozen=True)
-class StudyArgs:
+class StudyArgs(RunArgs):
     """Train a grid of samplers x seeds, one run directory each; re-running resumes it."""
 
-    task: str = "quad-arm"
     samplers: str = "uniform,deimos"
     """Comma-separated sampler names."""
     seeds: str = "0-1"
     """Seeds: a range "0-29", a list "0,3,7" or both."""
-    steps: float = 3e6
-    """Env-steps per run."""
-    num_envs: int = 2048
-    goal_period: float = 10.0
+    sampler_args: tuple[str, ...] = ()
+    """Hyper-parameters per sampler as sampler:k=v,... items, e.g. deimos:threshold=0.6
+    cl:step=0.2."""
     backend: str = "local"
-    """local (one run after the other, no Ray needed) or ray."""
+    """local (worker processes on this machine, no Ray needed) or ray."""
     workers: int = 1
-    """Runs at once on the ray backend."""
+    """Runs at once; on the local backend each worker trains with cores / workers threads."""
     address: str | None = None
     """An existing Ray cluster's address (ray backend)."""
     out: str = "runs/study"
-    checkpoint_every: int = 12
-    eval_every: int = 12
+
+
+def parse_sampler_args(items: Sequence[str]) -> dict[str, dict[str, object]]:
+    """``["deimos:threshold=0.6,num_candidates=64"]`` -> ``{"deimos": {...}}``."""
+    out: dict[str, dict[str, object]] = {}
+    for item in items:
+        name, sep, pairs = item.partition(":")
+        if not sep or not name.strip():
+            raise SystemExit(f"error: sampler argument {item!r}: use sampler:k=v,..., e.g. "
+                             "deimos:threshold=0.6")
+        out.setdefault(name.strip(), {}).update(_parse_kv(pairs))
+    return out
 
 
 def run_study_cli(args: StudyArgs) -> None:
     """Run the study and print where it is."""
     from deimos.study import StudyConfig, parse_seeds, run_study
 
+    base = args.train_config(progress=False)
     try:
-        cfg = StudyConfig(task=args.task, samplers=tuple(_parse_samplers(args.samplers)),
-                          seeds=parse_seeds(args.seeds), steps=int(args.steps),
-                          num_envs=args.num_envs, goal_period=args.goal_period,
-                          out=args.out, backend=args.backend, workers=args.workers,
-                          address=args.address, checkpoint_every=args.checkpoint_every,
-                          eval_every=args.eval_every)
+        cfg = StudyConfig(samplers=tuple(_parse_samplers(args.samplers)),
+                          seeds=parse_seeds(args.seeds), out=args.out, train=base,
+                          sampler_args=parse_sampler_args(args.sampler_args),
+                          backend=args.backend, workers=args.workers, address=args.address)
         result = run_study(cfg)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None

@@ -6,10 +6,11 @@ import pytest
 import deimos.study.runner as runner_mod
 from deimos.cli import main
 from deimos.study import StudyConfig, parse_seeds, run_study
-from deimos.train import EvalConfig, PPOConfig
+from deimos.train import EvalConfig, PPOConfig, TrainConfig
 
-TINY = {"task": "quad", "num_envs": 8, "steps": 8 * 8 * 2, "checkpoint_every": 1,
-        "eval_every": 0, "ppo": PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
+TINY_RUN = {"task": "quad", "num_envs": 8, "steps": 8 * 8 * 2, "checkpoint_every": 1,
+        "eval_every": 0, "eval_tail": 0, "final_eval_factor": 0, "progress": False,
+        "ppo": PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
                                           critic_hidden_dims=(16,), num_learning_epochs=1,
                                           num_mini_batches=1),
         "eval": EvalConfig(env_steps=16, num_envs=4)}
@@ -17,7 +18,7 @@ TINY = {"task": "quad", "num_envs": 8, "steps": 8 * 8 * 2, "checkpoint_every": 1
 
 def study(out: Path, **kw) -> StudyConfig:  # type: ignore[no-untyped-def]
     return StudyConfig(**{"samplers": ("uniform", "deimos"), "seeds": (0, 1), "out": str(out),
-                          **TINY, **kw})
+                          "train": TrainConfig(**TINY_RUN), **kw})
 
 
 def test_parse_seeds() -> None:

@@ -81,7 +81,8 @@ def test_resume_continues_iterations_and_restores_the_sampler(tmp_path: Path) ->
 def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cli"
     main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps",
-          "192", "--out", str(out), "--eval-every", "0", "--checkpoint-every", "1"])
+          "192", "--out", str(out), "--eval-every", "0", "--eval-tail", "0",
+          "--final-eval-factor", "0", "--checkpoint-every", "1"])
     assert "run written to" in capsys.readouterr().out
     ckpt = latest_checkpoint(out)
     assert ckpt is not None
@@ -110,7 +111,8 @@ def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
 def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path) -> None:
     out = tmp_path / "over"
     main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps", "192",
-          "--out", str(out), "--eval-every", "0", "--checkpoint-every", "1",
+          "--out", str(out), "--eval-every", "0", "--eval-tail", "0", "--final-eval-factor", "0",
+          "--checkpoint-every", "1",
           "--ppo-args", "gamma=0.995,actor_hidden_dims=(32, 16),num_learning_epochs=1",
           "--reward-scales", "orientation=-2.5,feet_air_time=0"])
     config = json.loads((out / "config.json").read_text())
@@ -206,8 +208,8 @@ def test_training_and_resume_start_episodes_at_random_lengths(tmp_path: Path,
         return step(self, actions)
     monkeypatch.setattr(GoalTrackingEnv, "step", spy)
     out = tmp_path / "run"
-    train(tiny(out, 1, eval_every=0))
-    train(tiny(out, 2, eval_every=0, resume=True))
+    train(tiny(out, 1, eval_every=0, eval_tail=0, final_eval_factor=0))
+    train(tiny(out, 2, eval_every=0, eval_tail=0, final_eval_factor=0, resume=True))
     assert len(first_clocks) == 2
     for clocks in first_clocks:
         assert clocks.min() >= 0 and clocks.max() < 1000  # 20 s episodes at 50 Hz
@@ -217,7 +219,7 @@ def test_training_and_resume_start_episodes_at_random_lengths(tmp_path: Path,
 def test_a_checkpoint_from_another_observation_layout_is_named(tmp_path: Path,
                                                                 monkeypatch) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "run"
-    train(tiny(out, 1, eval_every=0))
+    train(tiny(out, 1, eval_every=0, eval_tail=0, final_eval_factor=0))
     import deimos.train.trainer as trainer
     make_env = trainer.make_env
     # This version's task without its gait clock: 235 observation values instead of 237.

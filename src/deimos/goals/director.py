@@ -271,6 +271,13 @@ class Director:
         out.update({f"sampler/{k}": float(v) for k, v in self.sampler.update().items()})
         return out
 
+    def statistic_names(self) -> tuple[str, ...]:
+        """Every key :meth:`update` can return (for logs with a fixed set of columns)."""
+        return ("director/closed", "director/crash_fraction", "director/censored",
+                "director/goal_changes", "director/mean_chosen_score",
+                *(f"director/goal_reward/{g}" for g in self.space.group_names),
+                *(f"sampler/{k}" for k in self.sampler.statistic_names()))
+
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> dict[str, Any]:
         """Goals, open windows, statistics and the sampler's state."""

@@ -1,6 +1,8 @@
 """``deimos study``: a grid of samplers x seeds, one run directory each, resumable.
 
-Layout: ``<out>/<sampler>/seed<k>/`` holds a run (config.json, progress.csv, eval.jsonl,
+Every run's configuration is the study's one :class:`~deimos.train.TrainConfig` with the run's
+sampler, seed, directory and sampler hyper-parameters replaced. Layout:
+``<out>/<sampler>/seed<k>/`` holds a run (config.json, progress.csv, eval.jsonl,
 checkpoints/, tb/) and, once it finished, ``done.json``. Re-running the same study skips runs
 with ``done.json`` and resumes the others from their newest checkpoint. A failing run is
 reported, retried once, and then recorded in ``<out>/failures.jsonl``; it never stops the
@@ -10,19 +12,21 @@ study.
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from deimos.atomic import write_text_atomic
-from deimos.goals.samplers.registry import SAMPLERS
-from deimos.train.evaluate import EvalConfig
-from deimos.train.ppo import PPOConfig
+from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.train.trainer import TrainConfig, train
 
-__all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study"]
+__all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study", "study_runs"]
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -41,25 +45,23 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """A grid of training runs."""
+    """A grid of training runs: every sampler x every seed, from one run configuration."""
 
-    task: str = "quad-arm"
     samplers: tuple[str, ...] = ("uniform", "deimos")
     seeds: tuple[int, ...] = (0, 1)
-    steps: int = 3_000_000
-    num_envs: int = 2048
-    goal_period: float = 10.0
     out: str = "runs/study"
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """Every run's configuration (task, steps, PPO, reward scales, evaluation, ...); each run
+    replaces its ``sampler``, ``seed``, ``out``, ``sampler_kwargs`` and sets ``resume``."""
+    sampler_args: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Hyper-parameters per sampler name, e.g. ``{"deimos": {"threshold": 0.6}}``."""
     backend: str = "local"
-    """``local`` (in this process, one run after the other) or ``ray``."""
+    """``local`` (processes on this machine) or ``ray``."""
     workers: int = 1
-    """Runs at once (ray backend)."""
+    """Runs at once. On the local backend each of ``W`` worker processes trains with
+    ``cores // W`` threads (unless ``train.threads`` says otherwise)."""
     address: str | None = None
     """Ray cluster address (ray backend); None starts a local Ray."""
-    checkpoint_every: int = 12
-    eval_every: int = 12
-    eval: EvalConfig = field(default_factory=EvalConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
 
     def __post_init__(self) -> None:
         unknown = [s for s in self.samplers if s not in SAMPLERS]
@@ -67,6 +69,16 @@ class StudyConfig:
             raise ValueError(f"unknown sampler(s) {unknown}; known: {', '.join(SAMPLERS)}")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend={self.backend!r}: use 'local' or 'ray'")
+        if not (isinstance(self.workers, int) and self.workers >= 1):
+            raise ValueError(f"workers={self.workers!r} must be an int >= 1")
+        for name, kwargs in self.sampler_args.items():
+            if name not in self.samplers:
+                raise ValueError(f"sampler arguments for {name!r}, which is not in the study's "
+                                 f"samplers {list(self.samplers)}")
+            bad = sorted(set(kwargs) - set(hyperparameters(name)))
+            if bad:
+                raise ValueError(f"unknown hyper-parameter(s) {bad} for sampler {name!r}; it "
+                                 f"takes: {', '.join(hyperparameters(name)) or 'none'}")
 
 
 @dataclass(frozen=True)
@@ -83,12 +95,19 @@ class RunSpec:
         return Path(self.train.out)
 
 
-def _runs(cfg: StudyConfig) -> list[RunSpec]:
-    return [RunSpec(s, k, TrainConfig(
-        task=cfg.task, sampler=s, seed=k, steps=cfg.steps, num_envs=cfg.num_envs,
-        goal_period=cfg.goal_period, out=str(Path(cfg.out) / s / f"seed{k}"), resume=True,
-        checkpoint_every=cfg.checkpoint_every, eval_every=cfg.eval_every, eval=cfg.eval,
-        ppo=cfg.ppo, progress=False)) for s in cfg.samplers for k in cfg.seeds]
+def _threads(cfg: StudyConfig) -> int:
+    if cfg.train.threads or cfg.backend != "local" or cfg.workers == 1:
+        return cfg.train.threads
+    return max(1, (os.cpu_count() or 1) // cfg.workers)
+
+
+def study_runs(cfg: StudyConfig) -> list[RunSpec]:
+    """The grid's runs, seed by seed (so that an unfinished study holds whole seeds)."""
+    threads = _threads(cfg)
+    return [RunSpec(s, k, replace(
+        cfg.train, sampler=s, seed=k, out=str(Path(cfg.out) / s / f"seed{k}"), resume=True,
+        progress=False, threads=threads, sampler_kwargs=dict(cfg.sampler_args.get(s, {}))))
+        for k in cfg.seeds for s in cfg.samplers]
 
 
 def _run_once(spec: RunSpec) -> None:
@@ -111,11 +130,31 @@ def _attempt(spec: RunSpec, report: Callable[[str], None]) -> str | None:
     return error
 
 
+def _run_in_processes(specs: list[RunSpec], workers: int,
+                      report: Callable[[str], None]) -> list[str | None]:
+    """Run the specs in ``workers`` fresh processes at once; return their errors in order."""
+    errors: list[str | None] = [None] * len(specs)
+    context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo thread pools
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
+        report(f"{len(specs)} runs on {workers} worker processes, "
+               f"{specs[0].train.threads} thread(s) each")
+        for n, future in enumerate(as_completed(futures), 1):
+            i = futures[future]
+            try:
+                errors[i] = future.result()
+            except Exception as exc:  # the worker process itself died
+                errors[i] = f"worker process failed: {exc!r}"
+            report(f"[{n}/{len(specs)}] {specs[i].sampler} seed {specs[i].seed}: "
+                   f"{'done' if errors[i] is None else 'FAILED'}")
+    return errors
+
+
 def run_study(cfg: StudyConfig, report: Callable[[str], None] = print) -> dict[str, list]:
     """Run every unfinished run of the grid; return ``{"done", "skipped", "failed"}`` lists."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    specs = _runs(cfg)
+    specs = study_runs(cfg)
     todo = [s for s in specs if not (s.out / "done.json").exists()]
     result: dict[str, list] = {"done": [], "skipped": [(s.sampler, s.seed) for s in specs
                                                         if s not in todo], "failed": []}
@@ -125,11 +164,13 @@ def run_study(cfg: StudyConfig, report: Callable[[str], None] = print) -> dict[s
         from deimos.study.ray_backend import run_on_ray
 
         errors = run_on_ray(todo, cfg.workers, cfg.address, _attempt, report)
-    else:
+    elif cfg.workers == 1:
         errors = []
         for i, spec in enumerate(todo, 1):
             report(f"[{i}/{len(todo)}] {spec.sampler} seed {spec.seed} -> {spec.out}")
             errors.append(_attempt(spec, report))
+    else:
+        errors = _run_in_processes(todo, cfg.workers, report)
     for spec, err in zip(todo, errors, strict=True):
         if err is None:
             result["done"].append((spec.sampler, spec.seed))

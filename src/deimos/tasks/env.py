@@ -49,7 +49,7 @@ from torch import Tensor
 
 from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
-from deimos.goals.samplers.registry import make_sampler
+from deimos.goals.samplers.registry import hyperparameters, make_sampler
 from deimos.goals.space import GoalSpace
 from deimos.tasks.config import GOAL_TERMS, EnvConfig
 from deimos.tasks.models import build_model
@@ -200,9 +200,6 @@ class GoalTrackingEnv(VecEnv):
             if block == "commands":
                 self._cmd_cols = slice(start, start + width)
             start += width
-        sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
-                                   seed=cfg.seed, **(sampler_kwargs or {}))
-        self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=self.device)
         self._noise_vec = self._noise_vector()
 
         # --- reward bookkeeping
@@ -212,6 +209,15 @@ class GoalTrackingEnv(VecEnv):
                 self._terms += tuple(t for t in terms if t not in self._terms)
         self._scales = {t: cfg.reward_scales.get(t, 0.0) * cfg.control_dt for t in self._terms}
         self.episode_sums = {t: torch.zeros(e, device=self.device) for t in self._terms}
+
+        # --- the director; a sampler that judges goal rewards (cl) gets the task's true
+        # per-step maximum unless it was given one: its default of 1.0 is never reached.
+        kwargs = dict(sampler_kwargs or {})
+        if "max_goal_reward" in hyperparameters(sampler):
+            kwargs.setdefault("max_goal_reward", self.max_goal_reward.tolist())
+        sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=self.device,
+                                   seed=cfg.seed, **kwargs)
+        self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=self.device)
 
         # --- per-env buffers
         z = torch.zeros
@@ -224,6 +230,8 @@ class GoalTrackingEnv(VecEnv):
         self.progress = z(e, device=self.device)
         """Metres walked along the commanded direction this episode (the curriculum's walk)."""
         self.crash_count = 0
+        self._iteration_counts = {"steps": 0, "crashes": 0, "episode_ends": 0}
+        """Control steps, crashes and episode ends since the last :meth:`update_director`."""
         self._steps_since_push = 0
         rows, cols = self.terrain.tile_centres.shape[:2]
         self._tile_centres = torch.as_tensor(self.terrain.tile_centres, **f32)
@@ -334,6 +342,10 @@ class GoalTrackingEnv(VecEnv):
         done = crashed | timed_out
         extras: dict[str, Any] = {"time_outs": timed_out.clone(), "log": {}}
         self.crash_count += int(crashed.sum())
+        counts = self._iteration_counts
+        counts["steps"] += self.num_envs
+        counts["crashes"] += int(crashed.sum())
+        counts["episode_ends"] += int(done.sum())
         if bool(done.any()):
             ids = done.nonzero().flatten()
             extras["log"] = self._episode_log(ids, crashed)
@@ -359,10 +371,27 @@ class GoalTrackingEnv(VecEnv):
 
     # ================================================================== director
     def update_director(self) -> dict[str, float]:
-        """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``."""
+        """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``.
+
+        Besides the director's statistics: ``train/crashes_per_1k_steps`` and
+        ``train/crash_share`` (crashes among episode ends) since the last call, and
+        ``train/terrain_level`` (the curriculum's mean level now).
+        """
         stats = self.director.update()
+        counts = self._iteration_counts
+        if counts["steps"]:
+            stats["train/crashes_per_1k_steps"] = 1000.0 * counts["crashes"] / counts["steps"]
+        if counts["episode_ends"]:
+            stats["train/crash_share"] = counts["crashes"] / counts["episode_ends"]
+        stats["train/terrain_level"] = float(self.terrain_levels.float().mean())
+        self._iteration_counts = dict.fromkeys(counts, 0)
         self._last_director_stats = dict(stats)
         return stats
+
+    def statistic_names(self) -> tuple[str, ...]:
+        """Every key :meth:`update_director` can return: the director's and ``train/*``."""
+        return (*self.director.statistic_names(), "train/crashes_per_1k_steps",
+                "train/crash_share", "train/terrain_level")
 
     @property
     def max_goal_reward(self) -> Tensor:

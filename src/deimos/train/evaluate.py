@@ -33,18 +33,29 @@ class EvalConfig:
     full episode, two goal periods of 10 s) for each of 64 envs."""
     num_envs: int = 64
     seed: int = 0
+    cells: tuple[tuple[str, float], ...] = ()
+    """Explicit ``(terrain, T)`` cells, e.g. ``(("medium", 2.0), ("hard", 2.0))``; empty: every
+    terrain x every goal period."""
+
+    @property
+    def grid(self) -> list[tuple[str, float]]:
+        """The cells evaluated, in order."""
+        return [(t, float(p)) for t, p in self.cells] or [(t, p) for t in self.terrains
+                                                          for p in self.goal_periods]
 
 
 def evaluate(policy: Callable[[Tensor], Tensor], task: str,
              cfg: EvalConfig | None = None,
-             cells: Sequence[tuple[str, float]] | None = None) -> list[dict[str, float | str]]:
+             cells: Sequence[tuple[str, float]] | None = None,
+             nthread: int = 0) -> list[dict[str, float | str]]:
     """Run the protocol; one record per (terrain, T) cell.
 
     Args:
         policy: Maps the observation ``(E, obs_dim)`` to actions (deterministic).
         task: ``"quad"`` or ``"quad-arm"``.
         cfg: Cells and budget.
-        cells: Optional explicit ``(terrain, T)`` list instead of ``cfg``'s grid.
+        cells: Optional explicit ``(terrain, T)`` list instead of ``cfg.grid``.
+        nthread: MuJoCo threads of the evaluation envs (0: every core).
 
     Returns:
         Records with ``terrain``, ``goal_period``, ``crashes`` (count), ``episode_length_s``
@@ -54,8 +65,7 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
 
     """
     cfg = cfg or EvalConfig()
-    grid = list(cells) if cells is not None else [(t, p) for t in cfg.terrains
-                                                  for p in cfg.goal_periods]
+    grid = list(cells) if cells is not None else cfg.grid
     seconds = math.ceil(cfg.env_steps / cfg.num_envs) * 0.02
     too_long = [p for _, p in grid if p > seconds]
     if too_long:
@@ -66,7 +76,8 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     records: list[dict[str, float | str]] = []
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,
-                       goal_period_s=period, seed=cfg.seed, **evaluation_overrides())
+                       goal_period_s=period, seed=cfg.seed, nthread=nthread,
+                       **evaluation_overrides())
         steps = math.ceil(cfg.env_steps / cfg.num_envs)
         obs = env.get_observations()["policy"]
         crashes = 0

@@ -17,19 +17,21 @@ import json
 import math
 import re
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import torch
 
 from deimos.atomic import write_atomic, write_text_atomic
+from deimos.provenance import code_version
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.tasks.config import CPU_REWARD_SCALES
 from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["TrainConfig", "initial_policy", "latest_checkpoint", "load_policy", "train"]
+__all__ = ["TrainConfig", "export_policy", "initial_policy", "latest_checkpoint", "load_policy",
+           "train"]
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
@@ -58,9 +60,16 @@ class TrainConfig:
     """Continue from the newest checkpoint in ``out``."""
     checkpoint_every: int = 12
     """Iterations between checkpoints (12 x 2048 x 24 = 0.59 M env-steps)."""
-    eval_every: int = 12
-    """Iterations between evaluations (0: never); 8.2 M steps give 13 evaluation points, enough
-    for the paper's rolling-5 / last-10 aggregation."""
+    eval_every: int = 48
+    """Iterations between the sparse evaluations that draw the training curves (0: none)."""
+    eval_tail: int = 14
+    """Evaluations at the end of training, the last at the final iteration: the paper's
+    aggregation (rolling mean of 5, sum of the last 10) reads a run's last 14 points."""
+    eval_tail_every: int = 2
+    """Iterations between the tail's evaluations."""
+    final_eval_factor: int = 5
+    """After training, the final policy is evaluated once more with this many times each cell's
+    env-steps, into ``final_eval.jsonl`` (0: not)."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     sampler_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -69,11 +78,34 @@ class TrainConfig:
     -2.5}``); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
     progress: bool = True
     """Show a progress bar (steps/s, ETA)."""
+    threads: int = 0
+    """CPU threads of torch and of MuJoCo's batch stepping (0: their defaults, every core)."""
+
+    def __post_init__(self) -> None:
+        counts = {"eval_every": 0, "eval_tail": 0, "eval_tail_every": 1, "final_eval_factor": 0,
+                  "checkpoint_every": 1, "threads": 0, "num_envs": 1, "steps": 1}
+        bad = [f"{k}={getattr(self, k)!r} (an int >= {low})" for k, low in counts.items()
+               if not (isinstance(getattr(self, k), int) and not isinstance(getattr(self, k), bool)
+                       and getattr(self, k) >= low)]
+        if bad:
+            raise ValueError(f"TrainConfig: {', '.join(bad)}")
 
     @property
     def iterations(self) -> int:
         """PPO iterations covering ``steps``."""
         return max(1, math.ceil(self.steps / (self.num_envs * self.ppo.num_steps_per_env)))
+
+    @property
+    def eval_iterations(self) -> tuple[int, ...]:
+        """The iterations after which the policy is evaluated (0-based, sorted).
+
+        Every ``eval_every``-th iteration (the sparse series of the curves) plus ``eval_tail``
+        iterations ``eval_tail_every`` apart that end at the final one.
+        """
+        n = self.iterations
+        sparse = range(self.eval_every - 1, n, self.eval_every) if self.eval_every else ()
+        tail = (n - 1 - k * self.eval_tail_every for k in range(self.eval_tail))
+        return tuple(sorted({*sparse, *(i for i in tail if i >= 0)}))
 
 
 def latest_checkpoint(out: str | Path) -> Path | None:
@@ -86,13 +118,34 @@ def latest_checkpoint(out: str | Path) -> Path | None:
 
 def load_policy(checkpoint: str | Path) -> Any:
     """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
-    checkpoint = Path(checkpoint)
+    return _as_policy(_checkpoint_runner(Path(checkpoint)).get_inference_policy())
+
+
+def _checkpoint_runner(checkpoint: Path) -> Any:
+    """An inference runner holding a checkpoint (its run's config.json gives task and PPO)."""
     config = json.loads((checkpoint.parent.parent / "config.json").read_text())
     ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
                        for k, v in config["ppo"].items()})
     runner = _inference_runner(config["task"], ppo, config["seed"])
     _load(runner, checkpoint)
-    return _as_policy(runner.get_inference_policy())
+    return runner
+
+
+def export_policy(checkpoint: str | Path, path: str | Path) -> Path:
+    """Write a checkpoint's deterministic actor as TorchScript (``obs (E, D) -> actions``).
+
+    rsl_rl's own JIT export (observation normaliser, MLP, mean action), loadable without this
+    package: ``torch.jit.load(path)(obs)``. Written atomically; returns ``path``.
+    """
+    import tempfile
+
+    path = Path(path)
+    runner = _checkpoint_runner(Path(checkpoint))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
+        runner.export_policy_to_jit(tmp, "policy.pt")
+        write_atomic(path, lambda p: Path(tmp, "policy.pt").replace(p))
+    return path
 
 
 def _load(runner: Any, checkpoint: Path) -> Any:
@@ -146,11 +199,15 @@ def train(cfg: TrainConfig) -> Path:
 
     out = Path(cfg.out)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
+    write_text_atomic(out / "config.json", json.dumps({**asdict(cfg), "code": code_version()},
+                                                      indent=2, default=str))
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
                    terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed,
-                   reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales})
+                   reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales},
+                   nthread=cfg.threads)
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
         runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
                                 log_dir=str(out / "tb"), device="cpu")
@@ -164,9 +221,21 @@ def train(cfg: TrainConfig) -> Path:
         start = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start
     remaining = cfg.iterations - start
-    if remaining <= 0:
-        return out
+    if remaining > 0:
+        _learn(runner, env, cfg, out, start, remaining)
+    if cfg.final_eval_factor and not (out / "final_eval.jsonl").exists():
+        final = replace(cfg.eval, env_steps=cfg.eval.env_steps * cfg.final_eval_factor)
+        write_text_atomic(out / "final_eval.jsonl",
+                          _evaluate(runner, cfg, cfg.iterations - 1, final))
+    return out
+
+
+def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start: int,
+           remaining: int) -> None:
+    """Run rsl_rl's loop with the director's update, the progress log and the evaluations."""
     bar = _Progress(cfg, start) if cfg.progress else None
+    evaluations = set(cfg.eval_iterations)
+    columns = env.statistic_names()
     update = runner.alg.update
     done = [start]  # iterations completed; rsl_rl sets its own counter only after update()
 
@@ -175,9 +244,11 @@ def train(cfg: TrainConfig) -> Path:
         stats = env.update_director()
         it = done[0]
         done[0] += 1
-        _append_progress(out / "progress.csv", it, losses, stats)
-        if cfg.eval_every and (it + 1) % cfg.eval_every == 0:
-            _evaluate(runner, cfg, out, it)
+        _append_progress(out / "progress.csv", it, losses, stats, columns)
+        if it in evaluations:
+            lines = _evaluate(runner, cfg, it, cfg.eval)
+            with (out / "eval.jsonl").open("a") as f:
+                f.write(lines)
         if bar is not None:
             bar.advance(it + 1)
         # The statistics reach TensorBoard once, as director/* through the env's extras["log"]
@@ -193,7 +264,6 @@ def train(cfg: TrainConfig) -> Path:
     finally:
         if bar is not None:
             bar.close()
-    return out
 
 
 def _quiet_rsl_rl_console(runner: Any) -> None:
@@ -240,32 +310,31 @@ def _restore(env: Any, infos: dict | None) -> None:
     env._reset_envs(torch.arange(env.num_envs), first=True)
 
 
-_DIRECTOR_COLUMNS = ("director/closed", "director/crash_fraction", "director/censored",
-                     "director/goal_changes", "director/mean_chosen_score",
-                     "director/goal_reward/base", "director/goal_reward/arm", "sampler/warm")
+def _append_progress(path: Path, it: int, losses: dict, stats: dict,
+                     columns: tuple[str, ...]) -> None:
+    """One CSV row per iteration with a fixed header (empty where a value is absent).
 
-
-def _append_progress(path: Path, it: int, losses: dict, stats: dict) -> None:
-    """One CSV row per iteration with a fixed header (empty where a value is absent)."""
+    The header is PPO's losses and ``columns``, every statistic the env's director can report.
+    """
     values = {"iteration": it, "time": time.time(), **losses, **stats}
     if path.exists():
         with path.open() as f:
             header = f.readline().strip().split(",")
     else:
-        header = ["iteration", "time", *sorted(losses), *_DIRECTOR_COLUMNS]
+        header = ["iteration", "time", *sorted(losses), *columns]
         path.write_text(",".join(header) + "\n")
     with path.open("a") as f:
         f.write(",".join("" if values.get(k) is None else f"{values[k]}" for k in header) + "\n")
 
 
-def _evaluate(runner: Any, cfg: TrainConfig, out: Path, it: int) -> None:
-    records = evaluate(_as_policy(runner.get_inference_policy()), cfg.task, cfg.eval)
+def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig) -> str:
+    """Run the protocol on the current policy; return one JSON line per cell."""
+    records = evaluate(_as_policy(runner.get_inference_policy()), cfg.task, eval_cfg,
+                       nthread=cfg.threads)
     # get_inference_policy put PPO's networks in eval mode, and rsl_rl's learn() sets train
     # mode only once, before its loop: switch back so training goes on in train mode.
     runner.alg.train_mode()
-    with (out / "eval.jsonl").open("a") as f:
-        for rec in records:
-            f.write(json.dumps({"iteration": it, **rec}) + "\n")
+    return "".join(json.dumps({"iteration": it, **rec}) + "\n" for rec in records)
 
 
 class _Progress:

@@ -172,6 +172,10 @@ class GoalSampler(ABC):
         """Subclass learning step; returns extra statistics."""
         return {}
 
+    def statistic_names(self) -> tuple[str, ...]:
+        """Every key :meth:`update` can return, so that logs can have a fixed set of columns."""
+        return ("observed", "crash_fraction", "warm")
+
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue exactly: RNG, counters and subclass state.

@@ -122,6 +122,12 @@ class CurriculumSampler(GoalSampler):
         self._reward_count = 0
         return stats
 
+    def statistic_names(self) -> tuple[str, ...]:
+        """The base statistics plus ``range/<group>`` and ``goal_reward/<group>``."""
+        return (*super().statistic_names(),
+                *(f"{key}/{g}" for key in ("range", "goal_reward")
+                  for g in self.space.group_names))
+
     def _extra_state(self) -> dict[str, Any]:
         return {"fractions": self.fractions.clone(), "reward_sum": self._reward_sum.clone(),
                 "reward_count": self._reward_count}

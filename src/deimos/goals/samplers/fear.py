@@ -73,6 +73,17 @@ class FearSampler(LearnedSampler):
         fear = torch.sigmoid(self.fear_net(x)[:, 0])
         return {"buffer_auc": roc_auc(fear, labels), "mean_fear": float(fear.mean())}
 
+    def _heldout_diagnostics(self, x: Tensor, labels: Tensor) -> dict[str, float]:
+        """``heldout_auc``: how the network ranks the new interactions before it sees them."""
+        n_crash = int(labels.sum())
+        if not 0 < n_crash < labels.numel():
+            return {}
+        return {"heldout_auc": roc_auc(torch.sigmoid(self.fear_net(x)[:, 0]), labels)}
+
+    def statistic_names(self) -> tuple[str, ...]:
+        """The learned-sampler statistics plus the fear's buffer and held-out diagnostics."""
+        return (*super().statistic_names(), "buffer_auc", "mean_fear", "heldout_auc")
+
 
 class DeimosCanonicalSampler(FearSampler):
     """``deimos-canonical``: the most feared candidate (argmax), purely adversarial."""
@@ -115,13 +126,33 @@ class DeimosSampler(FearSampler):
 
     def _choose(self, scores: Tensor) -> Tensor:
         passed = self._thresholded(scores) >= self.threshold
+        any_passed = passed.any(dim=1)
+        self._choices["passed"] += int(passed.sum())
+        self._choices["fell_back"] += int((~any_passed).sum())
         # Random keys in [0, 1) lifted by 1 where the candidate passes: the argmax is a uniformly
         # random passing candidate, or a uniformly random one where none passes.
         keys = torch.rand(scores.shape, generator=self.generator, device=scores.device)
         idx = (keys + passed.float()).argmax(dim=1)
         if self.fallback == "argmax":
-            idx = torch.where(passed.any(dim=1), idx, scores.argmax(dim=1))
+            idx = torch.where(any_passed, idx, scores.argmax(dim=1))
         return idx
+
+    def _choice_statistics(self) -> dict[str, float]:
+        """The base statistics, ``pass_fraction`` and ``fallback_fraction``.
+
+        ``pass_fraction``: candidates at or above the threshold; ``fallback_fraction``: goal
+        changes where none passed, so that ``fallback`` chose.
+        """
+        stats = super()._choice_statistics()
+        c = self._choices
+        if c["candidates"]:
+            stats["pass_fraction"] = c["passed"] / c["candidates"]
+            stats["fallback_fraction"] = c["fell_back"] / c["changes"]
+        return stats
+
+    def statistic_names(self) -> tuple[str, ...]:
+        """The fear statistics plus ``pass_fraction`` and ``fallback_fraction``."""
+        return (*super().statistic_names(), "pass_fraction", "fallback_fraction")
 
 
 class DeimosMinThresholdSampler(DeimosSampler):

@@ -89,6 +89,7 @@ class LearnedSampler(GoalSampler):
         self.buffer = InteractionFIFO(buffer_size, state_dim, space.dim, self.device)
         self._pending: list[Interactions] = []
         self.warm = False
+        self._reset_choice_counts()
         init_gen = torch.Generator().manual_seed(self.seed)
         self._build(init_gen)
         for net in self._networks().values():
@@ -131,6 +132,28 @@ class LearnedSampler(GoalSampler):
         """Extra statistics over the whole FIFO after training."""
         return {}
 
+    def _heldout_diagnostics(self, x: Tensor, labels: Tensor) -> dict[str, float]:
+        """Statistics on the interactions closed since the last update, before training on them.
+
+        Unlike :meth:`_diagnostics`, these judge the network on data it has not been fitted to.
+        """
+        return {}
+
+    def _choice_statistics(self) -> dict[str, float]:
+        """Statistics of the choices made since the last update (``mean_candidate_score``)."""
+        c = self._choices
+        return {"mean_candidate_score": c["score_sum"] / c["candidates"]} if c["candidates"] \
+            else {}
+
+    def _reset_choice_counts(self) -> None:
+        self._choices: dict[str, float] = {"changes": 0, "candidates": 0, "score_sum": 0.0,
+                                           "passed": 0, "fell_back": 0}
+
+    def statistic_names(self) -> tuple[str, ...]:
+        """The base statistics plus the FIFO's, the training loss and the choice statistics."""
+        return (*super().statistic_names(), "new_labelled", "buffer", "buffer_crash_fraction",
+                "trained", "loss", "mean_candidate_score")
+
     # ------------------------------------------------------------------ scoring
     def _normalise(self, states: Tensor) -> Tensor:
         return self.normalizer(states)
@@ -165,6 +188,9 @@ class LearnedSampler(GoalSampler):
         candidates = self.space.sample_uniform((b, self.num_candidates),
                                                generator=self.generator, device=self.device)
         scores = self._score_normalised(states, goals, candidates)
+        self._choices["changes"] += b
+        self._choices["candidates"] += scores.numel()
+        self._choices["score_sum"] += float(scores.sum())
         idx = self._choose(scores)
         rows = torch.arange(b, device=self.device)
         return candidates[rows, idx], scores[rows, idx]
@@ -183,11 +209,18 @@ class LearnedSampler(GoalSampler):
                                   self.device))
         self._pending = []
         labelled = new.select(new.labelled)
+        stats = self._choice_statistics()
+        self._reset_choice_counts()
+        if self.warm and len(labelled):
+            with torch.no_grad():
+                stats.update(self._heldout_diagnostics(
+                    self._inputs(labelled.states, labelled.goals, labelled.next_goals),
+                    labelled.labels))
         self.normalizer.update(labelled.states)
         self.buffer.add(labelled.states, labelled.goals, labelled.next_goals, labelled.labels)
-        stats = {"new_labelled": float(len(labelled)), "buffer": float(len(self.buffer)),
-                 "buffer_crash_fraction": float(self.buffer.labels.mean()) if len(self.buffer)
-                 else 0.0, "trained": 0.0}
+        stats.update({"new_labelled": float(len(labelled)), "buffer": float(len(self.buffer)),
+                      "buffer_crash_fraction": float(self.buffer.labels.mean())
+                      if len(self.buffer) else 0.0, "trained": 0.0})
         if self._ready():
             with torch.no_grad():
                 x = self._inputs(self.buffer.states, self.buffer.goals, self.buffer.next_goals)
@@ -225,6 +258,7 @@ class LearnedSampler(GoalSampler):
             "buffer": self.buffer.state_dict(),
             "pending": pending,
             "warm": self.warm,
+            "choices": dict(self._choices),
         }
 
     def _load_extra_state(self, state: dict[str, Any]) -> None:
@@ -236,3 +270,5 @@ class LearnedSampler(GoalSampler):
         pending = state["pending"]
         self._pending = [] if pending is None else [Interactions(**pending).to(self.device)]
         self.warm = bool(state["warm"])
+        if "choices" in state:  # checkpoints from before the choice statistics lack them
+            self._choices = dict(state["choices"])

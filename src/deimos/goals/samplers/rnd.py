@@ -68,3 +68,7 @@ class RNDSampler(LearnedSampler):
     def _diagnostics(self, x: Tensor, labels: Tensor) -> dict[str, float]:
         err = (self.predictor(x) - self.target(x)).square().mean(dim=-1)
         return {"buffer_novelty": float(err.mean())}
+
+    def statistic_names(self) -> tuple[str, ...]:
+        """The learned-sampler statistics plus ``buffer_novelty``."""
+        return (*super().statistic_names(), "buffer_novelty")
