@@ -1,5 +1,8 @@
+import csv
+import importlib.util
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -8,7 +11,12 @@ from scipy import stats
 
 from deimos.cli import main
 from deimos.study.report import (
+    _PRESET_LEVELS,
+    _fear_figure,
+    _stack,
+    _tail_mean_se,
     _training_curves,
+    _training_figure,
     bootstrap_ci,
     iqm,
     load_evals,
@@ -115,3 +123,207 @@ def test_report_cli_and_empty_study(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "report written to" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="no evaluation records"):
         main(["report", str(tmp_path / "empty")])
+
+
+FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
+FIGURES = ("crashes_boxplot.png", "training_curves.png", "terrain_levels.png",
+           "fear_diagnostics.png")
+
+
+def _files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def _section(text: str, heading: str) -> str:
+    """The text under ``## heading`` up to the next second-level heading."""
+    start = text.index(f"\n## {heading}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:] if end < 0 else text[start:end]
+
+
+def _copy_fixture(tmp_path: Path) -> Path:
+    study = tmp_path / "tiny_study"
+    shutil.copytree(FIXTURE, study)
+    return study
+
+
+def test_fixture_is_what_its_generator_writes(tmp_path: Path) -> None:
+    spec = importlib.util.spec_from_file_location("make_tiny_study",
+                                                  FIXTURE.parent / "make_tiny_study.py")
+    assert spec is not None and spec.loader is not None
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    gen.write(tmp_path / "tiny_study")
+    assert _files(tmp_path / "tiny_study") == _files(FIXTURE)
+    # The layout deimos study writes: 5 files per run, >= 14 evaluations per cell.
+    assert sorted(_files(FIXTURE)) == sorted(
+        f"{s}/seed{k}/{name}" for s in ("deimos", "uniform") for k in (0, 1)
+        for name in ("config.json", "done.json", "eval.jsonl", "final_eval.jsonl",
+                     "progress.csv"))
+    evals = load_evals(FIXTURE)
+    assert sum(r["terrain"] == "hard" and r["sampler"] == "deimos" and r["seed"] == 0
+               for r in evals) == 16
+
+
+def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path: Path) -> None:
+    before = _files(FIXTURE)
+    study = _copy_fixture(tmp_path)
+    text = write_report(study).read_text()
+    headings = [line for line in text.splitlines() if line.startswith("## ")]
+    assert headings == ["## terrain hard, T = 10.0 s", "## terrain medium, T = 2.0 s",
+                        "## Robust statistics (crashes)",
+                        "## Final policy (5x env-steps per cell)", "## Training curves",
+                        "## Training terrain level", "## Fear-network diagnostics"]
+
+    # Paper table: the 14-point tail is constant per run, so the aggregate is 10 x it
+    # (the early points, 50 crashes, fall outside the last 10 rolled values).
+    # medium crashes: uniform 30, 50 -> 40 ± 10; deimos 10, 20 -> 15 ± 5.
+    # rewards (arm, base): uniform (4, 6), (5, 7); deimos (5, 8), (7, 9).
+    medium = _section(text, "terrain medium, T = 2.0 s")
+    assert "| method | seeds | crashes ± SE | arm reward (0–10) ± SE | base reward (0–10) ± SE |" \
+        in medium
+    assert "| uniform | 2 | 40.00 ± 10.00 | 4.500 ± 0.500 | 6.500 ± 0.500 |" in medium
+    assert "| deimos | 2 | 15.00 ± 5.00 | 6.000 ± 1.000 | 8.500 ± 0.500 |" in medium
+    assert "| deimos | 2 | 50.00 ± 10.00 |" in _section(text, "terrain hard, T = 10.0 s")
+    assert "runs from 0 to 10" in text
+
+    # Final policy: one record per run and cell.
+    # medium crashes uniform 12, 16 -> 14 ± 2; hard deimos 10, 20 -> 15 ± 5;
+    # base reward uniform 0.7, 0.8 -> 0.75 ± 0.05; arm deimos 0.65, 0.55 -> 0.60 ± 0.05.
+    final = _section(text, "Final policy (5x env-steps per cell)")
+    assert "| medium | 2.0 | uniform | 2 | 14.00 ± 2.00 | 0.550 ± 0.050 | 0.750 ± 0.050 |" in final
+    assert "| hard | 10.0 | deimos | 2 | 15.00 ± 5.00 | 0.600 ± 0.050 | 0.850 ± 0.050 |" in final
+    with (study / "table_final.csv").open() as f:
+        table = {(r["terrain"], r["goal_period"], r["method"]): r for r in csv.DictReader(f)}
+    assert len(table) == 4
+    row = table[("hard", "10.0", "uniform")]  # crashes 30, 40; base 0.7, 0.8; arm 0.5, 0.6
+    assert row["seeds"] == "2"
+    assert [float(row[k]) for k in ("crashes_mean", "crashes_se", "reward_base_mean",
+                                    "reward_base_se", "reward_arm_mean", "reward_arm_se")] \
+        == pytest.approx([35.0, 5.0, 0.75, 0.05, 0.55, 0.05])
+
+    # Terrain level over the last 10 % (iterations 18, 19) of 20:
+    # uniform (4.0 + 4.2) / 2 = 4.1 and 4.5 -> 4.30 ± 0.20; deimos 5.1 and 5.6 -> 5.35 ± 0.25.
+    terrain = _section(text, "Training terrain level")
+    assert "| uniform | 2 | 4.30 ± 0.20 |" in terrain
+    assert "| deimos | 2 | 5.35 ± 0.25 |" in terrain
+    assert "`medium` preset uses curriculum levels 4–6 (of 0–9)" in terrain
+
+    # Fear diagnostics over iterations 18, 19 per seed, then mean ± SE over the two seeds:
+    # buffer AUC 0.85, 0.65; held-out 0.65, 0.55 (seed 1 has no value at 19); pass 0.4, 0.2;
+    # fallback 0.1, 0.3; chosen 0.7, 0.6; candidates 0.3, 0.2; crash fraction 0.5, 0.4;
+    # uniform's crash fraction 0.2, 0.3.
+    fear = _section(text, "Fear-network diagnostics")
+    assert "| method | seeds | buffer AUC | held-out AUC | pass fraction | fallback fraction | " \
+        "fear of chosen goals | fear of all candidates | crash fraction of chosen |" in fear
+    assert "| deimos | 2 | 0.750 ± 0.100 | 0.600 ± 0.050 | 0.300 ± 0.100 | 0.200 ± 0.100 | " \
+        "0.650 ± 0.050 | 0.250 ± 0.050 | 0.450 ± 0.050 |" in fear
+    assert "| uniform | 2 | - | - | - | - | - | - | 0.250 ± 0.050 |" in fear
+    assert "not a calibrated" in fear
+
+    # Every figure is written and shown once, under its own section.
+    pngs = sorted(p.name for p in study.glob("*.png"))
+    assert pngs == sorted(FIGURES)
+    for name in FIGURES:
+        assert (study / name).stat().st_size > 0
+        assert text.count(f"({name})") == 1
+    for heading, name in (("Training curves", "training_curves.png"),
+                          ("Training terrain level", "terrain_levels.png"),
+                          ("Fear-network diagnostics", "fear_diagnostics.png")):
+        assert f"![{name}]({name})" in _section(text, heading)
+    assert _files(FIXTURE) == before  # the report went to the copy only
+
+
+def test_final_table_counts_only_runs_with_final_eval(tmp_path: Path) -> None:
+    study = _copy_fixture(tmp_path)
+    (study / "uniform" / "seed1" / "final_eval.jsonl").unlink()
+    text = write_report(study).read_text()
+    # uniform seed 0 alone: medium crashes 12, arm 0.5, base 0.7, SE 0.
+    assert "| medium | 2.0 | uniform | 1 | 12.00 ± 0.00 | 0.500 ± 0.000 | 0.700 ± 0.000 |" in text
+
+
+def test_figures_plot_mean_and_se_over_seeds_per_iteration() -> None:
+    curves = _training_curves(FIXTURE)
+    fig = _training_figure(curves)
+    assert fig is not None
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["training crashes", "training goal reward: arm", "training goal reward: base"]
+    crashes_ax = fig.axes[0]
+    lines = {line.get_label(): line.get_ydata() for line in crashes_ax.lines}
+    # crashes per 1k steps ramp from 20 + seed at iteration 0 to 5 (deimos) / 8 (uniform) at 17.
+    assert lines["uniform"][0] == pytest.approx(20.5)
+    assert lines["deimos"][17] == pytest.approx(5.0) and lines["uniform"][17] == pytest.approx(8.0)
+    band = crashes_ax.collections[1].get_paths()[0].vertices  # uniform's mean ± SE at 0: 20, 21
+    at_0 = band[np.isclose(band[:, 0], 0.0), 1]
+    assert at_0.min() == pytest.approx(20.0) and at_0.max() == pytest.approx(21.0)
+
+    fig = _fear_figure(curves)
+    assert fig is not None
+    assert [ax.get_title()[:3] for ax in fig.axes] == ["(a)", "(b)", "(c)", "(d)"]
+    auc = {line.get_label(): line.get_ydata() for line in fig.axes[0].lines}
+    # held-out AUC at 18: seeds 0.6, 0.55; at 19 seed 1 is empty -> seed 0's 0.7 alone.
+    assert auc["deimos held-out"][18] == pytest.approx(0.575)
+    assert auc["deimos held-out"][19] == pytest.approx(0.7)
+    assert np.isnan(auc["deimos buffer"][0])  # the sampler was not warm yet
+    crash = {line.get_label(): line.get_ydata() for line in fig.axes[3].lines}
+    assert crash["uniform"][0] == 1.0 and crash["uniform"][18] == pytest.approx(0.2)
+    assert crash["deimos"][19] == pytest.approx(0.55)
+
+
+def test_fear_figure_leaves_out_panels_without_data() -> None:
+    run = {"sampler/buffer_auc": np.array([0.5, 0.6]), "director/crash_fraction": np.ones(2)}
+    fig = _fear_figure({"deimos-canonical": [run], "uniform": [{"director/crash_fraction":
+                                                                 np.ones(2)}]})
+    assert fig is not None
+    assert [ax.get_title()[:3] for ax in fig.axes] == ["(a)", "(d)"]
+    assert [line.get_label() for line in fig.axes[0].lines] == ["deimos-canonical buffer"]
+    assert _fear_figure({"uniform": [run]}) is None  # no DEIMOS variant
+
+
+def test_tail_mean_is_last_tenth_of_each_run_then_mean_se_over_runs() -> None:
+    a = {"x": np.array([100.0] * 27 + [1.0, 2.0, 3.0])}  # 30 iterations: the last 3 -> 2
+    b = {"x": np.array([100.0] * 22 + [4.0, np.nan, 8.0])}  # 25: ceil(2.5) = 3 -> 6
+    c = {"x": np.array([1.0, np.nan])}  # 2: the last one, empty -> left out
+    m, se, n = _tail_mean_se([a, b, c, {"y": np.ones(3)}], "x")  # type: ignore[misc]
+    assert (m, se, n) == (pytest.approx(4.0), pytest.approx(2.0), 2)
+    assert _tail_mean_se([c], "x") is None and _tail_mean_se([a], "z") is None
+    # _stack pads the shorter run with NaN instead of cutting the longer one.
+    arr = _stack([c, {"x": np.array([1.0, 2.0, 3.0])}], "x")
+    np.testing.assert_array_equal(arr, [[1.0, np.nan, np.nan], [1.0, 2.0, 3.0]])
+
+
+def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) -> None:
+    study = _copy_fixture(tmp_path)
+    new = {"sampler/heldout_auc", "sampler/mean_candidate_score", "sampler/pass_fraction",
+           "sampler/fallback_fraction", "train/crashes_per_1k_steps", "train/crash_share",
+           "train/terrain_level"}
+    for path in study.glob("*/seed*/progress.csv"):
+        with path.open() as f:
+            rows = list(csv.DictReader(f))
+        keep = [k for k in rows[0] if k not in new]
+        with path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=keep, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+    for path in study.glob("*/seed*/final_eval.jsonl"):
+        path.unlink()
+    text = write_report(study).read_text()
+    assert "| uniform | 2 | 40.00 ± 10.00 |" in text  # the paper table is as before
+    assert "Final policy" not in text and not (study / "table_final.csv").exists()
+    assert "Training terrain level" not in text and not (study / "terrain_levels.png").exists()
+    fear = _section(text, "Fear-network diagnostics")
+    assert "| method | seeds | buffer AUC | fear of chosen goals | crash fraction of chosen |" \
+        in fear
+    assert "| deimos | 2 | 0.750 ± 0.100 | 0.650 ± 0.050 | 0.450 ± 0.050 |" in fear
+    fig = _training_figure(_training_curves(study))
+    assert fig is not None and "training crashes" not in [ax.get_title() for ax in fig.axes]
+    for name in ("crashes_boxplot.png", "training_curves.png", "fear_diagnostics.png"):
+        assert text.count(f"({name})") == 1 and (study / name).exists()
+
+
+def test_preset_levels_in_the_report_match_the_terrain_presets() -> None:
+    from deimos.tasks.terrain import PRESETS
+
+    assert _PRESET_LEVELS == {p: f"{min(PRESETS[p])}–{max(PRESETS[p])}"
+                              for p in ("easy", "medium", "hard")}

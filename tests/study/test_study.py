@@ -1,4 +1,5 @@
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,7 @@ TINY_RUN = {"task": "quad", "num_envs": 8, "steps": 8 * 8 * 2, "checkpoint_every
         "ppo": PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
                                           critic_hidden_dims=(16,), num_learning_epochs=1,
                                           num_mini_batches=1),
-        "eval": EvalConfig(env_steps=16, num_envs=4)}
+        "eval": EvalConfig(env_steps=4 * 30, num_envs=4, cells=(("easy", 0.5),))}
 
 
 def study(out: Path, **kw) -> StudyConfig:  # type: ignore[no-untyped-def]
@@ -107,3 +108,68 @@ def test_two_run_study_on_a_local_ray(tmp_path: Path) -> None:
         ray.shutdown()
     assert sorted(result["done"]) == [("uniform", 0), ("uniform", 1)]
     assert (out / "uniform" / "seed1" / "done.json").exists()
+
+
+def test_study_overrides_reach_every_runs_config(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    base = TrainConfig(**{**TINY_RUN, "ppo": replace(TINY_RUN["ppo"], gamma=0.995),
+                          "reward_scales": {"orientation": -2.5}})
+    cfg = study(out, train=base, sampler_args={"deimos": {"threshold": 0.3, "min_samples": 4}})
+    run_study(cfg, report=lambda _m: None)
+    for sampler in ("uniform", "deimos"):
+        for seed in (0, 1):
+            config = json.loads((out / sampler / f"seed{seed}" / "config.json").read_text())
+            assert (config["sampler"], config["seed"]) == (sampler, seed)
+            assert config["ppo"]["gamma"] == 0.995
+            assert config["reward_scales"] == {"orientation": -2.5}
+            assert config["eval"]["cells"] == [["easy", 0.5]]
+            assert config["sampler_kwargs"] == ({"threshold": 0.3, "min_samples": 4}
+                                                if sampler == "deimos" else {})
+            assert config["code"]["torch"]
+
+
+def test_sampler_args_are_checked_before_any_run(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="'cl', which is not in the study"):
+        study(tmp_path, sampler_args={"cl": {"step": 0.2}})
+    with pytest.raises(ValueError, match=r"\['thresold'\] for sampler 'deimos'"):
+        study(tmp_path, sampler_args={"deimos": {"thresold": 0.2}})
+    assert not any(tmp_path.iterdir())
+
+
+def _files_without_time_and_out(run: Path) -> dict[str, object]:
+    lines = (run / "progress.csv").read_text().splitlines()
+    col = lines[0].split(",").index("time")
+    config = json.loads((run / "config.json").read_text())
+    config.pop("out")
+    return {"progress": [[v for i, v in enumerate(line.split(",")) if i != col]
+                         for line in lines],
+            "eval": (run / "eval.jsonl").read_text(), "config": config}
+
+
+def test_two_workers_write_the_same_runs_as_one(tmp_path: Path) -> None:
+    # The thread count is part of a run's configuration (torch's reductions depend on it);
+    # with it fixed, how many runs go at once changes nothing in what they write.
+    base = TrainConfig(**{**TINY_RUN, "threads": 1, "eval_tail": 2})
+    one = run_study(study(tmp_path / "w1", train=base), report=lambda _m: None)
+    two = run_study(study(tmp_path / "w2", train=base, workers=2), report=lambda _m: None)
+    assert sorted(one["done"]) == sorted(two["done"]) and len(two["done"]) == 4
+    for run in sorted((tmp_path / "w1").glob("*/seed*")):
+        twin = tmp_path / "w2" / run.relative_to(tmp_path / "w1")
+        assert (twin / "done.json").exists()
+        assert _files_without_time_and_out(run) == _files_without_time_and_out(twin)
+
+
+def test_study_cli_takes_what_train_takes(tmp_path: Path) -> None:
+    out = tmp_path / "cli"
+    main(["study", "--task", "quad", "--samplers", "uniform,deimos", "--seeds", "0",
+          "--num-envs", "8", "--steps", "64", "--eval-every", "0", "--eval-tail", "0",
+          "--final-eval-factor", "0", "--ppo-args",
+          "num_steps_per_env=8,actor_hidden_dims=(16,),critic_hidden_dims=(16,)",
+          "--reward-scales", "orientation=-2.5", "--sampler-args", "deimos:threshold=0.3",
+          "--out", str(out)])
+    config = json.loads((out / "deimos" / "seed0" / "config.json").read_text())
+    assert config["sampler_kwargs"] == {"threshold": 0.3}
+    assert config["ppo"]["actor_hidden_dims"] == [16]
+    assert config["reward_scales"] == {"orientation": -2.5}
+    with pytest.raises(SystemExit, match="sampler:k=v"):
+        main(["study", "--sampler-args", "threshold=0.3", "--out", str(tmp_path / "x")])

@@ -10,6 +10,13 @@ after trimming 25 % per side) over seeds with a 95 % percentile-bootstrap confid
 (resampling seeds with replacement, per cell: the stratified bootstrap with one stratum), and
 the probability of improvement P(X < Y) + ½ P(X = Y) that a DEIMOS run has fewer crashes than a
 baseline run.
+
+From each run's ``final_eval.jsonl`` (the final policy, 5x each cell's env-steps), a table of
+crashes and goal rewards, mean ± SE over seeds. From each run's ``progress.csv``: training curves
+(crashes per 1 000 env-steps, goal reward per group), the training curriculum's terrain level,
+and the fear network's diagnostics for the DEIMOS variants, each per iteration as mean ± SE over
+seeds, with tables of each run's mean over its last 10 % of iterations (mean ± SE over seeds).
+Columns an older run lacks are skipped.
 """
 
 from __future__ import annotations
@@ -21,10 +28,14 @@ import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from deimos.atomic import write_atomic, write_text_atomic
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "bootstrap_ci",
@@ -82,10 +93,13 @@ def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
     return float(((a < b) + 0.5 * (a == b)).mean())
 
 
-def load_evals(study: str | Path) -> list[dict]:
-    """Every evaluation record of every run under ``study`` (``<sampler>/seed<k>/eval.jsonl``)."""
+def load_evals(study: str | Path, name: str = "eval.jsonl") -> list[dict]:
+    """Every record of every run's ``name`` under ``study`` (``<sampler>/seed<k>/<name>``).
+
+    ``name`` is ``eval.jsonl`` (the evaluations during training) or ``final_eval.jsonl``.
+    """
     rows = []
-    for path in sorted(Path(study).glob("*/seed*/eval.jsonl")):
+    for path in sorted(Path(study).glob(f"*/seed*/{name}")):
         sampler, seed = path.parent.parent.name, int(path.parent.name[4:])
         for line in path.read_text().splitlines():
             if line.strip():
@@ -106,38 +120,64 @@ def _per_run(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, float
                    for run, points in runs.items()} for cell, runs in series.items()}
 
 
+Runs = list[dict[str, np.ndarray]]
+"""One ``{column: values by iteration}`` per run of a method, as :func:`_training_curves` gives."""
+
+Curve = tuple[Runs, str, str, dict[str, Any]]
+"""Runs, progress column, legend label, line style: one mean ± SE band."""
+
+Panel = tuple[str, str, list[Curve]]
+"""Title, y label and the curves of one subplot."""
+
+_FEAR_QUANTITIES: tuple[tuple[str, str], ...] = (
+    ("sampler/buffer_auc", "buffer AUC"),
+    ("sampler/heldout_auc", "held-out AUC"),
+    ("sampler/pass_fraction", "pass fraction"),
+    ("sampler/fallback_fraction", "fallback fraction"),
+    ("director/mean_chosen_score", "fear of chosen goals"),
+    ("sampler/mean_candidate_score", "fear of all candidates"),
+    ("director/crash_fraction", "crash fraction of chosen"),
+)
+"""Progress columns of the fear diagnostics and their table headers, in the figure's order."""
+
+_PRESET_LEVELS = {"easy": "1–3", "medium": "4–6", "hard": "7–9"}
+"""Curriculum levels of the evaluation presets (``deimos.tasks.terrain.PRESETS``; not imported:
+``deimos.tasks`` loads torch and MuJoCo)."""
+
+
 def write_report(study: str | Path, reference: str = "deimos") -> Path:
     """Write ``report.md``, CSV tables and PNG figures into the study directory."""
     study = Path(study)
     rows = load_evals(study)
     if not rows:
         raise ValueError(f"no evaluation records under {study} (<sampler>/seed<k>/eval.jsonl)")
-    groups = sorted({k[len("goal_reward/"):] for r in rows for k in r
-                     if k.startswith("goal_reward/")})
+    groups = _groups(rows)
     crashes = _per_run(rows, "crashes")
     rewards = {g: _per_run(rows, f"goal_reward/{g}") for g in groups}
     samplers = sorted({r["sampler"] for r in rows})
     lines = [f"# Study report: {study}", "",
              "Per run and cell, the evaluation series got a rolling average (window 5) and the "
-             "last 10 values were summed (paper, app. 7.2.3); mean ± SE over seeds.", ""]
+             "last 10 values were summed (paper, app. 7.2.3); mean ± SE over seeds. Crashes: the "
+             "sum of 10 rolled crash counts. Rewards: the sum of 10 rolled goal rewards, each a "
+             "fraction of its maximum (0 to 1), so a reward column runs from 0 to 10.", ""]
     table_rows = []
     for cell in sorted(crashes):
         lines += [f"## terrain {cell[0]}, T = {cell[1]} s", "",
                   "| method | seeds | crashes ± SE | " + " | ".join(
-                      f"{g} reward ± SE" for g in groups) + " |",
+                      f"{g} reward (0–10) ± SE" for g in groups) + " |",
                   "|---|---|---|" + "---|" * len(groups)]
         for s in samplers:
             vals = [v for (name, _), v in crashes[cell].items() if name == s]
             if not vals:
                 continue
             m, se = mean_se(vals)
-            cells = [f"{m:.2f} ± {se:.2f}"]
+            cells = [_pm(m, se, 2)]
             row = {"terrain": cell[0], "goal_period": cell[1], "method": s, "seeds": len(vals),
                    "crashes_mean": m, "crashes_se": se}
             for g in groups:
                 rv = [v for (name, _), v in rewards[g].get(cell, {}).items() if name == s]
                 rm, rse = mean_se(rv) if rv else (float("nan"), float("nan"))
-                cells.append(f"{rm:.3f} ± {rse:.3f}")
+                cells.append(_pm(rm, rse, 3))
                 row[f"reward_{g}_mean"], row[f"reward_{g}_se"] = rm, rse
             lines.append(f"| {s} | {len(vals)} | " + " | ".join(cells) + " |")
             table_rows.append(row)
@@ -164,11 +204,32 @@ def write_report(study: str | Path, reference: str = "deimos") -> Path:
             lines.append(f"| {cell[0]} | {cell[1]} | {s} | {iqm(vals):.2f} | [{lo:.2f}, "
                          f"{hi:.2f}] | {'-' if poi is None else f'{poi:.2f}'} |")
     _write_csv(study / "table_robust.csv", robust)
-    lines += ["", "## Figures", ""]
-    for name in _figures(study, crashes, samplers):
-        lines.append(f"![{name}]({name})")
-    write_text_atomic(study / "report.md", "\n".join(lines) + "\n")
+    lines += ["", "The paper aggregate of crashes over seeds, one box per method and cell:", "",
+              _image(_crashes_boxplot(study, crashes, samplers)), ""]
+
+    curves = _training_curves(study)
+    lines += _final_section(study)
+    lines += _training_section(study, curves)
+    lines += _terrain_section(study, curves)
+    lines += _fear_section(study, curves)
+    write_text_atomic(study / "report.md", "\n".join(lines).rstrip("\n") + "\n")
     return study / "report.md"
+
+
+def _groups(records: Iterable[dict]) -> list[str]:
+    """The goal groups named by ``goal_reward/<group>`` keys, sorted."""
+    return sorted({k[len("goal_reward/"):] for r in records for k in r
+                   if k.startswith("goal_reward/")})
+
+
+def _pm(mean: float, se: float, digits: int) -> str:
+    """``"mean ± se"`` with ``digits`` decimals; ``"-"`` for a missing (NaN) value."""
+    return "-" if math.isnan(mean) else f"{mean:.{digits}f} ± {se:.{digits}f}"
+
+
+def _image(name: str) -> str:
+    """The markdown line showing the figure ``name`` (beside report.md)."""
+    return f"![{name}]({name})"
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -181,13 +242,205 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
     write_atomic(path, lambda p: p.write_text(buf.getvalue(), newline=""))
 
 
-def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
+def _final_section(study: Path) -> list[str]:
+    """The final-policy table (also ``table_final.csv``); none where no run has the file."""
+    records = load_evals(study, "final_eval.jsonl")
+    if not records:
+        return []
+    runs: dict[tuple, dict[tuple[str, int], dict]] = defaultdict(dict)
+    for r in records:  # a cell repeated within one run keeps its later record
+        runs[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])] = r
+    groups = _groups(records)
+    lines = ["## Final policy (5x env-steps per cell)", "",
+             "Each run's final policy, evaluated once per cell with `final_eval_factor` (5) times "
+             "the cell's env-steps: crashes are that evaluation's count, rewards the mean goal "
+             "reward as a fraction of its maximum (0 to 1); mean ± SE over seeds.", "",
+             "| terrain | T | method | seeds | crashes ± SE | " + " | ".join(
+                 f"{g} reward (0–1) ± SE" for g in groups) + " |",
+             "|---|---|---|---|---|" + "---|" * len(groups)]
+    table = []
+    for cell in sorted(runs):
+        for s in sorted({name for name, _ in runs[cell]}):
+            recs = [r for (name, _), r in sorted(runs[cell].items()) if name == s]
+            m, se = mean_se([r["crashes"] for r in recs])
+            row = {"terrain": cell[0], "goal_period": cell[1], "method": s, "seeds": len(recs),
+                   "crashes_mean": m, "crashes_se": se}
+            cells = [_pm(m, se, 2)]
+            for g in groups:
+                vals = [r[f"goal_reward/{g}"] for r in recs if f"goal_reward/{g}" in r]
+                rm, rse = mean_se(vals) if vals else (float("nan"), float("nan"))
+                row[f"reward_{g}_mean"], row[f"reward_{g}_se"] = rm, rse
+                cells.append(_pm(rm, rse, 3))
+            lines.append(f"| {cell[0]} | {cell[1]} | {s} | {len(recs)} | " + " | ".join(cells)
+                         + " |")
+            table.append(row)
+    _write_csv(study / "table_final.csv", table)
+    return [*lines, ""]
+
+
+def _training_section(study: Path, curves: dict[str, Runs]) -> list[str]:
+    """Training crashes and goal rewards per iteration (``training_curves.png``)."""
+    fig = _training_figure(curves)
+    if fig is None:
+        return []
+    return ["## Training curves", "",
+            "Per PPO iteration, mean ± SE band over seeds: crashes per 1 000 training env-steps "
+            "and the mean goal-matching reward per group of the interaction windows closed in "
+            "that iteration.", "", _image(_save(fig, study / "training_curves.png")), ""]
+
+
+def _terrain_section(study: Path, curves: dict[str, Runs]) -> list[str]:
+    """The training curriculum's level per method (``terrain_levels.png``) and its table."""
+    fig = _terrain_figure(curves)
+    if fig is None:
+        return []
+    levels = _PRESET_LEVELS
+    lines = ["## Training terrain level", "",
+             "The training curriculum's mean terrain level (0 to 9) per iteration, mean ± SE "
+             "over seeds; the table: each run's mean over its last 10 % of iterations, then "
+             "mean ± SE over seeds. The evaluation's `medium` preset uses curriculum levels "
+             f"{levels['medium']} (of 0–9), `easy` lower ones ({levels['easy']}) and `hard` "
+             f"higher ones ({levels['hard']}): compare them with the levels reached to see "
+             "whether a method trained on the terrain it is judged on.", "",
+             "| method | seeds | terrain level, last 10 % ± SE |", "|---|---|---|"]
+    for s in sorted(curves):
+        tail = _tail_mean_se(curves[s], "train/terrain_level")
+        if tail is not None:
+            lines.append(f"| {s} | {tail[2]} | {_pm(tail[0], tail[1], 2)} |")
+    return [*lines, "", _image(_save(fig, study / "terrain_levels.png")), ""]
+
+
+def _fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
+    """Fear-network diagnostics of the DEIMOS variants (``fear_diagnostics.png``) and a table."""
+    fig = _fear_figure(curves)
+    if fig is None:
+        return []
+    methods = [s for s in sorted(curves) if s.startswith("deimos")]
+    methods += ["uniform"] if "uniform" in curves else []
+    tails = {s: {key: _tail_mean_se(curves[s], key) for key, _ in _FEAR_QUANTITIES}
+             for s in methods}
+    shown = [(key, label) for key, label in _FEAR_QUANTITIES
+             if any(tails[s][key] is not None for s in methods)]
+    lines = ["## Fear-network diagnostics", "",
+             "Per DEIMOS variant over training, mean ± SE over seeds: (a) ROC AUC of the fear "
+             "network on the buffer it was just trained on and on the newly closed interactions "
+             "before training on them (held out); (b) the share of candidates passing the "
+             "threshold and of goal changes where none passed (fallback); (c) the mean fear of "
+             "the chosen goals against the mean over all scored candidates; (d) the crash "
+             "fraction of the chosen interactions (labelled closed windows) against the uniform "
+             "runs' at the same iteration (it reads 1.0 early in every run: before T has passed "
+             "only crashed windows can close). The fear is the network's ranking of goals, not a "
+             "calibrated crash probability. The table: each run's mean over its last 10 % of "
+             "iterations, then mean ± SE over seeds.", "",
+             "| method | seeds | " + " | ".join(label for _, label in shown) + " |",
+             "|---|---|" + "---|" * len(shown)]
+    for s in methods:
+        cells = ["-" if (t := tails[s][key]) is None else _pm(t[0], t[1], 3) for key, _ in shown]
+        lines.append(f"| {s} | {len(curves[s])} | " + " | ".join(cells) + " |")
+    return [*lines, "", _image(_save(fig, study / "fear_diagnostics.png")), ""]
+
+
+def _colours(curves: dict[str, Runs]) -> dict[str, str]:
+    """One colour per method, the same in every figure."""
+    return {s: f"C{i % 10}" for i, s in enumerate(sorted(curves))}
+
+
+def _training_figure(curves: dict[str, Runs]) -> Figure | None:
+    """Crashes per 1 000 env-steps and goal reward per group, one line per method."""
+    colour = _colours(curves)
+    groups = sorted({k[len("director/goal_reward/"):] for runs in curves.values()
+                     for run in runs for k in run if k.startswith("director/goal_reward/")})
+    keys = [("training crashes", "crashes per 1 000 env-steps", "train/crashes_per_1k_steps"),
+            *((f"training goal reward: {g}", "goal reward", f"director/goal_reward/{g}")
+              for g in groups)]
+    return _panel_figure([(title, ylabel, [(runs, key, s, {"color": colour[s]})
+                                           for s, runs in sorted(curves.items())])
+                          for title, ylabel, key in keys])
+
+
+def _terrain_figure(curves: dict[str, Runs]) -> Figure | None:
+    """The training curriculum's mean terrain level, one line per method."""
+    colour = _colours(curves)
+    return _panel_figure([("training terrain level", "mean curriculum level (0–9)",
+                           [(runs, "train/terrain_level", s, {"color": colour[s]})
+                            for s, runs in sorted(curves.items())])])
+
+
+def _fear_figure(curves: dict[str, Runs]) -> Figure | None:
+    """Panels (a)-(d) of the fear diagnostics for the methods named ``deimos*``."""
+    variants = [s for s in sorted(curves) if s.startswith("deimos")]
+    if not variants:
+        return None
+    colour = _colours(curves)
+
+    def pair(first: str, second: str, label_first: str, label_second: str) -> list[Curve]:
+        return [c for v in variants for c in (
+            (curves[v], first, f"{v} {label_first}", {"color": colour[v]}),
+            (curves[v], second, f"{v} {label_second}", {"color": colour[v], "linestyle": "--"}))]
+
+    crash = [(curves[v], "director/crash_fraction", v, {"color": colour[v]}) for v in variants]
+    if "uniform" in curves:
+        crash.append((curves["uniform"], "director/crash_fraction", "uniform",
+                      {"color": colour["uniform"], "linestyle": ":"}))
+    return _panel_figure([
+        ("(a) fear-network ROC AUC", "AUC",
+         pair("sampler/buffer_auc", "sampler/heldout_auc", "buffer", "held-out")),
+        ("(b) threshold", "fraction",
+         pair("sampler/pass_fraction", "sampler/fallback_fraction", "pass", "fallback")),
+        ("(c) mean fear", "fear (ranking score)",
+         pair("director/mean_chosen_score", "sampler/mean_candidate_score", "chosen",
+              "candidates")),
+        ("(d) crash fraction of chosen interactions", "crash fraction", crash)])
+
+
+def _pyplot() -> Any:
+    """``matplotlib.pyplot`` on the file-only Agg backend (imported late: the CLI stays fast)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = []
+    return plt
+
+
+def _panel_figure(panels: list[Panel]) -> Figure | None:
+    """One subplot per panel with data, each curve a mean ± SE band over the runs per iteration.
+
+    Curves whose column no run has are left out, then panels without curves; None if none is
+    left.
+    """
+    kept = [(title, ylabel, [c for c in cs if any(c[1] in run for run in c[0])])
+            for title, ylabel, cs in panels]
+    kept = [p for p in kept if p[2]]
+    if not kept:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(kept), figsize=(3.8 * len(kept), 3.4), squeeze=False)
+    for ax, (title, ylabel, cs) in zip(axes[0], kept, strict=True):
+        for runs, key, label, style in cs:
+            arr = _stack(runs, key)
+            mean, se = _nan_mean_se(arr)
+            x = np.arange(arr.shape[1])
+            (line,) = ax.plot(x, mean, label=label, **style)
+            ax.fill_between(x, mean - se, mean + se, alpha=0.25, color=line.get_color())
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("iteration")
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _save(fig: Figure, path: Path) -> str:
+    """Write ``fig`` as PNG to ``path`` atomically, close it, and return the file name."""
+    write_atomic(path, lambda p: fig.savefig(p, dpi=120, format="png"))
+    _pyplot().close(fig)
+    return path.name
+
+
+def _crashes_boxplot(study: Path, crashes: dict, samplers: list[str]) -> str:
+    """Per cell, the paper aggregate of crashes per seed as one box per method."""
+    plt = _pyplot()
     cells = sorted(crashes)
     fig, axes = plt.subplots(1, len(cells), figsize=(3.2 * len(cells), 3.2), squeeze=False)
     for ax, cell in zip(axes[0], cells, strict=True):
@@ -197,33 +450,7 @@ def _figures(study: Path, crashes: dict, samplers: list[str]) -> list[str]:
         ax.set_title(f"{cell[0]}, T={cell[1]} s", fontsize=9)
         ax.set_ylabel("total evaluation crashes")
     fig.tight_layout()
-    write_atomic(study / "crashes_boxplot.png", lambda p: fig.savefig(p, dpi=120, format="png"))
-    plt.close(fig)
-    names.append("crashes_boxplot.png")
-
-    curves = _training_curves(study)
-    if curves:
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-        for ax, key, label in ((axes[0], "director/crash_fraction", "training crash fraction"),
-                               (axes[1], "director/goal_reward/base", "training goal reward")):
-            for s, per_seed in sorted(curves.items()):
-                series = [c[key] for c in per_seed if key in c]
-                if not series:
-                    continue
-                n = min(len(x) for x in series)
-                arr = np.array([x[:n] for x in series])
-                mean, se = _nan_mean_se(arr)
-                ax.plot(mean, label=s)
-                ax.fill_between(range(n), mean - se, mean + se, alpha=0.25)
-            ax.set_xlabel("iteration")
-            ax.set_ylabel(label)
-        axes[0].legend(fontsize=8)
-        fig.tight_layout()
-        write_atomic(study / "training_curves.png",
-                     lambda p: fig.savefig(p, dpi=120, format="png"))
-        plt.close(fig)
-        names.append("training_curves.png")
-    return names
+    return _save(fig, study / "crashes_boxplot.png")
 
 
 def _nan_mean_se(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -236,12 +463,43 @@ def _nan_mean_se(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, se
 
 
-def _training_curves(study: Path) -> dict[str, list[dict[str, np.ndarray]]]:
+def _stack(runs: Runs, key: str) -> np.ndarray:
+    """Runs x iterations of column ``key`` from the runs that have it.
+
+    A run shorter than the longest (still running, or failed) is NaN past its end, so each
+    iteration's mean is over the runs that reached it.
+    """
+    series = [run[key] for run in runs if key in run]
+    arr = np.full((len(series), max((x.size for x in series), default=0)), np.nan)
+    for row, x in zip(arr, series, strict=True):
+        row[:x.size] = x
+    return arr
+
+
+def _tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
+    """Each run's mean of ``key`` over its last 10 % of iterations, then mean ± SE over runs.
+
+    The last ``ceil(n / 10)`` of a run's ``n`` iterations, ignoring empty cells; runs with no
+    value there are left out. Returns (mean, SE, runs counted), or None if no run counts.
+    """
+    per_run = []
+    for run in runs:
+        if key in run:
+            tail = run[key][-math.ceil(run[key].size / 10):]
+            if not np.isnan(tail).all():
+                per_run.append(float(np.nanmean(tail)))
+    if not per_run:
+        return None
+    m, se = mean_se(per_run)
+    return m, se, len(per_run)
+
+
+def _training_curves(study: Path) -> dict[str, Runs]:
     """Sampler -> one ``{column: values by iteration}`` per run (NaN where a row is empty).
 
     Rows repeated by a resume (same iteration) keep the last one.
     """
-    out: dict[str, list[dict[str, np.ndarray]]] = defaultdict(list)
+    out: dict[str, Runs] = defaultdict(list)
     for path in sorted(study.glob("*/seed*/progress.csv")):
         with path.open() as f:
             by_it = {int(float(r["iteration"])): r for r in csv.DictReader(f)
