@@ -424,6 +424,30 @@ def run_report(args: ReportArgs) -> None:
 
 
 @dataclass(frozen=True)
+class CollectArgs:
+    """Copy a study's finished runs (small files, TorchScript policy) into a folder to commit.
+
+    `deimos report` reads that folder as it reads the study.
+    """
+
+    study_dir: tyro.conf.Positional[str]
+    """The study's directory (as given to `deimos study --out`)."""
+    out: str = "results/quad-arm"
+    """Where the runs go, as <out>/<sampler>/seed<k>/."""
+
+
+def run_collect(args: CollectArgs) -> None:
+    """Collect the finished runs and say how many."""
+    from deimos.study.collect import collect_results
+
+    try:
+        runs = collect_results(args.study_dir, args.out, report=Console().print)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    Console().print(f"{len(runs)} run(s) collected into [bold]{args.out}[/]")
+
+
+@dataclass(frozen=True)
 class SamplersArgs:
     """List the registered samplers and their hyper-parameters with defaults."""
 
@@ -450,6 +474,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "eval": (EvalArgs, run_eval),
         "study": (StudyArgs, run_study_cli),
         "report": (ReportArgs, run_report),
+        "collect": (CollectArgs, run_collect),
         "samplers": (SamplersArgs, list_samplers),
     }
     choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]

@@ -173,3 +173,27 @@ def test_study_cli_takes_what_train_takes(tmp_path: Path) -> None:
     assert config["reward_scales"] == {"orientation": -2.5}
     with pytest.raises(SystemExit, match="sampler:k=v"):
         main(["study", "--sampler-args", "threshold=0.3", "--out", str(tmp_path / "x")])
+
+
+def test_collect_copies_finished_runs_with_their_policy_and_skips_the_rest(tmp_path: Path) -> None:
+    out, dest = tmp_path / "s", tmp_path / "results"
+    base = TrainConfig(**{**TINY_RUN, "eval_tail": 2, "final_eval_factor": 2})
+    run_study(study(out, train=base, seeds=(0,)), report=lambda _m: None)
+    (out / "deimos" / "seed0" / "done.json").unlink()  # as if still running
+    main(["collect", str(out), "--out", str(dest)])
+    run = dest / "uniform" / "seed0"
+    assert sorted(p.name for p in run.iterdir()) == [
+        "config.json", "done.json", "eval.jsonl", "final_eval.jsonl", "policy.pt",
+        "progress.csv"]
+    assert (run / "eval.jsonl").read_bytes() == (out / "uniform/seed0/eval.jsonl").read_bytes()
+    import torch
+
+    from deimos.tasks import make_env
+    env = make_env("quad", 1)
+    policy = torch.jit.load(str(run / "policy.pt"))
+    assert policy(torch.zeros(3, env.num_obs)).shape == (3, env.num_actions)
+    assert not (dest / "deimos").exists()
+    from deimos.study.collect import collect_results
+    assert collect_results(out, dest, report=lambda _m: None) == []  # collected once
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["collect", str(tmp_path / "nope"), "--out", str(dest)])
