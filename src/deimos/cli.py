@@ -13,6 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
+from deimos.rundir import RunLockedError
 
 if TYPE_CHECKING:
     from deimos.train import TrainConfig
@@ -155,6 +156,10 @@ class RunArgs:
     cells: str = ""
     """Evaluation cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
     0.5/2/10 s."""
+    eval_env_steps: int = 64_000
+    """Env-steps per evaluation cell (spread over eval_num_envs envs)."""
+    eval_num_envs: int = 64
+    """Envs per evaluation cell."""
     ppo_args: str = ""
     """PPO hyper-parameters (PPOConfig fields) as k=v pairs, e.g. "gamma=0.995,entropy_coef=0.005";
     pass the same ones again with --resume."""
@@ -175,7 +180,9 @@ class RunArgs:
                                eval_every=self.eval_every, eval_tail=self.eval_tail,
                                eval_tail_every=self.eval_tail_every,
                                final_eval_factor=self.final_eval_factor,
-                               eval=EvalConfig(cells=parse_cells(self.cells)),
+                               eval=EvalConfig(cells=parse_cells(self.cells),
+                                               env_steps=self.eval_env_steps,
+                                               num_envs=self.eval_num_envs),
                                ppo=parse_ppo_args(self.ppo_args),
                                reward_scales=parse_reward_scales(self.reward_scales), **per_run)
         except ValueError as exc:
@@ -193,6 +200,8 @@ class TrainArgs(RunArgs):
     """Run directory; default runs/<task>-<sampler>-s<seed>."""
     resume: bool = False
     """Continue from the newest checkpoint in the run directory."""
+    override: bool = False
+    """With --resume: continue even where the settings differ from the run's config.json."""
     sampler_args: str = ""
     """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
 
@@ -298,10 +307,10 @@ def run_train(args: TrainArgs) -> None:
 
     out = args.out or f"runs/{args.task}-{args.sampler}-s{args.seed}"
     cfg = args.train_config(sampler=args.sampler, seed=args.seed, out=out, resume=args.resume,
-                            sampler_kwargs=_parse_kv(args.sampler_args))
+                            override=args.override, sampler_kwargs=_parse_kv(args.sampler_args))
     try:
         path = train(cfg)
-    except ValueError as exc:
+    except (ValueError, RunLockedError) as exc:
         raise SystemExit(f"error: {exc}") from None
     Console().print(f"run written to [bold]{path}[/] (checkpoints/, tb/, progress.csv, "
                     "eval.jsonl, final_eval.jsonl)")
@@ -395,11 +404,13 @@ def run_study_cli(args: StudyArgs) -> None:
                           sampler_args=parse_sampler_args(args.sampler_args),
                           backend=args.backend, workers=args.workers, address=args.address)
         result = run_study(cfg)
-    except ValueError as exc:
+    except (ValueError, RunLockedError) as exc:
         raise SystemExit(f"error: {exc}") from None
     if result["failed"]:
-        Console().print(f"[red]{len(result['failed'])} run(s) failed[/]: see "
-                        f"{args.out}/failures.jsonl")
+        names = ", ".join(f"{s} seed {k}" for s, k in result["failed"])
+        Console(stderr=True).print(f"[red]{len(result['failed'])} run(s) failed[/] ({names}): "
+                                   f"see {args.out}/failures.jsonl")
+        raise SystemExit(1)
 
 
 @dataclass(frozen=True)

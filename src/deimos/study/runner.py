@@ -24,6 +24,7 @@ from typing import Any
 
 from deimos.atomic import write_text_atomic
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
+from deimos.rundir import RunLock
 from deimos.train.trainer import TrainConfig, train
 
 __all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study", "study_runs"]
@@ -67,6 +68,9 @@ class StudyConfig:
         unknown = [s for s in self.samplers if s not in SAMPLERS]
         if unknown or not self.samplers:
             raise ValueError(f"unknown sampler(s) {unknown}; known: {', '.join(SAMPLERS)}")
+        repeated = sorted({s for s in self.samplers if self.samplers.count(s) > 1})
+        if repeated:
+            raise ValueError(f"sampler(s) {repeated} named twice: each method is one directory")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend={self.backend!r}: use 'local' or 'ray'")
         if not (isinstance(self.workers, int) and self.workers >= 1):
@@ -104,10 +108,15 @@ def _threads(cfg: StudyConfig) -> int:
 def study_runs(cfg: StudyConfig) -> list[RunSpec]:
     """The grid's runs, seed by seed (so that an unfinished study holds whole seeds)."""
     threads = _threads(cfg)
-    return [RunSpec(s, k, replace(
-        cfg.train, sampler=s, seed=k, out=str(Path(cfg.out) / s / f"seed{k}"), resume=True,
-        progress=False, threads=threads, sampler_kwargs=dict(cfg.sampler_args.get(s, {}))))
-        for k in cfg.seeds for s in cfg.samplers]
+    runs = []
+    for k in cfg.seeds:
+        for s in cfg.samplers:
+            out = Path(cfg.out) / s / f"seed{k}"
+            runs.append(RunSpec(s, k, replace(
+                cfg.train, sampler=s, seed=k, out=str(out), progress=False, threads=threads,
+                resume=(out / "config.json").exists(),  # a run started before: continue it
+                sampler_kwargs=dict(cfg.sampler_args.get(s, {})))))
+    return runs
 
 
 def _run_once(spec: RunSpec) -> None:
@@ -153,7 +162,16 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
 def run_study(cfg: StudyConfig, report: Callable[[str], None] = print) -> dict[str, list]:
     """Run every unfinished run of the grid; return ``{"done", "skipped", "failed"}`` lists."""
     out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot create the study directory {out}: {exc.strerror}") from None
+    with RunLock(out, "study"):
+        return _run_study_locked(cfg, out, report)
+
+
+def _run_study_locked(cfg: StudyConfig, out: Path,
+                      report: Callable[[str], None]) -> dict[str, list]:
     specs = study_runs(cfg)
     todo = [s for s in specs if not (s.out / "done.json").exists()]
     result: dict[str, list] = {"done": [], "skipped": [(s.sampler, s.seed) for s in specs

@@ -16,6 +16,7 @@ import io
 import json
 import math
 import re
+import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -25,6 +26,7 @@ import torch
 
 from deimos.atomic import write_atomic, write_text_atomic
 from deimos.provenance import code_version
+from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.tasks.config import CPU_REWARD_SCALES
 from deimos.train.evaluate import EvalConfig, evaluate
@@ -78,6 +80,8 @@ class TrainConfig:
     -2.5}``); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
     progress: bool = True
     """Show a progress bar (steps/s, ETA)."""
+    override: bool = False
+    """With ``resume``: continue even where the settings differ from the run's config.json."""
     threads: int = 0
     """CPU threads of torch and of MuJoCo's batch stepping (0: their defaults, every core)."""
 
@@ -194,13 +198,26 @@ def _as_policy(actor: Any, stochastic: bool = False) -> Any:
 
 
 def train(cfg: TrainConfig) -> Path:
-    """Train one run; return its directory. Re-running with ``resume`` continues it."""
+    """Train one run; return its directory. Re-running with ``resume`` continues it.
+
+    The directory is locked while the run works in it. A resume must ask for the run the
+    directory holds (else nothing is written and the differing fields are named); it continues
+    from the newest checkpoint that loads, and the logs are cut back to that iteration.
+    """
+    out = Path(cfg.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot create the run directory {out}: {exc.strerror}") from None
+    with RunLock(out):
+        return _train_locked(cfg, out)
+
+
+def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     from rsl_rl.runners import OnPolicyRunner  # imported here: the CLI's help stays fast
 
-    out = Path(cfg.out)
-    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "config.json", json.dumps({**asdict(cfg), "code": code_version()},
-                                                      indent=2, default=str))
+    config = {**asdict(cfg), "code": code_version()}
+    _check_directory(cfg, out, config)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -214,12 +231,15 @@ def train(cfg: TrainConfig) -> Path:
     _quiet_rsl_rl_console(runner)
     _add_state_to_checkpoints(runner, env, out)
     start = 0
-    ckpt = latest_checkpoint(out) if cfg.resume else None
-    if ckpt is not None:
-        infos = _load(runner, ckpt)
-        _restore(env, infos)
-        start = runner.current_learning_iteration + 1
-        runner.current_learning_iteration = start
+    if cfg.resume:
+        found, infos = _load_newest(runner, out)
+        if found:
+            _restore(env, infos)
+            start = runner.current_learning_iteration + 1
+            runner.current_learning_iteration = start
+        truncate_logs(out, start - 1)
+    (out / "checkpoints").mkdir(exist_ok=True)
+    write_text_atomic(out / "config.json", json.dumps(config, indent=2, default=str))
     remaining = cfg.iterations - start
     if remaining > 0:
         _learn(runner, env, cfg, out, start, remaining)
@@ -264,6 +284,50 @@ def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start
     finally:
         if bar is not None:
             bar.close()
+
+
+def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> None:
+    """Refuse a fresh run over an existing one, or a resume of another run, writing nothing.
+
+    "Another run" is one whose settings differ from ``config.json`` (see ``check_resume``).
+    """
+    saved_path = out / "config.json"
+    if not cfg.resume:
+        if (out / "progress.csv").exists() or latest_checkpoint(out) is not None:
+            raise ValueError(f"{out} already holds a run: pass --resume to continue it, or "
+                             "choose another --out")
+        return
+    if saved_path.exists():
+        try:
+            saved = json.loads(saved_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{saved_path} is not valid JSON ({exc}); it cannot be resumed "
+                             "safely") from None
+        differing = check_resume(saved, config, cfg.override)
+        if differing:
+            print(f"resume: --override keeps going with changed {', '.join(differing)}",
+                  file=sys.stderr)
+
+
+def _load_newest(runner: Any, out: Path) -> tuple[bool, dict | None]:
+    """Load the newest checkpoint that loads; return ``(found, its infos)``.
+
+    A checkpoint that fails to load (truncated, corrupt) is renamed ``<name>.corrupt`` and named,
+    and the next older one is tried.
+    """
+    while (ckpt := latest_checkpoint(out)) is not None:
+        try:
+            return True, _load(runner, ckpt)
+        except ValueError:
+            raise  # a whole checkpoint that does not fit this task: no older one will
+        except Exception as exc:  # torch.load raises several kinds on a broken file
+            broken = ckpt.with_name(ckpt.name + ".corrupt")
+            ckpt.rename(broken)
+            print(f"resume: skipped {ckpt.name}, which does not load ({type(exc).__name__}: "
+                  f"{str(exc).splitlines()[0][:120]}); kept as {broken.name}", file=sys.stderr)
+    print(f"resume: no checkpoint in {out / 'checkpoints'}; starting a new run from iteration 0",
+          file=sys.stderr)
+    return False, None
 
 
 def _quiet_rsl_rl_console(runner: Any) -> None:

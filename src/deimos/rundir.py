@@ -1,0 +1,136 @@
+"""A run directory's integrity: one process at a time, resumes that match, logs that agree.
+
+- :class:`RunLock`: an exclusive ``fcntl.flock`` on ``<dir>/.lock`` held while a run (or a
+  study) works in the directory; a second process is refused with the holder's PID. The kernel
+  drops the lock when its process dies, so a killed run never blocks the next one.
+- :func:`check_resume`: a resumed run must be the run the directory holds; the differing fields
+  are named before anything is written.
+- :func:`truncate_logs`: after a resume from the checkpoint of iteration ``k``, rows and records
+  past ``k`` (and a partial last line) are dropped, so no iteration appears twice.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+from deimos.atomic import write_text_atomic
+
+__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "truncate_logs"]
+
+RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
+"""TrainConfig fields a resume may change: the budget (to extend a run), whether to show
+progress, the thread count and how the directory is spelt. Any other difference is refused
+unless ``override``."""
+
+
+class RunLockedError(RuntimeError):
+    """Another live process holds the directory's lock."""
+
+
+class RunLock:
+    """An exclusive, non-blocking lock on ``<directory>/.lock`` (a context manager)."""
+
+    def __init__(self, directory: str | Path, what: str = "run") -> None:
+        self.path = Path(directory) / ".lock"
+        self.what = what
+        self._file: TextIO | None = None
+
+    def __enter__(self) -> RunLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        f = self.path.open("a+")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "unknown"
+            f.close()
+            raise RunLockedError(
+                f"{self.what} directory {self.path.parent} is in use by another process "
+                f"(PID {holder}); wait for it to finish or stop it first") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+        self._file = f
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._file is not None:
+            with contextlib.suppress(OSError):
+                fcntl.flock(self._file, fcntl.LOCK_UN)
+            self._file.close()
+            self._file = None
+
+
+def check_resume(saved: dict[str, Any], requested: dict[str, Any], override: bool) -> list[str]:
+    """The fields (other than :data:`RESUMABLE_FIELDS`) where ``requested`` differs from ``saved``.
+
+    Raises:
+        ValueError: Naming those fields with both values, unless ``override``.
+
+    """
+    def norm(value: Any) -> Any:
+        return json.loads(json.dumps(value, default=str))  # tuples and lists compare equal
+    differing = sorted(k for k in set(saved) | set(requested)
+                       if k not in RESUMABLE_FIELDS and k != "code"
+                       and norm(saved.get(k)) != norm(requested.get(k)))
+    if differing and not override:
+        detail = "; ".join(f"{k}: {saved.get(k)!r} in config.json, {requested.get(k)!r} now"
+                           for k in differing)
+        raise ValueError(f"--resume asks for a different run than the directory holds ({detail}). "
+                         "Pass the same settings, or --override to resume with these anyway")
+    return differing
+
+
+def truncate_logs(out: Path, last_iteration: int, report: TextIO | None = None) -> None:
+    """Drop progress rows and evaluation records past ``last_iteration`` and broken lines.
+
+    What was dropped is said on ``report`` (default: standard error).
+    """
+    progress = out / "progress.csv"
+    if progress.exists():
+        lines = progress.read_text().split("\n")
+        header, rows = lines[0], lines[1:-1]  # a last line without its newline was cut
+        width = header.count(",")
+        kept = [r for r in rows if r.count(",") == width
+                and (it := _iteration(r.split(",")[0])) is not None and it <= last_iteration]
+        dropped = len(rows) - len(kept) + (1 if lines[-1].strip() else 0)
+        _rewrite(progress, [header, *kept], dropped, last_iteration, report)
+    for name in ("eval.jsonl",):
+        path = out / name
+        if not path.exists():
+            continue
+        lines = path.read_text().split("\n")
+        complete = lines[:-1]  # a last line without its newline was cut mid-write
+        kept = []
+        for line in complete:
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(record, dict) and _iteration(record.get("iteration")) is not None \
+                    and record["iteration"] <= last_iteration:
+                kept.append(line)
+        dropped = len(complete) - len(kept) + (1 if lines[-1].strip() else 0)
+        _rewrite(path, kept, dropped, last_iteration, report)
+
+
+def _iteration(value: Any) -> int | None:
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _rewrite(path: Path, lines: list[str], dropped: int, last: int,
+             report: TextIO | None) -> None:
+    if dropped:
+        write_text_atomic(path, "".join(line + "\n" for line in lines))
+        print(f"resume: dropped {dropped} line(s) of {path.name} past iteration {last} or cut "
+              "mid-write", file=report or sys.stderr)

@@ -1,0 +1,200 @@
+"""Faults against a run directory: two processes, refused resumes, cut logs, broken checkpoints,
+a process killed mid-run. Each checks that nothing is lost, nothing repeated, and that the user
+is told what happened."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from deimos.cli import main
+from deimos.rundir import RunLock, RunLockedError, check_resume, truncate_logs
+from deimos.study import StudyConfig, run_study
+from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, train
+
+PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,), critic_hidden_dims=(16,),
+                num_learning_epochs=1, num_mini_batches=1)
+EVAL = EvalConfig(env_steps=4 * 30, num_envs=4, cells=(("easy", 0.5),))
+
+
+def tiny(out: Path, iterations: int, **kw) -> TrainConfig:  # type: ignore[no-untyped-def]
+    base = {"task": "quad", "sampler": "deimos", "num_envs": 8, "out": str(out),
+            "checkpoint_every": 5, "eval_every": 1, "eval_tail": 0, "final_eval_factor": 0,
+            "eval": EVAL, "ppo": PPO, "progress": False, "steps": 8 * 8 * iterations,
+            "sampler_kwargs": {"min_samples": 4}}
+    return TrainConfig(**{**base, **kw})
+
+
+def iterations(out: Path) -> tuple[list[int], list[int]]:
+    with (out / "progress.csv").open() as f:
+        progress = [int(r["iteration"]) for r in csv.DictReader(f)]
+    evals = [json.loads(line)["iteration"] for line in
+             (out / "eval.jsonl").read_text().splitlines()]
+    return progress, evals
+
+
+def test_a_second_process_on_a_run_directory_is_refused_naming_the_holder(
+        tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with RunLock(out), pytest.raises(RunLockedError, match=f"PID {os.getpid()}"):
+        train(tiny(out, 1))
+    assert not (out / "config.json").exists()
+    train(tiny(out, 1))  # released: the next process may go on
+
+
+def test_a_lock_left_by_a_killed_process_does_not_block(tmp_path: Path) -> None:
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from deimos.rundir import RunLock; "
+         f"lock = RunLock({str(tmp_path)!r}); lock.__enter__(); print('held', flush=True); "
+         "time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True)
+    assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+    with pytest.raises(RunLockedError, match=f"PID {holder.pid}"), RunLock(tmp_path):
+        pass
+    holder.send_signal(signal.SIGKILL)
+    holder.wait()
+    with RunLock(tmp_path):  # the kernel dropped the dead process's lock
+        pass
+
+
+def test_two_studies_on_one_directory(tmp_path: Path) -> None:
+    cfg = StudyConfig(samplers=("uniform",), seeds=(0,), out=str(tmp_path), train=tiny(
+        tmp_path / "unused", 1))
+    with RunLock(tmp_path, "study"), pytest.raises(RunLockedError, match="study directory"):
+        run_study(cfg, report=lambda _m: None)
+    assert not (tmp_path / "uniform").exists()
+
+
+def test_a_refused_resume_writes_nothing_and_names_the_fields(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 2))
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    with pytest.raises(ValueError, match=r"sampler: 'deimos' in config.json, 'uniform' now.*"
+                                         r"seed: 0 in config.json, 1 now"):
+        train(tiny(out, 4, resume=True, sampler="uniform", seed=1, sampler_kwargs={}))
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    # More steps, progress and threads may change; --override allows the rest.
+    train(tiny(out, 3, resume=True, threads=1))
+    train(tiny(out, 4, resume=True, ppo=PPOConfig(**{**PPO.__dict__, "entropy_coef": 0.0}),
+               override=True))
+    assert json.loads((out / "config.json").read_text())["ppo"]["entropy_coef"] == 0.0
+    assert iterations(out)[0] == [0, 1, 2, 3]
+
+
+def test_check_resume_ignores_how_sequences_are_spelt() -> None:
+    assert check_resume({"cells": [["easy", 0.5]], "steps": 1}, {"cells": (("easy", 0.5),),
+                                                                 "steps": 9}, False) == []
+
+
+def test_a_fresh_run_over_an_existing_one_is_refused(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 1))
+    with pytest.raises(ValueError, match="already holds a run: pass --resume"):
+        train(tiny(out, 2))
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["train", "--task", "quad", "--num-envs", "8", "--steps", "64", "--out", str(out)])
+
+
+@pytest.mark.parametrize("name", ["progress.csv", "eval.jsonl"])
+def test_a_line_cut_mid_write_is_dropped_on_resume(tmp_path: Path, name: str,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 6))
+    with (out / name).open("r+") as f:  # truncate -s -40
+        f.truncate(os.path.getsize(out / name) - 40)
+    Path(out, "checkpoints", "model_5.pt").unlink()  # the cut came before the last checkpoint
+    train(tiny(out, 8, resume=True))
+    assert "resume: dropped" in capsys.readouterr().err
+    progress, evals = iterations(out)  # every line parses again
+    assert progress == list(range(8)) and evals == list(range(8))
+
+
+def test_iterations_past_the_checkpoint_are_not_repeated(tmp_path: Path) -> None:
+    # As if killed after iteration 7 with the newest checkpoint at 5: 6 and 7 are redone once.
+    out = tmp_path / "run"
+    train(tiny(out, 8))
+    Path(out, "checkpoints", "model_7.pt").unlink()
+    train(tiny(out, 10, resume=True))
+    progress, evals = iterations(out)
+    assert progress == list(range(10)) and evals == list(range(10))
+
+
+def test_a_broken_newest_checkpoint_is_skipped_named_and_kept(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 8))
+    newest = out / "checkpoints" / "model_7.pt"
+    newest.write_bytes(newest.read_bytes()[:1000])
+    train(tiny(out, 10, resume=True))
+    err = capsys.readouterr().err
+    assert "skipped model_7.pt" in err and "model_7.pt.corrupt" in err
+    assert (out / "checkpoints" / "model_7.pt.corrupt").exists()
+    assert latest_checkpoint(out) == out / "checkpoints" / "model_9.pt"
+    assert iterations(out)[0] == list(range(10))
+
+
+def test_resume_without_a_checkpoint_says_so(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    train(tiny(tmp_path / "fresh", 1, resume=True))
+    assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_truncate_logs_keeps_whole_records_up_to_the_iteration(tmp_path: Path) -> None:
+    (tmp_path / "progress.csv").write_text("iteration,time,x\n0,1,a\n1,2,b\n2,3,c\n3,4")
+    (tmp_path / "eval.jsonl").write_text('{"iteration": 0}\n{"iteration": 2}\nnot json\n'
+                                         '{"iteration": 1}\n{"iter')
+    truncate_logs(tmp_path, 1)
+    assert (tmp_path / "progress.csv").read_text() == "iteration,time,x\n0,1,a\n1,2,b\n"
+    assert (tmp_path / "eval.jsonl").read_text() == '{"iteration": 0}\n{"iteration": 1}\n'
+
+
+def test_a_study_with_failed_runs_exits_non_zero_and_names_them(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import deimos.study.runner as runner_mod
+
+    def broken(cfg: TrainConfig) -> Path:
+        raise RuntimeError("simulated failure")
+    monkeypatch.setattr(runner_mod, "train", broken)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["study", "--task", "quad", "--samplers", "uniform", "--seeds", "0-1",
+              "--num-envs", "8", "--steps", "64", "--out", str(tmp_path)])
+    assert exit_info.value.code == 1
+    assert "2 run(s) failed (uniform seed 0, uniform seed 1)" in capsys.readouterr().err
+
+
+def test_duplicate_samplers_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="named twice"):
+        StudyConfig(samplers=("uniform", "uniform"), out=str(tmp_path))
+
+
+def test_a_run_killed_mid_rollout_resumes_with_every_iteration_once(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = [sys.executable, "-m", "deimos.cli", "train", "--task", "quad", "--sampler", "deimos",
+            "--num-envs", "8", "--steps", str(8 * 24 * 40), "--checkpoint-every", "4",
+            "--eval-every", "3", "--eval-tail", "0", "--final-eval-factor", "0",
+            "--cells", "easy:0.5", "--eval-env-steps", "120", "--eval-num-envs", "4",
+            "--ppo-args", "actor_hidden_dims=(16,),critic_hidden_dims=(16,)", "--out", str(out)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        path = out / "progress.csv"
+        if path.exists() and len(path.read_text().splitlines()) > 10:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = len((out / "progress.csv").read_text().splitlines()) - 1
+    assert killed_at < 40, "the run finished before it could be killed"
+    subprocess.run([*args, "--resume"], check=True, capture_output=True)
+    progress, evals = iterations(out)
+    assert progress == list(range(40))
+    assert evals == list(range(2, 40, 3))
