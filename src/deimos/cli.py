@@ -421,6 +421,9 @@ class ReportArgs:
     """The study's directory (as given to `deimos study --out`)."""
     reference: str = "deimos"
     """The method whose probability of improvement over each other method is reported."""
+    min_points: int = 0
+    """Leave a run out of a cell where its evaluation series has fewer points (the paper's
+    aggregation reads 14)."""
 
 
 def run_report(args: ReportArgs) -> None:
@@ -428,7 +431,8 @@ def run_report(args: ReportArgs) -> None:
     from deimos.study.report import write_report
 
     try:
-        path = write_report(args.study_dir, reference=args.reference)
+        path = write_report(args.study_dir, reference=args.reference,
+                            min_points=args.min_points)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     Console().print(f"report written to [bold]{path}[/]")

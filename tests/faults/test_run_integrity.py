@@ -198,3 +198,64 @@ def test_a_run_killed_mid_rollout_resumes_with_every_iteration_once(tmp_path: Pa
     progress, evals = iterations(out)
     assert progress == list(range(40))
     assert evals == list(range(2, 40, 3))
+
+
+def test_a_checkpoint_of_another_task_names_what_does_not_match(tmp_path: Path) -> None:
+    from deimos.train import load_policy
+    out = tmp_path / "run"
+    train(tiny(out, 1))
+    config = json.loads((out / "config.json").read_text())
+    (out / "config.json").write_text(json.dumps({**config, "task": "quad-arm"}))
+    with pytest.raises(ValueError, match=r"does not fit the 'quad-arm' task .*observation values: "
+                                         r"\d+ in the checkpoint, \d+ here; actions: 12 in the "
+                                         r"checkpoint, 15 here"):
+        load_policy(latest_checkpoint(out))
+
+
+@pytest.mark.parametrize("period,nearest", [(0.03, "0.02 or 0.04"), (0.001, r"nearest: 0\.02\)")])
+def test_a_goal_period_that_is_not_whole_control_steps_is_refused(period: float,
+                                                                  nearest: str) -> None:
+    from deimos.tasks import make_env
+    with pytest.raises(ValueError, match=f"goal_period_s={period}.*{nearest}"):
+        make_env("quad", 1, goal_period_s=period)
+
+
+def test_bounds_equal_in_float32_are_refused() -> None:
+    from deimos import GoalSpace
+    with pytest.raises(ValueError, match=r"low < high .*float32"):
+        GoalSpace([1.0], [1.0 + 1e-12])
+
+
+def _fake_study(root: Path, points: dict[tuple[str, int], list[float]]) -> Path:
+    for (sampler, seed), crashes in points.items():
+        run = root / sampler / f"seed{seed}"
+        run.mkdir(parents=True)
+        (run / "eval.jsonl").write_text("".join(
+            json.dumps({"iteration": i, "terrain": "medium", "goal_period": 2.0, "crashes": c,
+                        "goal_reward/base": 0.5}) + "\n" for i, c in enumerate(crashes)))
+    return root
+
+
+def test_a_half_written_record_is_named_and_skipped_by_the_report(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from deimos.study.report import write_report
+    study = _fake_study(tmp_path, {("uniform", 0): [1.0] * 14, ("uniform", 1): [3.0] * 14})
+    path = study / "uniform" / "seed1" / "eval.jsonl"
+    path.write_text(path.read_text() + '{"iteration": 14, "terr')
+    text = write_report(study).read_text()
+    assert f"{path}:15: skipped" in capsys.readouterr().err
+    assert f"{path}:15: skipped" in text
+    assert "| uniform | 2 | 20.00 ± 10.00 |" in text  # 10 x 1 and 10 x 3, both whole
+
+
+def test_short_or_unequal_series_are_warned_about_and_can_be_left_out(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from deimos.study.report import write_report
+    study = _fake_study(tmp_path, {("uniform", 0): [2.0] * 14, ("uniform", 1): [4.0]})
+    text = write_report(study).read_text()
+    assert "shorter than the paper's 14: uniform seed 1 (1)" in text
+    assert "uniform seed 1 (1)" in capsys.readouterr().err
+    assert "| uniform | 2 | 12.00 ± 8.00 |" in text  # 10 x 2 = 20 and one rolled point, 4
+    text = write_report(study, min_points=14).read_text()
+    assert "| uniform | 1 | 20.00 ± 0.00 |" in text
+    main(["report", str(study), "--min-points", "14"])

@@ -225,7 +225,8 @@ def test_a_checkpoint_from_another_observation_layout_is_named(tmp_path: Path,
     # This version's task without its gait clock: 235 observation values instead of 237.
     monkeypatch.setattr(trainer, "make_env",
                         lambda *a, **kw: make_env(*a, **{**kw, "gait_clock_hz": 0.0}))
-    with pytest.raises(ValueError, match=r"model_0\.pt does not fit .*'quad'.*235 observation"):
+    with pytest.raises(ValueError, match=r"model_0\.pt does not fit the 'quad' task .*"
+                                         r"observation values: 237 in the checkpoint, 235 here"):
         trainer.load_policy(latest_checkpoint(out))
 
 

@@ -75,10 +75,14 @@ class GoalSpace:
             raise ValueError(
                 f"GoalSpace: low has {low_v.numel()} entries but high has {high_v.numel()}"
             )
-        bad = (low_v >= high_v).nonzero().flatten().tolist()
+        # Checked after the cast to float32, the bounds' working precision: [1, 1 + 1e-12]
+        # would become an empty box.
+        low32, high32 = low_v.to(torch.float32), high_v.to(torch.float32)
+        bad = (low32 >= high32).nonzero().flatten().tolist()
         if bad:
             pairs = ", ".join(f"{i}: [{low_v[i].item()}, {high_v[i].item()}]" for i in bad)
-            raise ValueError(f"GoalSpace: need low < high in every dimension; violated at {pairs}")
+            raise ValueError("GoalSpace: need low < high in every dimension (in float32); "
+                             f"violated at {pairs}")
         dim = low_v.numel()
         self._low = low_v.to(torch.float32)
         self._high = high_v.to(torch.float32)

@@ -25,6 +25,7 @@ import csv
 import io
 import json
 import math
+import sys
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -93,22 +94,34 @@ def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
     return float(((a < b) + 0.5 * (a == b)).mean())
 
 
-def load_evals(study: str | Path, name: str = "eval.jsonl") -> list[dict]:
+def load_evals(study: str | Path, name: str = "eval.jsonl",
+               warnings: list[str] | None = None) -> list[dict]:
     """Every record of every run's ``name`` under ``study`` (``<sampler>/seed<k>/<name>``).
 
-    ``name`` is ``eval.jsonl`` (the evaluations during training) or ``final_eval.jsonl``.
+    ``name`` is ``eval.jsonl`` (the evaluations during training) or ``final_eval.jsonl``. A line
+    that is not a JSON record (e.g. cut mid-write) is skipped; ``file:line`` and why are
+    appended to ``warnings``.
     """
     rows = []
     for path in sorted(Path(study).glob(f"*/seed*/{name}")):
         sampler, seed = path.parent.parent.name, int(path.parent.name[4:])
-        for line in path.read_text().splitlines():
-            if line.strip():
-                rows.append({"sampler": sampler, "seed": seed, **json.loads(line)})
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                record = json.loads(line)
+                if not isinstance(record, dict):
+                    raise ValueError("not an object")
+            except ValueError as exc:
+                if warnings is not None:
+                    warnings.append(f"{path}:{number}: skipped, not a JSON record ({exc})")
+                continue
+            rows.append({"sampler": sampler, "seed": seed, **record})
     return rows
 
 
-def _per_run(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, float]]:
-    """Cell -> (sampler, seed) -> paper aggregate of ``metric``."""
+def _series(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, list[float]]]:
+    """Cell -> (sampler, seed) -> ``metric`` by iteration (sorted)."""
     # iteration -> value: a run killed between an evaluation and its next checkpoint repeats
     # that evaluation after --resume; the later record replaces the earlier one.
     series: dict[tuple, dict[tuple, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
@@ -116,8 +129,37 @@ def _per_run(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, float
         if metric in r:
             series[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])][
                 int(r["iteration"])] = r[metric]
-    return {cell: {run: paper_aggregate([points[i] for i in sorted(points)])
-                   for run, points in runs.items()} for cell, runs in series.items()}
+    return {cell: {run: [points[i] for i in sorted(points)] for run, points in runs.items()}
+            for cell, runs in series.items()}
+
+
+def _per_run(rows: Iterable[dict], metric: str) -> dict[tuple, dict[tuple, float]]:
+    """Cell -> (sampler, seed) -> paper aggregate of ``metric``."""
+    return {cell: {run: paper_aggregate(values) for run, values in runs.items()}
+            for cell, runs in _series(rows, metric).items()}
+
+
+PAPER_POINTS = 14
+"""Evaluation points the paper's aggregation reads (rolling window 5, then the last 10)."""
+
+
+def _short_series(rows: list[dict], min_points: int, warnings: list[str]) -> set[tuple]:
+    """Warn where a cell's series differ in length or are shorter than :data:`PAPER_POINTS`.
+
+    Returns the ``(cell, run)`` pairs with fewer than ``min_points`` points, to leave out.
+    """
+    excluded = set()
+    for cell, runs in sorted(_series(rows, "crashes").items()):
+        lengths = {run: len(v) for run, v in runs.items()}
+        short = sorted(f"{s} seed {k} ({n})" for (s, k), n in lengths.items()
+                       if n < PAPER_POINTS)
+        if len(set(lengths.values())) > 1 or short:
+            warnings.append(
+                f"{cell[0]}, T = {cell[1]} s: evaluation series of {min(lengths.values())}"
+                f"-{max(lengths.values())} points; shorter than the paper's {PAPER_POINTS}: "
+                f"{', '.join(short) or 'none'}")
+        excluded |= {(cell, run) for run, n in lengths.items() if n < min_points}
+    return excluded
 
 
 Runs = list[dict[str, np.ndarray]]
@@ -145,12 +187,23 @@ _PRESET_LEVELS = {"easy": "1–3", "medium": "4–6", "hard": "7–9"}
 ``deimos.tasks`` loads torch and MuJoCo)."""
 
 
-def write_report(study: str | Path, reference: str = "deimos") -> Path:
-    """Write ``report.md``, CSV tables and PNG figures into the study directory."""
+def write_report(study: str | Path, reference: str = "deimos", min_points: int = 0) -> Path:
+    """Write ``report.md``, CSV tables and PNG figures into the study directory.
+
+    Runs whose evaluation series in a cell has fewer than ``min_points`` points are left out of
+    that cell. Skipped lines and unequal or short series are listed under "Warnings" and
+    printed to standard error.
+    """
     study = Path(study)
-    rows = load_evals(study)
+    warnings: list[str] = []
+    rows = load_evals(study, warnings=warnings)
     if not rows:
         raise ValueError(f"no evaluation records under {study} (<sampler>/seed<k>/eval.jsonl)")
+    excluded = _short_series(rows, min_points, warnings)
+    rows = [r for r in rows if ((r["terrain"], r["goal_period"]), (r["sampler"], r["seed"]))
+            not in excluded]
+    for warning in warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     groups = _groups(rows)
     crashes = _per_run(rows, "crashes")
     rewards = {g: _per_run(rows, f"goal_reward/{g}") for g in groups}
@@ -160,6 +213,10 @@ def write_report(study: str | Path, reference: str = "deimos") -> Path:
              "last 10 values were summed (paper, app. 7.2.3); mean ± SE over seeds. Crashes: the "
              "sum of 10 rolled crash counts. Rewards: the sum of 10 rolled goal rewards, each a "
              "fraction of its maximum (0 to 1), so a reward column runs from 0 to 10.", ""]
+    if warnings:
+        lines += ["## Warnings", "", *(f"- {w}" for w in warnings),
+                  *([f"- runs with fewer than {min_points} points in a cell are left out of it"]
+                    if min_points else []), ""]
     table_rows = []
     for cell in sorted(crashes):
         lines += [f"## terrain {cell[0]}, T = {cell[1]} s", "",

@@ -152,7 +152,7 @@ class EnvConfig:
 
     @property
     def goal_period_steps(self) -> int:
-        """The goal period in control steps (at least 1)."""
+        """The goal period in control steps (the env refuses a period that is not whole)."""
         return max(1, round(self.goal_period_s / self.control_dt))
 
     @property

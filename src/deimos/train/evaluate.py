@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from deimos.tasks import evaluation_overrides, make_env
+from deimos.tasks import EnvConfig, evaluation_overrides, make_env
 
 __all__ = ["EvalConfig", "evaluate"]
 
@@ -66,7 +66,7 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     """
     cfg = cfg or EvalConfig()
     grid = list(cells) if cells is not None else cfg.grid
-    seconds = math.ceil(cfg.env_steps / cfg.num_envs) * 0.02
+    seconds = math.ceil(cfg.env_steps / cfg.num_envs) * EnvConfig().control_dt
     too_long = [p for _, p in grid if p > seconds]
     if too_long:
         raise ValueError(

@@ -159,11 +159,23 @@ def _load(runner: Any, checkpoint: Path) -> Any:
     except RuntimeError as exc:
         if "size mismatch" not in str(exc):
             raise
+        saved = _actor_shape(torch.load(checkpoint, map_location="cpu", weights_only=False))
+        here = _actor_shape({"actor_state_dict": runner.alg.get_policy().state_dict()})
+        names = ("observation values", "actions", "hidden layers")
+        differ = "; ".join(f"{n}: {a} in the checkpoint, {b} here"
+                           for n, a, b in zip(names, saved, here, strict=True) if a != b)
         raise ValueError(
-            f"checkpoint {checkpoint} does not fit this version's {runner.env.cfg.task!r} task "
-            f"({runner.env.num_obs} observation values, {runner.env.num_actions} actions): it was "
-            "trained with a different observation (the gait clock added 2 values) or network; "
-            "retrain it") from exc
+            f"checkpoint {checkpoint} does not fit the {runner.env.cfg.task!r} task and "
+            f"network it is loaded into ({differ}): it comes from another task, observation "
+            "layout or network size") from exc
+
+
+def _actor_shape(checkpoint: dict) -> tuple[int, int, tuple[int, ...]]:
+    """(observation size, action count, hidden widths) of a checkpoint's actor MLP."""
+    weights = [t for k, t in checkpoint["actor_state_dict"].items()
+               if k.startswith("mlp.") and k.endswith(".weight")]
+    return (int(weights[0].shape[1]), int(weights[-1].shape[0]),
+            tuple(int(w.shape[0]) for w in weights[:-1]))
 
 
 def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
