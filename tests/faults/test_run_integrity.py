@@ -259,3 +259,32 @@ def test_short_or_unequal_series_are_warned_about_and_can_be_left_out(
     text = write_report(study, min_points=14).read_text()
     assert "| uniform | 1 | 20.00 ± 0.00 |" in text
     main(["report", str(study), "--min-points", "14"])
+
+
+@pytest.mark.parametrize("name", ["deimos", "rnd", "cl"])
+def test_a_sampler_state_of_another_shape_is_refused_and_changes_nothing(name: str) -> None:
+    import torch
+
+    from deimos import GoalSpace, make_sampler
+    two_groups = GoalSpace.symmetric(6, groups={"base": [0, 1, 2], "arm": [3, 4, 5]})
+    one_group = GoalSpace.symmetric(3, groups={"base": [0, 1, 2]})
+    other = make_sampler(name, two_groups, 4, seed=1)
+    sampler = make_sampler(name, one_group, 4, seed=0)
+    before = sampler.state_dict()
+    with pytest.raises(ValueError, match=r"does not fit this .* sampler .*in the state"):
+        sampler.load_state_dict(other.state_dict())
+    after = sampler.state_dict()
+    assert torch.equal(after["generator"], before["generator"])
+    assert sampler.sample(torch.zeros(2, 4), torch.zeros(2, 3)).shape == (2, 3)
+
+
+def test_a_director_state_of_another_goal_space_is_refused_before_anything_changes() -> None:
+    import torch
+
+    from deimos import Director, GoalSpace, make_sampler
+    small = Director(make_sampler("deimos", GoalSpace.symmetric(3), 4), 2, 5)
+    big = Director(make_sampler("deimos", GoalSpace.symmetric(6), 4), 2, 5)
+    goals = small.goals.clone()
+    with pytest.raises(ValueError, match="does not fit"):
+        small.load_state_dict(big.state_dict())
+    assert torch.equal(small.goals, goals)

@@ -299,6 +299,10 @@ class Director:
                 f"state_dict is for num_envs={state['num_envs']}, resample_steps="
                 f"{state['resample_steps']}; this director has {self.num_envs}, "
                 f"{self.resample_steps}")
+        self.sampler.check_state_dict(state["sampler"])  # refuse before anything changes
+        require(tuple(state["goals"].shape) == tuple(self._goals.shape),
+                f"state_dict has goals of shape {tuple(state['goals'].shape)}; this director's "
+                f"are {tuple(self._goals.shape)}")
         for key in ("goals", "win_states", "win_goals", "win_open", "win_steps", "win_reward"):
             setattr(self, f"_{key}", state[key].to(self.device).clone())
         self.initial_goal = state["initial_goal"].to(self.device).clone()

@@ -58,6 +58,24 @@ def check_states(states: Tensor, state_dim: int, what: str = "states",
     return states
 
 
+_VARIABLE_LENGTH = ("buffer.", "pending.")
+"""State entries whose first dimension is a count of stored rows, free to differ."""
+
+
+def _shape_mismatches(saved: Any, current: Any, path: str = "") -> list[str]:
+    """Where tensors of ``saved`` and ``current`` (nested dicts) differ in shape."""
+    if isinstance(saved, dict) and isinstance(current, dict):
+        return [m for k in saved.keys() & current.keys()
+                for m in _shape_mismatches(saved[k], current[k], f"{path}{k}.")]
+    if not (isinstance(saved, Tensor) and isinstance(current, Tensor)) or path == "generator.":
+        return []
+    a, b = tuple(saved.shape), tuple(current.shape)
+    if path.startswith(_VARIABLE_LENGTH):
+        a, b = a[1:], b[1:]
+    return [] if a == b else [f"{path[:-1]} is {tuple(saved.shape)} in the state, "
+                              f"{tuple(current.shape)} here"]
+
+
 class GoalSampler(ABC):
     """Chooses the next goal ``g_{t+1}`` for envs whose goal changes.
 
@@ -189,10 +207,23 @@ class GoalSampler(ABC):
             **self._extra_state(),
         })
 
+    def check_state_dict(self, state: dict[str, Any]) -> None:
+        """Raise ``ValueError`` unless ``state`` fits this sampler: its name and every shape.
+
+        Called by :meth:`load_state_dict` before it changes anything, so a refused state leaves
+        the sampler as it was.
+        """
+        require(isinstance(state, dict) and state.get("name") == self.name,
+                f"state_dict is for sampler "
+                f"{state.get('name') if isinstance(state, dict) else state!r}, not {self.name!r}")
+        problems = _shape_mismatches(state, self.state_dict())
+        require(not problems, f"state_dict does not fit this {self.name!r} sampler "
+                f"(G={self.space.dim}, S={self.state_dim}, groups "
+                f"{list(self.space.group_names)}): " + "; ".join(problems[:6]))
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (from a sampler of the same name)."""
-        require(state.get("name") == self.name,
-                f"state_dict is for sampler {state.get('name')!r}, not {self.name!r}")
+        self.check_state_dict(state)
         state = copy.deepcopy(state)  # the sampler must not share tensors with the caller's dict
         saved = state["generator"].cpu()
         if saved.numel() == self.generator.get_state().numel():
