@@ -145,3 +145,26 @@ def test_exported_torchscript_policy_matches_the_checkpoint(tmp_path: Path) -> N
     with torch.no_grad():
         assert torch.allclose(scripted(obs), load_policy(ckpt)(obs), atol=1e-6)
     assert not list(path.parent.glob("*.tmp")) and path.stat().st_size < 2_000_000
+
+
+@pytest.mark.parametrize("flag,value,message", [
+    ("--steps", "nan", "--steps nan must be a finite number"),
+    ("--steps", "inf", "--steps inf must be a finite number"),
+    ("--steps", "-5", "--steps -5.0 must be a finite number"),
+    ("--eval-every", "-1", "eval_every=-1"),
+    ("--num-envs", "0", "num_envs=0"),
+])
+def test_cli_refuses_bad_budgets_before_writing(tmp_path: Path, flag: str, value: str,
+                                                message: str) -> None:
+    from deimos.cli import main
+    with pytest.raises(SystemExit, match=message):
+        main(["train", "--task", "quad", flag, value, "--out", str(tmp_path / "run")])
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_unwritable_run_directory_is_named(tmp_path: Path) -> None:
+    from deimos.cli import main
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit, match="cannot create the run directory"):
+        main(["train", "--task", "quad", "--out", str(blocker / "run")])
