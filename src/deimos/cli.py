@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, replace
@@ -20,6 +21,12 @@ if TYPE_CHECKING:
     from deimos.train.ppo import PPOConfig
 
 __all__ = ["DemoArgs", "RunArgs", "StudyArgs", "TrainArgs", "main"]
+
+_TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
+"""What the ``tasks`` extra installs."""
+_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect"})
+"""Commands that need the ``tasks`` extra (``selector-demo`` and ``samplers`` need only the
+core)."""
 
 
 @dataclass(frozen=True)
@@ -497,8 +504,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     command = tyro.cli(Union[choices], args=argv, prog="deimos",  # noqa: UP007
                        description="DEIMOS: fear-driven training-goal selection for "
                                    "goal-conditioned RL.")
-    handlers = {cls: handler for cls, handler in subcommands.values()}
-    handlers[type(command)](command)
+    name = next(n for n, (cls, _) in subcommands.items() if cls is type(command))
+    if name in _NEEDS_TASKS:
+        missing = [m for m in _TASK_MODULES if importlib.util.find_spec(m) is None]
+        if missing:
+            raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
+                             "install leaves out: pip install 'deimos-rl[tasks]'")
+    subcommands[name][1](command)
 
 
 if __name__ == "__main__":
