@@ -21,23 +21,16 @@ pose, the same stream for every row, so the robots move alike in both measuremen
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import argparse
+import time
 
-# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-
-import mujoco  # noqa: E402
-import mujoco.batch  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-import deimos  # noqa: E402
-from deimos.tasks import evaluation_overrides  # noqa: E402
+import deimos
+from deimos.tasks import evaluation_overrides
 
 ACTION_STD = 0.1
 """Small actions keep the robots standing in both measurements, so that both simulate the same

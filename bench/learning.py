@@ -23,21 +23,15 @@ interrupted training and re-evaluates a finished one. Figures are also written t
 
 from __future__ import annotations
 
-import sys
+import argparse
+import json
+import time
+from dataclasses import asdict
 from pathlib import Path
 
-# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-
-import argparse  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
-from dataclasses import asdict  # noqa: E402
-
-from deimos.atomic import write_text_atomic  # noqa: E402
-from deimos.cli import parse_ppo_args, parse_reward_scales  # noqa: E402
-from deimos.train import (  # noqa: E402
+from deimos.atomic import write_text_atomic
+from deimos.cli import parse_ppo_args, parse_reward_scales
+from deimos.train import (
     EvalConfig,
     TrainConfig,
     evaluate,
@@ -46,7 +40,7 @@ from deimos.train import (  # noqa: E402
     load_policy,
     train,
 )
-from deimos.train.ppo import PPOConfig  # noqa: E402
+from deimos.train.ppo import PPOConfig
 
 CELLS = (("flat", 10.0), ("easy", 10.0), ("medium", 10.0))
 REFERENCE_SEEDS = (0, 1, 2)

@@ -11,21 +11,15 @@ grids' progress files are compared too (same seeds, so the same runs).
 
 from __future__ import annotations
 
-import sys
+import argparse
+import os
+import tempfile
+import time
 from pathlib import Path
 
-# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-
-import argparse  # noqa: E402
-import os  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-
-from deimos.study import StudyConfig, run_study  # noqa: E402
-from deimos.train import TrainConfig  # noqa: E402
-from deimos.train.ppo import PPOConfig  # noqa: E402
+from deimos.study import StudyConfig, run_study
+from deimos.train import TrainConfig
+from deimos.train.ppo import PPOConfig
 
 
 def grid_seconds(workers: int, runs: int, iterations: int, num_envs: int, out: Path,

@@ -15,20 +15,13 @@ often than a policy does after its first iterations.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import argparse
+import contextlib
+import io
+import tempfile
+import time
 
-# bench/select.py shadows the standard-library module `select` for scripts run from bench/.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-
-import argparse  # noqa: E402
-import contextlib  # noqa: E402
-import io  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-
-from deimos.train import TrainConfig, train  # noqa: E402
+from deimos.train import TrainConfig, train
 
 
 def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[float, float]:

@@ -1,6 +1,6 @@
 """Cost of goal selection: µs per sample() and seconds per update(), for every sampler.
 
-Run:  python bench/select.py [--state-dim 280] [--goal-dim 6] [--threads 2] [--quick]
+Run:  python bench/selection.py [--state-dim 280] [--goal-dim 6] [--threads 2] [--quick]
 
 Prints, per sampler, the wall time of one ``sample()`` for B ∈ {16, 256, 4096} envs changing
 goal at once × N ∈ {64, 128 (the default), 256} candidates (learned samplers warm, i.e. on
@@ -14,21 +14,13 @@ fast end of 0.05-0.1 s).
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import argparse
+import time
 
-# This file is named select.py, like the standard-library module that subprocess (imported by
-# torch) needs: drop the script's own folder from the import path before anything imports it.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+import torch
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-
-import torch  # noqa: E402
-
-import deimos  # noqa: E402
-from deimos import GoalSpace, Interactions, make_sampler  # noqa: E402
+import deimos
+from deimos import GoalSpace, Interactions, make_sampler
 
 STEP_SECONDS = 0.05
 """One batched control step of a 1024-env CPU run (fast end of the 0.05-0.1 s range)."""
