@@ -47,10 +47,7 @@ REFERENCE_SEEDS = (0, 1, 2)
 """Initialisation seeds of the untrained sampled policy; its crash count moves with the random
 network (quad, medium: 46 / 53 / 80 crashes for these three), so the reference is their mean."""
 DEFAULT_STEPS = {"quad": 12_000_000, "quad-arm": 13_000_000}
-"""Env-steps per task. quad: 12 M took 28 min of training at 7.2 k env-steps/s. quad-arm: 13 M,
-the least that met all its targets (base tracking still 0.56-0.59 on easy at 11-12 M), took
-23 min at 9.3 k/s; ≈ 33 min at the 6.5 k/s of another machine of this kind, but ≈ 43 min, over
-the 40-minute budget, at the 5.0-5.4 k/s that the first machines ran."""
+"""Env-steps per task: quad-arm's is the least that met all its targets (docs/measurements.md)."""
 
 
 def run_task(task: str, steps: int, out: Path, num_envs: int, eval_cfg: EvalConfig,

@@ -43,14 +43,9 @@ CPU_REWARD_SCALES: dict[str, float] = {
     t: s * BASE_TRACKING_GAIN if t in GOAL_TERMS["base"] else s
     for t, s in PAPER_REWARD_SCALES.items()}
 """The default scales: the paper's, with the base's tracking terms ``× BASE_TRACKING_GAIN`` (their
-ratio, and so the base goal-reward fraction, unchanged). Why: early in training the exploration
-noise's penalties (action rate, joint accelerations, torques) are as large as the tracking
-reward (quad-arm at 5 M env-steps: -0.46 /s against +0.49 /s), so with ``only_positive_rewards``
-a struggling robot is worth as little alive as crashed, and for quad-arm standing still, where
-the arm tracks its target best, beat walking. The arm's term keeps the paper's 0.5: raising it
-too (to 0.75) gave quad-arm a better arm and a worse walk at 11 M env-steps (flat: arm 0.76,
-base 0.41; base only: arm 0.69, base 0.60; the paper's scales with the older, crash-demoting
-terrain curriculum: arm 0.74, base 0.48; one seed each)."""
+ratio, and so the base goal-reward fraction, unchanged): with ``only_positive_rewards``, early
+exploration penalties as large as the tracking reward made a struggling robot worth as little
+alive as crashed. Measurements: docs/measurements.md."""
 
 
 @dataclass(frozen=True)
@@ -119,10 +114,8 @@ class EnvConfig:
     gait_clock_hz: float = 2.5
     """Frequency of a gait clock, ``sin`` and ``cos`` of ``2π f t`` (t: time in the episode),
     appended to the observation; 0 leaves it out (legged_gym's and the paper's observation).
-    Not in the paper: without it, PPO on 2 cores first learns to stand, and a deterministic gait
-    (a limit cycle the policy must build from joint feedback) appeared only after ≈ 8 M
-    env-steps; a clock makes a periodic gait one linear read-out away (walk-these-ways, Margolis
-    & Agrawal 2022, feeds such clocks too)."""
+    Not in the paper: it makes a periodic gait one linear read-out away (walk-these-ways feeds
+    such clocks too), so a gait appears sooner on a CPU budget (docs/measurements.md)."""
     # rewards
     reward_scales: dict[str, float] = field(default_factory=lambda: dict(CPU_REWARD_SCALES))
     tracking_sigma: float = 0.25

@@ -15,20 +15,11 @@ Order of one :meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``):
    first goals with ``director.reset`` and recompute their observations.
 
 Terrain curriculum (legged_gym's rule, with the walk measured along the commands): at a reset,
-a robot that made more than half a tile of *progress* moves up a level; one that made less than
-half of its *commanded distance* moves down. Progress is the integral of the base's planar
-velocity projected on the commanded direction; the commanded distance integrates the commanded
-planar speed over the time the robot lived. legged_gym counts the whole episode's commanded
-distance, so a crash is nearly always a demotion; with 2 cores' budgets (≈ 250 PPO iterations)
-training episodes still end in crashes 40-80 % of the time when the robot starts to walk, the
-mean level sank to ≈ 0.3 and the rough tiles that evaluation uses were barely trained on. Here
-a robot that walks as commanded keeps its level even if it falls (quad's mean level at 12 M
-env-steps: 2.2 instead of 0.27); avoiding falls is left to the value of staying alive and to
-the goal sampler, which is what DEIMOS is about. legged_gym measures the walk as the distance
-from the spawn point, which fits one heading command per episode; with body-frame goals and a
-yaw rate changing every ``goal_period_s`` a perfect tracker walks arcs (two uniform 10 s goals:
-5.1 m from the spawn on average for 15.3 m of commanded path, so 46 % of perfect trackers would
-be demoted). Robots that pass the top level are sent to a random level.
+a robot that made more than half a tile of *progress* (its planar velocity projected on the
+commanded direction, integrated) moves up a level; one that made less than half of its
+*commanded distance* over the time it lived moves down, so a robot that walks as commanded
+keeps its level even if it falls. Robots that pass the top level go to a random level. Why
+this differs from legged_gym: docs/measurements.md.
 """
 
 from __future__ import annotations

@@ -50,10 +50,8 @@ class TrainConfig:
     steps: int = 3_000_000
     """Env-steps to train for (rounded up to whole PPO iterations)."""
     num_envs: int = 2048
-    """Parallel envs (legged_gym: 4096). 2048 x 24 steps = 49 k samples per PPO iteration: with
-    512 envs the 12 k-sample batches made the adaptive learning rate collapse to ~1e-4 (noisy
-    minibatch KL) and learning stalled; at 2048 it settles near 3e-3. Env-steps/s on 2 cores
-    are about the same for either."""
+    """Parallel envs (legged_gym: 4096): 2048 x 24 steps = 49 k samples per PPO iteration; much
+    smaller batches make the adaptive learning rate collapse (docs/measurements.md)."""
     goal_period: float = 10.0
     """Training goal period T (s)."""
     out: str = "runs/run"
