@@ -349,12 +349,14 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     ckpt = Path(args.checkpoint)
     if not ckpt.is_file():
         raise SystemExit(f"error: checkpoint {ckpt} does not exist")
-    config = json.loads((ckpt.parent.parent / "config.json").read_text())
-    policy = load_policy(ckpt)
     cells = list(parse_cells(args.cells)) or None
     try:
-        records = evaluate(policy, config["task"],
-                           EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs), cells)
+        eval_cfg = EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs)
+        config = json.loads((ckpt.parent.parent / "config.json").read_text())
+        records = evaluate(load_policy(ckpt), config["task"], eval_cfg, cells)
+    except FileNotFoundError:
+        raise SystemExit(f"error: {ckpt.parent.parent / 'config.json'} is missing: a checkpoint "
+                         "is read with its run's config.json") from None
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")

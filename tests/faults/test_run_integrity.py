@@ -288,3 +288,36 @@ def test_a_director_state_of_another_goal_space_is_refused_before_anything_chang
     with pytest.raises(ValueError, match="does not fit"):
         small.load_state_dict(big.state_dict())
     assert torch.equal(small.goals, goals)
+
+
+def test_eval_refuses_zero_envs_and_a_checkpoint_without_its_config(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny(out, 1))
+    ckpt = str(latest_checkpoint(out))
+    with pytest.raises(SystemExit, match=r"num_envs=0 \(an int >= 1\)"):
+        main(["eval", "--checkpoint", ckpt, "--num-envs", "0"])
+    (out / "config.json").unlink()
+    with pytest.raises(SystemExit, match=r"config\.json is missing"):
+        main(["eval", "--checkpoint", ckpt])
+
+
+def test_two_seeded_runs_are_identical(tmp_path: Path) -> None:
+    import torch
+    for name in ("a", "b"):
+        train(tiny(tmp_path / name, 6, eval_tail=2, final_eval_factor=2))
+
+    def without_time(run: Path) -> list[list[str]]:
+        rows = [line.split(",") for line in (run / "progress.csv").read_text().splitlines()]
+        col = rows[0].index("time")
+        return [r[:col] + r[col + 1:] for r in rows]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert without_time(a) == without_time(b)
+    for name in ("eval.jsonl", "final_eval.jsonl"):
+        assert (a / name).read_text() == (b / name).read_text()
+    for ckpt in sorted((a / "checkpoints").glob("model_*.pt")):
+        x = torch.load(ckpt, weights_only=False)
+        y = torch.load(b / "checkpoints" / ckpt.name, weights_only=False)
+        for key in ("actor_state_dict", "critic_state_dict"):
+            assert all(torch.equal(x[key][k], y[key][k]) for k in x[key])
+        assert torch.equal(x["infos"]["director"]["sampler"]["buffer"]["labels"],
+                           y["infos"]["director"]["sampler"]["buffer"]["labels"])

@@ -37,6 +37,13 @@ class EvalConfig:
     """Explicit ``(terrain, T)`` cells, e.g. ``(("medium", 2.0), ("hard", 2.0))``; empty: every
     terrain x every goal period."""
 
+    def __post_init__(self) -> None:
+        bad = [f"{k}={getattr(self, k)!r} (an int >= {low})"
+               for k, low in (("env_steps", 1), ("num_envs", 1), ("seed", 0))
+               if not (isinstance(getattr(self, k), int) and getattr(self, k) >= low)]
+        if bad:
+            raise ValueError(f"EvalConfig: {', '.join(bad)}")
+
     @property
     def grid(self) -> list[tuple[str, float]]:
         """The cells evaluated, in order."""
