@@ -24,7 +24,7 @@ __all__ = ["DemoArgs", "RunArgs", "StudyArgs", "TrainArgs", "main"]
 
 _TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
 """What the ``tasks`` extra installs."""
-_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect"})
+_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect", "export"})
 """Commands that need the ``tasks`` extra (``selector-demo`` and ``samplers`` need only the
 core)."""
 
@@ -448,6 +448,37 @@ def run_report(args: ReportArgs) -> None:
 
 
 @dataclass(frozen=True)
+class ExportArgs:
+    """Write a checkpoint's deterministic policy as TorchScript, to deploy without this package."""
+
+    checkpoint: str
+    """A model_<it>.pt inside a run's checkpoints/ folder."""
+    out: str = "policy.pt"
+    """The TorchScript file: torch.jit.load(out)(obs) gives the mean action."""
+
+
+def run_export(args: ExportArgs) -> None:
+    """Export and say what the file takes and gives."""
+    from pathlib import Path
+
+    from deimos.train.trainer import export_policy
+
+    ckpt = Path(args.checkpoint)
+    if not ckpt.is_file():
+        raise SystemExit(f"error: checkpoint {ckpt} does not exist")
+    try:
+        path = export_policy(ckpt, args.out)
+    except FileNotFoundError:
+        raise SystemExit(f"error: {ckpt.parent.parent / 'config.json'} is missing: a checkpoint "
+                         "is read with its run's config.json") from None
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    Console().print(f"policy written to [bold]{path}[/] ({path.stat().st_size / 1e6:.2f} MB): "
+                    "torch.jit.load(path)(obs) maps the policy observation (E, D) to the mean "
+                    "action")
+
+
+@dataclass(frozen=True)
 class CollectArgs:
     """Copy a study's finished runs (small files, TorchScript policy) into a folder to commit.
 
@@ -499,6 +530,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "study": (StudyArgs, run_study_cli),
         "report": (ReportArgs, run_report),
         "collect": (CollectArgs, run_collect),
+        "export": (ExportArgs, run_export),
         "samplers": (SamplersArgs, list_samplers),
     }
     choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]

@@ -168,3 +168,18 @@ def test_an_unwritable_run_directory_is_named(tmp_path: Path) -> None:
     blocker.write_text("")
     with pytest.raises(SystemExit, match="cannot create the run directory"):
         main(["train", "--task", "quad", "--out", str(blocker / "run")])
+
+
+def test_cli_export_writes_a_loadable_policy(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    from deimos.cli import main
+    out = tmp_path / "run"
+    train(tiny(out, 1, eval_tail=0, final_eval_factor=0))
+    main(["export", "--checkpoint", str(latest_checkpoint(out)), "--out",
+          str(tmp_path / "p.pt")])
+    assert "policy written to" in capsys.readouterr().out
+    env = make_env("quad", 1)
+    assert torch.jit.load(str(tmp_path / "p.pt"))(torch.zeros(2, env.num_obs)).shape == (
+        2, env.num_actions)
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["export", "--checkpoint", str(tmp_path / "none.pt")])
