@@ -24,7 +24,8 @@ __all__ = ["DemoArgs", "RunArgs", "StudyArgs", "TrainArgs", "main"]
 
 _TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
 """What the ``tasks`` extra installs."""
-_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect", "export"})
+_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect", "export",
+                          "play", "fear-map"})
 """Commands that need the ``tasks`` extra (``selector-demo`` and ``samplers`` need only the
 core)."""
 
@@ -449,33 +450,131 @@ def run_report(args: ReportArgs) -> None:
 
 @dataclass(frozen=True)
 class ExportArgs:
-    """Write a checkpoint's deterministic policy as TorchScript, to deploy without this package."""
+    """Write a checkpoint's deterministic policy and a policy.json, to deploy without this package.
+
+    policy.json holds what the network does not: the observation layout and scales, the action
+    scale and default joint positions, the control dt and the goal space.
+    """
 
     checkpoint: str
     """A model_<it>.pt inside a run's checkpoints/ folder."""
-    out: str = "policy.pt"
-    """The TorchScript file: torch.jit.load(out)(obs) gives the mean action."""
+    format: str = "jit"
+    """jit (TorchScript: torch.jit.load(DIR/policy.pt)(obs)) or onnx (DIR/policy.onnx, input
+    obs, output actions, a batch of one; needs pip install 'deimos-rl[onnx]')."""
+    out: str = "policy"
+    """The folder that gets policy.pt or policy.onnx and policy.json."""
 
 
 def run_export(args: ExportArgs) -> None:
-    """Export and say what the file takes and gives."""
+    """Export and say what the files take and give."""
     from pathlib import Path
 
-    from deimos.train.trainer import export_policy
+    from deimos.train.export import FORMATS, export_bundle
 
-    ckpt = Path(args.checkpoint)
+    ckpt, out = Path(args.checkpoint), Path(args.out)
+    if args.format not in FORMATS:
+        raise SystemExit(f"error: unknown --format {args.format!r} (known: {', '.join(FORMATS)})")
+    if out.suffix in (".pt", ".onnx", ".json"):
+        raise SystemExit(f"error: --out {out} is a folder: {FORMATS[args.format]} and "
+                         "policy.json are written into it")
     if not ckpt.is_file():
         raise SystemExit(f"error: checkpoint {ckpt} does not exist")
     try:
-        path = export_policy(ckpt, args.out)
+        policy, info = export_bundle(ckpt, out, args.format)
     except FileNotFoundError:
         raise SystemExit(f"error: {ckpt.parent.parent / 'config.json'} is missing: a checkpoint "
                          "is read with its run's config.json") from None
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
-    Console().print(f"policy written to [bold]{path}[/] ({path.stat().st_size / 1e6:.2f} MB): "
-                    "torch.jit.load(path)(obs) maps the policy observation (E, D) to the mean "
-                    "action")
+    Console().print(f"policy written to [bold]{policy}[/] ({policy.stat().st_size / 1e6:.2f} MB; "
+                    "it maps the policy observation (E, D) to the mean action) and what it "
+                    f"expects to [bold]{info}[/]")
+
+
+@dataclass(frozen=True)
+class PlayArgs:
+    """Render a checkpoint's deterministic policy headless to an MP4 (needs the video extra)."""
+
+    checkpoint: str
+    """A model_<it>.pt inside a run's checkpoints/ folder."""
+    out: str = "video.mp4"
+    terrain: str = "medium"
+    """flat, easy, medium, hard or curriculum."""
+    goal_period: float = 2.0
+    """Seconds between goal changes."""
+    sampler: str = "uniform"
+    """Who picks the goals; the run's own sampler comes with its trained state."""
+    seconds: float = 20.0
+    num_envs: int = 4
+    """Envs simulated as one batch; the camera follows --follow."""
+    follow: int = 0
+    width: int = 640
+    height: int = 480
+    fps: int = 25
+    """Frames per second (a divisor of the 50 Hz control rate)."""
+    seed: int = 0
+    png: str | None = None
+    """Also write one frame as a PNG here."""
+    png_at: float | None = None
+    """Seconds into the video of that frame (default: the middle)."""
+
+
+def run_play(args: PlayArgs) -> None:
+    """Render the video and say what it shows."""
+    from dataclasses import asdict
+
+    if args.sampler not in SAMPLERS:
+        raise SystemExit(f"error: unknown --sampler {args.sampler!r} (known: "
+                         f"{', '.join(SAMPLERS)})")
+    try:
+        from deimos.viz.play import PlayConfig, render_video
+
+        result = render_video(PlayConfig(**asdict(args)))
+    except (ModuleNotFoundError, ValueError) as exc:
+        raise SystemExit(f"error: {exc}") from None
+    console = Console()
+    for note in result.notes:
+        console.print(f"note: {note}")
+    console.print(f"video written to [bold]{result.path}[/]: {result.frames} frames at "
+                  f"{args.width}x{args.height}, {result.crashes} crash(es) of the followed robot "
+                  f"({result.crashes_all} of all {args.num_envs}), {result.goal_changes} goal "
+                  f"change(s); rendering ran at {result.render_fps:.1f} frames/s")
+
+
+@dataclass(frozen=True)
+class FearMapArgs:
+    """Draw a DEIMOS fear network over a 2-D slice of next goals, at states from real rollouts."""
+
+    checkpoint: str
+    """A model_<it>.pt, or a run directory (one row per checkpoint, evenly spread)."""
+    out: str = "fear_map.png"
+    dims: str = "vx,vy"
+    """The two goal dims of the slice; the others stay at the centre of the goal space."""
+    resolution: int = 41
+    """Grid points per axis."""
+    max_checkpoints: int = 4
+    """With a run directory: at most this many checkpoints, evenly spread."""
+    terrain: str = "medium"
+    """Terrain of the rollouts that provide the states."""
+    rollout_seconds: float = 4.0
+    seed: int = 0
+
+
+def run_fear_map(args: FearMapArgs) -> None:
+    """Write the fear-map figure and say where it is."""
+    from deimos.viz.fearmap import FearMapConfig, write_fear_maps
+
+    dims = tuple(d.strip() for d in args.dims.split(","))
+    if len(dims) != 2:
+        raise SystemExit(f"error: --dims {args.dims!r}: name two goal dims, e.g. vx,vy")
+    try:
+        path = write_fear_maps(FearMapConfig(
+            checkpoint=args.checkpoint, out=args.out, dims=dims,  # type: ignore[arg-type]
+            resolution=args.resolution, max_checkpoints=args.max_checkpoints,
+            terrain=args.terrain, rollout_seconds=args.rollout_seconds, seed=args.seed))
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    Console().print(f"fear map written to [bold]{path}[/]")
 
 
 @dataclass(frozen=True)
@@ -531,6 +630,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         "report": (ReportArgs, run_report),
         "collect": (CollectArgs, run_collect),
         "export": (ExportArgs, run_export),
+        "play": (PlayArgs, run_play),
+        "fear-map": (FearMapArgs, run_fear_map),
         "samplers": (SamplersArgs, list_samplers),
     }
     choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]

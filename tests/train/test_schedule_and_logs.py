@@ -176,10 +176,14 @@ def test_cli_export_writes_a_loadable_policy(tmp_path: Path,
     out = tmp_path / "run"
     train(tiny(out, 1, eval_tail=0, final_eval_factor=0))
     main(["export", "--checkpoint", str(latest_checkpoint(out)), "--out",
-          str(tmp_path / "p.pt")])
+          str(tmp_path / "exported")])
     assert "policy written to" in capsys.readouterr().out
     env = make_env("quad", 1)
-    assert torch.jit.load(str(tmp_path / "p.pt"))(torch.zeros(2, env.num_obs)).shape == (
-        2, env.num_actions)
+    policy = torch.jit.load(str(tmp_path / "exported" / "policy.pt"))
+    assert policy(torch.zeros(2, env.num_obs)).shape == (2, env.num_actions)
+    meta = json.loads((tmp_path / "exported" / "policy.json").read_text())
+    assert meta["file"] == "policy.pt" and meta["observation"]["size"] == env.num_obs
     with pytest.raises(SystemExit, match="does not exist"):
         main(["export", "--checkpoint", str(tmp_path / "none.pt")])
+    with pytest.raises(SystemExit, match="unknown --format 'tflite'"):
+        main(["export", "--checkpoint", str(latest_checkpoint(out)), "--format", "tflite"])

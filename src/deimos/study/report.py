@@ -16,7 +16,8 @@ crashes and goal rewards, mean ± SE over seeds. From each run's ``progress.csv`
 (crashes per 1 000 env-steps, goal reward per group), the training curriculum's terrain level,
 and the fear network's diagnostics for the DEIMOS variants, each per iteration as mean ± SE over
 seeds, with tables of each run's mean over its last 10 % of iterations (mean ± SE over seeds).
-Columns an older run lacks are skipped.
+Columns an older run lacks are skipped. Where run directories hold checkpoints, fear maps of one
+seed per DEIMOS variant over training (:mod:`deimos.viz.fearmap`).
 """
 
 from __future__ import annotations
@@ -269,6 +270,7 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     lines += _training_section(study, curves)
     lines += _terrain_section(study, curves)
     lines += _fear_section(study, curves)
+    lines += _fear_map_section(study)
     write_text_atomic(study / "report.md", "\n".join(lines).rstrip("\n") + "\n")
     return study / "report.md"
 
@@ -395,6 +397,43 @@ def _fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
         cells = ["-" if (t := tails[s][key]) is None else _pm(t[0], t[1], 3) for key, _ in shown]
         lines.append(f"| {s} | {len(curves[s])} | " + " | ".join(cells) + " |")
     return [*lines, "", _image(_save(fig, study / "fear_diagnostics.png")), ""]
+
+
+FEAR_MAP_CHECKPOINTS = 4
+"""Checkpoints per fear-map figure in the report (evenly spread over the run)."""
+
+
+def _fear_map_section(study: Path) -> list[str]:
+    """Per DEIMOS variant, the fear maps of one seed's checkpoints over training.
+
+    Only where run directories hold checkpoints (``<run>/checkpoints/model_*.pt``; collected
+    results do not): the lowest such seed of each variant, :data:`FEAR_MAP_CHECKPOINTS`
+    checkpoints evenly spread, a coarse grid and short rollouts to keep the cost small.
+    """
+    figures = []
+    for variant in sorted(p for p in study.glob("deimos*") if p.is_dir()):
+        runs = sorted((int(p.name[4:]), p) for p in variant.glob("seed*")
+                      if p.name[4:].isdigit() and any((p / "checkpoints").glob("model_*.pt")))
+        if not runs:
+            continue
+        from deimos.viz.fearmap import FearMapConfig, write_fear_maps
+
+        seed, run = runs[0]
+        path = write_fear_maps(FearMapConfig(
+            checkpoint=str(run), out=str(study / f"fear_maps_{variant.name}.png"),
+            resolution=25, max_checkpoints=FEAR_MAP_CHECKPOINTS, rollout_seconds=3.0))
+        figures += [f"{variant.name}, seed {seed}:", "", _image(path.name), ""]
+    if not figures:
+        return []
+    return ["## Fear maps over training", "",
+            "One row per checkpoint (evenly spread over training), one map per kind of state "
+            "met in a 3 s rollout of that checkpoint's policy on the medium preset (standing "
+            "on flat ground, stairs up, stairs down, mid-gait on rough ground): the fear "
+            "network's F(s, g, g') over next goals vx x vy, the other goal dims at the centre "
+            "(`deimos fear-map`, docs/play.md). Each map has its own colour scale: the fear is "
+            "the network's ranking of goals, not a calibrated crash probability. Beside each "
+            "map, the network's ROC AUC on the buffer saved with the checkpoint.", "",
+            *figures]
 
 
 def _colours(curves: dict[str, Runs]) -> dict[str, str]:

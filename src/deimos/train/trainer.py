@@ -30,6 +30,7 @@ from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.tasks.config import CPU_REWARD_SCALES
 from deimos.train.evaluate import EvalConfig, evaluate
+from deimos.train.export import export_policy
 from deimos.train.ppo import PPOConfig
 
 __all__ = ["TrainConfig", "export_policy", "initial_policy", "latest_checkpoint", "load_policy",
@@ -131,23 +132,6 @@ def _checkpoint_runner(checkpoint: Path) -> Any:
     runner = _inference_runner(config["task"], ppo, config["seed"])
     _load(runner, checkpoint)
     return runner
-
-
-def export_policy(checkpoint: str | Path, path: str | Path) -> Path:
-    """Write a checkpoint's deterministic actor as TorchScript (``obs (E, D) -> actions``).
-
-    rsl_rl's own JIT export (observation normaliser, MLP, mean action), loadable without this
-    package: ``torch.jit.load(path)(obs)``. Written atomically; returns ``path``.
-    """
-    import tempfile
-
-    path = Path(path)
-    runner = _checkpoint_runner(Path(checkpoint))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
-        runner.export_policy_to_jit(tmp, "policy.pt")
-        write_atomic(path, lambda p: Path(tmp, "policy.pt").replace(p))
-    return path
 
 
 def _load(runner: Any, checkpoint: Path) -> Any:

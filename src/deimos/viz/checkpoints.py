@@ -1,0 +1,64 @@
+"""Reading a training checkpoint with its run: the run's config, the sampler's saved state."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import torch
+
+__all__ = ["checkpoints_in", "load_sampler_state", "run_config", "spread"]
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+def run_config(checkpoint: Path) -> dict[str, Any]:
+    """The ``config.json`` of the run a checkpoint belongs to (``<run>/checkpoints/model_i.pt``).
+
+    Raises:
+        ValueError: Naming the missing checkpoint or config.json.
+
+    """
+    if not checkpoint.is_file():
+        raise ValueError(f"checkpoint {checkpoint} does not exist")
+    path = checkpoint.parent.parent / "config.json"
+    if not path.is_file():
+        raise ValueError(f"{path} is missing: a checkpoint is read with its run's config.json")
+    return json.loads(path.read_text())
+
+
+def load_sampler_state(checkpoint: Path) -> tuple[int, dict[str, Any] | None]:
+    """``(iteration, sampler state)`` saved in a checkpoint (state None if it holds none)."""
+    saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    infos = saved.get("infos") or {}
+    return int(saved.get("iter", -1)), (infos.get("director") or {}).get("sampler")
+
+
+def checkpoints_in(path: Path) -> list[Path]:
+    """``path`` itself if it is a file, else every ``checkpoints/model_<i>.pt`` by iteration.
+
+    Raises:
+        ValueError: If ``path`` does not exist or a run directory holds no checkpoint.
+
+    """
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise ValueError(f"checkpoint or run directory {path} does not exist")
+    found = sorted((int(m.group(1)), p) for p in (path / "checkpoints").glob("model_*.pt")
+                   if (m := _CKPT.search(p.name)))
+    if not found:
+        raise ValueError(f"{path} holds no checkpoints (checkpoints/model_<i>.pt)")
+    return [p for _, p in found]
+
+
+def spread(items: list[Path], count: int) -> list[Path]:
+    """At most ``count`` items evenly spread over ``items``, the first and the last included."""
+    if count >= len(items) or count < 1:
+        return list(items)
+    if count == 1:
+        return [items[-1]]
+    step = (len(items) - 1) / (count - 1)
+    return [items[round(i * step)] for i in range(count)]
