@@ -33,8 +33,8 @@ from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.export import export_policy
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["TrainConfig", "export_policy", "initial_policy", "latest_checkpoint", "load_policy",
-           "train"]
+__all__ = ["TrainConfig", "export_policy", "initial_policy", "latest_checkpoint",
+           "list_checkpoints", "load_policy", "train"]
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
@@ -111,12 +111,18 @@ class TrainConfig:
         return tuple(sorted({*sparse, *(i for i in tail if i >= 0)}))
 
 
-def latest_checkpoint(out: str | Path) -> Path | None:
-    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
+def list_checkpoints(out: str | Path) -> list[Path]:
+    """Every ``out/checkpoints/model_<i>.pt``, by iteration."""
     folder = Path(out) / "checkpoints"
     found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
              if (m := _CKPT.search(p.name))]
-    return max(found)[1] if found else None
+    return [p for _, p in sorted(found)]
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
+    found = list_checkpoints(out)
+    return found[-1] if found else None
 
 
 def load_policy(checkpoint: str | Path) -> Any:

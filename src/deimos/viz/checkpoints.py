@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 from typing import Any
 
 import torch
 
 __all__ = ["checkpoints_in", "load_sampler_state", "run_config", "spread"]
-
-_CKPT = re.compile(r"model_(\d+)\.pt$")
 
 
 def run_config(checkpoint: Path) -> dict[str, Any]:
@@ -47,11 +44,12 @@ def checkpoints_in(path: Path) -> list[Path]:
         return [path]
     if not path.is_dir():
         raise ValueError(f"checkpoint or run directory {path} does not exist")
-    found = sorted((int(m.group(1)), p) for p in (path / "checkpoints").glob("model_*.pt")
-                   if (m := _CKPT.search(p.name)))
+    from deimos.train.trainer import list_checkpoints
+
+    found = list_checkpoints(path)
     if not found:
         raise ValueError(f"{path} holds no checkpoints (checkpoints/model_<i>.pt)")
-    return [p for _, p in found]
+    return found
 
 
 def spread(items: list[Path], count: int) -> list[Path]:
