@@ -321,3 +321,35 @@ def test_two_seeded_runs_are_identical(tmp_path: Path) -> None:
             assert all(torch.equal(x[key][k], y[key][k]) for k in x[key])
         assert torch.equal(x["infos"]["director"]["sampler"]["buffer"]["labels"],
                            y["infos"]["director"]["sampler"]["buffer"]["labels"])
+
+
+def test_a_run_killed_during_a_checkpoint_write_resumes_from_the_one_before(
+        tmp_path: Path) -> None:
+    # The second checkpoint write is cut halfway (half its bytes on disk, then SIGKILL): the
+    # atomic write leaves only model_<i>.pt.tmp, which a resume ignores.
+    out = tmp_path / "run"
+    script = f"""
+import os, signal, torch
+import deimos.train.trainer as trainer
+from tests.faults.test_run_integrity import tiny
+real_save, calls = torch.save, []
+def cut_save(obj, path, *a, **kw):
+    calls.append(path)
+    if len(calls) == 2:
+        real_save(obj, path, *a, **kw)
+        data = open(path, "rb").read()
+        open(path, "wb").write(data[: len(data) // 2])
+        os.kill(os.getpid(), signal.SIGKILL)
+    return real_save(obj, path, *a, **kw)
+torch.save = cut_save
+trainer.train(tiny({str(out)!r}, 12))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=Path(__file__).resolve().parents[2], check=False)
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    ckpts = sorted(p.name for p in (out / "checkpoints").iterdir())
+    assert ckpts == ["model_0.pt", "model_5.pt.tmp"]
+    train(tiny(out, 12, resume=True))
+    progress, evals = iterations(out)
+    assert progress == list(range(12)) and evals == list(range(12))
+    assert latest_checkpoint(out) == out / "checkpoints" / "model_11.pt"
