@@ -15,6 +15,7 @@ from rich.table import Table
 
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.rundir import RunLockedError
+from deimos.viz.config import PlayConfig
 
 if TYPE_CHECKING:
     from deimos.train import TrainConfig
@@ -491,45 +492,15 @@ def run_export(args: ExportArgs) -> None:
                     f"expects to [bold]{info}[/]")
 
 
-@dataclass(frozen=True)
-class PlayArgs:
-    """Render a checkpoint's deterministic policy headless to an MP4 (needs the video extra)."""
-
-    checkpoint: str
-    """A model_<it>.pt inside a run's checkpoints/ folder."""
-    out: str = "video.mp4"
-    terrain: str = "medium"
-    """flat, easy, medium, hard or curriculum."""
-    goal_period: float = 2.0
-    """Seconds between goal changes."""
-    sampler: str = "uniform"
-    """Who picks the goals; the run's own sampler comes with its trained state."""
-    seconds: float = 20.0
-    num_envs: int = 4
-    """Envs simulated as one batch; the camera follows --follow."""
-    follow: int = 0
-    width: int = 640
-    height: int = 480
-    fps: int = 25
-    """Frames per second (a divisor of the 50 Hz control rate)."""
-    seed: int = 0
-    png: str | None = None
-    """Also write one frame as a PNG here."""
-    png_at: float | None = None
-    """Seconds into the video of that frame (default: the middle)."""
-
-
-def run_play(args: PlayArgs) -> None:
+def run_play(args: PlayConfig) -> None:
     """Render the video and say what it shows."""
-    from dataclasses import asdict
-
     if args.sampler not in SAMPLERS:
         raise SystemExit(f"error: unknown --sampler {args.sampler!r} (known: "
                          f"{', '.join(SAMPLERS)})")
     try:
-        from deimos.viz.play import PlayConfig, render_video
+        from deimos.viz.play import render_video
 
-        result = render_video(PlayConfig(**asdict(args)))
+        result = render_video(args)
     except (ModuleNotFoundError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
     console = Console()
@@ -630,7 +601,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "report": (ReportArgs, run_report),
         "collect": (CollectArgs, run_collect),
         "export": (ExportArgs, run_export),
-        "play": (PlayArgs, run_play),
+        "play": (PlayConfig, run_play),
         "fear-map": (FearMapArgs, run_fear_map),
         "samplers": (SamplersArgs, list_samplers),
     }

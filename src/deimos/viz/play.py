@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from deimos.viz.checkpoints import load_sampler_state, run_config
+from deimos.viz.config import PlayConfig
 
 __all__ = ["PlayConfig", "PlayResult", "render_video", "require_video"]
 
@@ -44,32 +45,6 @@ _FLASH_S = {"crash": 0.8, "goal": 0.3}
 """How long the frame border shows an event (s)."""
 _MAX_MARKS = 40
 """World markers kept (the oldest go first)."""
-
-
-@dataclass(frozen=True)
-class PlayConfig:
-    """What to render and how."""
-
-    checkpoint: str
-    out: str = "video.mp4"
-    terrain: str = "medium"
-    goal_period: float = 2.0
-    """Seconds between goal changes."""
-    sampler: str = "uniform"
-    """Who picks the goals; the checkpoint's own sampler is loaded with its trained state."""
-    seconds: float = 20.0
-    num_envs: int = 4
-    follow: int = 0
-    """The env the camera follows."""
-    width: int = 640
-    height: int = 480
-    fps: int = 25
-    """Frames per second; the control rate (50 Hz) must be a whole multiple of it."""
-    seed: int = 0
-    png: str | None = None
-    """Also write one frame as a PNG here (the frame at ``png_at`` seconds)."""
-    png_at: float | None = None
-    """Seconds into the video of the PNG frame; default the middle."""
 
 
 @dataclass
