@@ -341,24 +341,18 @@ class EvalArgs:
 
 def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     """Load the checkpoint's policy, run the protocol, print a table."""
-    import json
     from pathlib import Path
 
     from deimos.train.evaluate import EvalConfig, evaluate
-    from deimos.train.trainer import load_policy
+    from deimos.train.trainer import checkpoint_config, load_policy
 
     console = console or Console()
     ckpt = Path(args.checkpoint)
-    if not ckpt.is_file():
-        raise SystemExit(f"error: checkpoint {ckpt} does not exist")
     cells = list(parse_cells(args.cells)) or None
     try:
         eval_cfg = EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs)
-        config = json.loads((ckpt.parent.parent / "config.json").read_text())
+        config = checkpoint_config(ckpt)
         records = evaluate(load_policy(ckpt), config["task"], eval_cfg, cells)
-    except FileNotFoundError:
-        raise SystemExit(f"error: {ckpt.parent.parent / 'config.json'} is missing: a checkpoint "
-                         "is read with its run's config.json") from None
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")
@@ -478,13 +472,8 @@ def run_export(args: ExportArgs) -> None:
     if out.suffix in (".pt", ".onnx", ".json"):
         raise SystemExit(f"error: --out {out} is a folder: {FORMATS[args.format]} and "
                          "policy.json are written into it")
-    if not ckpt.is_file():
-        raise SystemExit(f"error: checkpoint {ckpt} does not exist")
     try:
         policy, info = export_bundle(ckpt, out, args.format)
-    except FileNotFoundError:
-        raise SystemExit(f"error: {ckpt.parent.parent / 'config.json'} is missing: a checkpoint "
-                         "is read with its run's config.json") from None
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     Console().print(f"policy written to [bold]{policy}[/] ({policy.stat().st_size / 1e6:.2f} MB; "

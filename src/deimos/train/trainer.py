@@ -33,7 +33,8 @@ from deimos.train.evaluate import EvalConfig, evaluate
 from deimos.train.export import export_policy
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["TrainConfig", "export_policy", "initial_policy", "latest_checkpoint",
+__all__ = ["TrainConfig", "checkpoint_config", "export_policy", "initial_policy",
+           "latest_checkpoint",
            "list_checkpoints", "load_policy", "train"]
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
@@ -130,9 +131,25 @@ def load_policy(checkpoint: str | Path) -> Any:
     return _as_policy(_checkpoint_runner(Path(checkpoint)).get_inference_policy())
 
 
+def checkpoint_config(checkpoint: str | Path) -> dict[str, Any]:
+    """The ``config.json`` of the run a checkpoint belongs to (``<run>/checkpoints/model_i.pt``).
+
+    Raises:
+        ValueError: Naming the missing checkpoint or config.json.
+
+    """
+    checkpoint = Path(checkpoint)
+    if not checkpoint.is_file():
+        raise ValueError(f"checkpoint {checkpoint} does not exist")
+    path = checkpoint.parent.parent / "config.json"
+    if not path.is_file():
+        raise ValueError(f"{path} is missing: a checkpoint is read with its run's config.json")
+    return json.loads(path.read_text())
+
+
 def _checkpoint_runner(checkpoint: Path) -> Any:
     """An inference runner holding a checkpoint (its run's config.json gives task and PPO)."""
-    config = json.loads((checkpoint.parent.parent / "config.json").read_text())
+    config = checkpoint_config(checkpoint)
     ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
                        for k, v in config["ppo"].items()})
     runner = _inference_runner(config["task"], ppo, config["seed"])

@@ -1,29 +1,13 @@
-"""Reading a training checkpoint with its run: the run's config, the sampler's saved state."""
+"""Reading training checkpoints: a run's checkpoints, the sampler's saved state."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import torch
 
-__all__ = ["checkpoints_in", "load_sampler_state", "run_config", "spread"]
-
-
-def run_config(checkpoint: Path) -> dict[str, Any]:
-    """The ``config.json`` of the run a checkpoint belongs to (``<run>/checkpoints/model_i.pt``).
-
-    Raises:
-        ValueError: Naming the missing checkpoint or config.json.
-
-    """
-    if not checkpoint.is_file():
-        raise ValueError(f"checkpoint {checkpoint} does not exist")
-    path = checkpoint.parent.parent / "config.json"
-    if not path.is_file():
-        raise ValueError(f"{path} is missing: a checkpoint is read with its run's config.json")
-    return json.loads(path.read_text())
+__all__ = ["checkpoints_in", "load_sampler_state", "spread"]
 
 
 def load_sampler_state(checkpoint: Path) -> tuple[int, dict[str, Any] | None]:

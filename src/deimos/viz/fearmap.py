@@ -28,7 +28,8 @@ import torch
 from torch import Tensor
 
 from deimos.goals.metrics import roc_auc
-from deimos.viz.checkpoints import checkpoints_in, load_sampler_state, run_config, spread
+from deimos.train.trainer import checkpoint_config
+from deimos.viz.checkpoints import checkpoints_in, load_sampler_state, spread
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -221,7 +222,7 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
     from deimos.tasks import evaluation_overrides, make_env
     from deimos.train.trainer import load_policy
 
-    config = run_config(checkpoint)
+    config = checkpoint_config(checkpoint)
     if config["sampler"] not in FEAR_SAMPLERS:
         raise ValueError(f"{checkpoint} comes from a {config['sampler']!r} run: a fear map needs "
                          f"a fear network ({', '.join(FEAR_SAMPLERS)})")
@@ -255,7 +256,7 @@ def write_fear_maps(cfg: FearMapConfig) -> Path:
     if cfg.resolution < 2:
         raise ValueError(f"--resolution {cfg.resolution} (>= 2)")
     rows = [checkpoint_maps(c, cfg) for c in ckpts]
-    config = run_config(ckpts[0])
+    config = checkpoint_config(ckpts[0])
     fig = draw_fear_maps(rows, cfg.dims, f"{config['task']} {config['sampler']} seed "
                                         f"{config['seed']}")
     out = Path(cfg.out)

@@ -34,7 +34,8 @@ import mujoco
 import numpy as np
 import torch
 
-from deimos.viz.checkpoints import load_sampler_state, run_config
+from deimos.train.trainer import checkpoint_config
+from deimos.viz.checkpoints import load_sampler_state
 from deimos.viz.config import PlayConfig
 
 __all__ = ["PlayConfig", "PlayResult", "render_video", "require_video"]
@@ -117,7 +118,7 @@ def render_video(cfg: PlayConfig) -> PlayResult:
     from deimos.train.trainer import load_policy
 
     ckpt = Path(cfg.checkpoint)
-    config = run_config(ckpt)
+    config = checkpoint_config(ckpt)
     every = _check(cfg, EnvConfig().control_dt)
     notes: list[str] = []
     own = cfg.sampler == config["sampler"]
