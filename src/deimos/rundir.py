@@ -16,6 +16,7 @@ import fcntl
 import json
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -93,32 +94,41 @@ def truncate_logs(out: Path, last_iteration: int, report: TextIO | None = None) 
 
     What was dropped is said on ``report`` (default: standard error).
     """
-    progress = out / "progress.csv"
-    if progress.exists():
-        lines = progress.read_text().split("\n")
-        header, rows = lines[0], lines[1:-1]  # a last line without its newline was cut
-        width = header.count(",")
-        kept = [r for r in rows if r.count(",") == width
-                and (it := _iteration(r.split(",")[0])) is not None and it <= last_iteration]
-        dropped = len(rows) - len(kept) + (1 if lines[-1].strip() else 0)
-        _rewrite(progress, [header, *kept], dropped, last_iteration, report)
-    for name in ("eval.jsonl",):
-        path = out / name
-        if not path.exists():
-            continue
-        lines = path.read_text().split("\n")
-        complete = lines[:-1]  # a last line without its newline was cut mid-write
-        kept = []
-        for line in complete:
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(record, dict) and _iteration(record.get("iteration")) is not None \
-                    and record["iteration"] <= last_iteration:
-                kept.append(line)
-        dropped = len(complete) - len(kept) + (1 if lines[-1].strip() else 0)
-        _rewrite(path, kept, dropped, last_iteration, report)
+    def row_kept(row: str, width: int) -> bool:
+        it = _iteration(row.split(",")[0])
+        return row.count(",") == width and it is not None and it <= last_iteration
+
+    def record_kept(line: str) -> bool:
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            return False
+        it = _iteration(record.get("iteration")) if isinstance(record, dict) else None
+        return it is not None and it <= last_iteration
+
+    _cut(out / "progress.csv", row_kept, True, last_iteration, report)
+    _cut(out / "eval.jsonl", lambda line, _width: record_kept(line), False, last_iteration,
+         report)
+
+
+def _cut(path: Path, kept: Callable[[str, int], bool], has_header: bool, last: int,
+         report: TextIO | None) -> None:
+    """Rewrite ``path`` with its complete lines that ``kept(line, header commas)`` accepts.
+
+    A last line without its newline was cut mid-write and always goes.
+    """
+    if not path.exists():
+        return
+    lines = path.read_text().split("\n")
+    header = lines[:1] if has_header else []
+    body = lines[len(header):-1]
+    width = header[0].count(",") if header else 0
+    keep = [line for line in body if kept(line, width)]
+    dropped = len(body) - len(keep) + (1 if lines[-1].strip() else 0)
+    if dropped:
+        write_text_atomic(path, "".join(line + "\n" for line in [*header, *keep]))
+        print(f"resume: dropped {dropped} line(s) of {path.name} past iteration {last} or cut "
+              "mid-write", file=report or sys.stderr)
 
 
 def _iteration(value: Any) -> int | None:
@@ -126,11 +136,3 @@ def _iteration(value: Any) -> int | None:
         return int(value)
     except (TypeError, ValueError):
         return None
-
-
-def _rewrite(path: Path, lines: list[str], dropped: int, last: int,
-             report: TextIO | None) -> None:
-    if dropped:
-        write_text_atomic(path, "".join(line + "\n" for line in lines))
-        print(f"resume: dropped {dropped} line(s) of {path.name} past iteration {last} or cut "
-              "mid-write", file=report or sys.stderr)
