@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from deimos.goals.checks import count_problems
 from deimos.tasks import EnvConfig, evaluation_overrides, make_env
 
 __all__ = ["EvalConfig", "evaluate"]
@@ -38,9 +39,7 @@ class EvalConfig:
     terrain x every goal period."""
 
     def __post_init__(self) -> None:
-        bad = [f"{k}={getattr(self, k)!r} (an int >= {low})"
-               for k, low in (("env_steps", 1), ("num_envs", 1), ("seed", 0))
-               if not (isinstance(getattr(self, k), int) and getattr(self, k) >= low)]
+        bad = count_problems(self, {"env_steps": 1, "num_envs": 1, "seed": 0})
         if bad:
             raise ValueError(f"EvalConfig: {', '.join(bad)}")
 

@@ -25,6 +25,7 @@ from typing import Any
 import torch
 
 from deimos.atomic import write_atomic, write_text_atomic
+from deimos.goals.checks import count_problems
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import GoalTrackingEnv, make_env
@@ -88,9 +89,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         counts = {"eval_every": 0, "eval_tail": 0, "eval_tail_every": 1, "final_eval_factor": 0,
                   "checkpoint_every": 1, "threads": 0, "num_envs": 1, "steps": 1}
-        bad = [f"{k}={getattr(self, k)!r} (an int >= {low})" for k, low in counts.items()
-               if not (isinstance(getattr(self, k), int) and not isinstance(getattr(self, k), bool)
-                       and getattr(self, k) >= low)]
+        bad = count_problems(self, counts)
         if bad:
             raise ValueError(f"TrainConfig: {', '.join(bad)}")
 
