@@ -125,14 +125,15 @@ def demo(args: DemoArgs) -> None:
 
     console = Console()
     run = TrainConfig(task="quad-arm", steps=int(args.steps), num_envs=args.num_envs,
-                      checkpoint_every=10, eval_every=5, eval_tail=0, progress=False,
+                      checkpoint_every=10, eval_every=5, eval_tail=14, progress=False,
                       eval=EvalConfig(goal_periods=(2.0, 10.0), terrains=("medium",),
                                       env_steps=8 * 500, num_envs=8))
     cfg = StudyConfig(samplers=("uniform", "deimos"), seeds=parse_seeds(args.seeds),
                       out=args.out, train=run)
     console.print("[bold]deimos demo[/]: PPO on quad-arm, goals chosen by uniform and by DEIMOS, "
                   f"seeds {args.seeds}, {int(args.steps):,} env-steps each, evaluated every 5 "
-                  f"iterations on medium terrain at T = 2 and 10 s. Output: {args.out}")
+                  "iterations and at 14 points before the end, on medium terrain at T = 2 and "
+                  f"10 s. Output: {args.out}")
     run_study(cfg, report=console.print)
     path = write_report(args.out)
     console.print(f"[bold green]done[/]: report at [bold]{path}[/] (tables, IQM, figures); "
