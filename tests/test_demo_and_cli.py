@@ -8,7 +8,7 @@ from deimos.cli import main
 from deimos.demo import run_selector_demo
 from deimos.synthetic import CrashWorldConfig, SyntheticCrashWorld, crash_probability
 
-SMALL = CrashWorldConfig(num_envs=32, resample_steps=5, episode_steps=30)
+SMALL = CrashWorldConfig(num_envs=32, goal_period_steps=5, episode_steps=30)
 
 
 def test_crash_probability_matches_hand_computation() -> None:
@@ -23,7 +23,7 @@ def test_crash_probability_matches_hand_computation() -> None:
 def test_world_realises_the_crash_probability_within_t() -> None:
     # With a uniform director the empirical crash fraction of labelled windows must match the
     # mean true p of the goals chosen (hazard is constant over the window).
-    cfg = CrashWorldConfig(num_envs=256, resample_steps=5, episode_steps=10_000)
+    cfg = CrashWorldConfig(num_envs=256, goal_period_steps=5, episode_steps=10_000)
     space = SyntheticCrashWorld.make_space(cfg.goal_dim)
     director = deimos.Director(deimos.make_sampler("uniform", space, cfg.state_dim), 256, 5)
     world = SyntheticCrashWorld(director, cfg, seed=3)
@@ -48,7 +48,7 @@ def test_make_space_groups() -> None:
 
 
 def test_selector_demo_orders_samplers_by_danger() -> None:
-    cfg = CrashWorldConfig(num_envs=64, resample_steps=5, episode_steps=30)
+    cfg = CrashWorldConfig(num_envs=64, goal_period_steps=5, episode_steps=30)
     rows = run_selector_demo(["uniform", "deimos-canonical", "deimos"], iterations=20,
                              steps_per_iteration=24, cfg=cfg, seed=1)
     by = {r.sampler: r for r in rows}

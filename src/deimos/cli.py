@@ -43,7 +43,7 @@ class SelectorDemoArgs:
     """Control steps between updates (rsl_rl's default rollout length)."""
     num_envs: int = 128
     """Batched envs."""
-    goal_period: int = 10
+    goal_period_steps: int = 10
     """Goal period T in control steps."""
     seed: int = 0
     """Seed of the world and the samplers."""
@@ -65,11 +65,11 @@ def selector_demo(args: SelectorDemoArgs, console: Console | None = None) -> Non
 
     console = console or Console()
     names = _parse_samplers(args.samplers)
-    cfg = CrashWorldConfig(num_envs=args.num_envs, resample_steps=args.goal_period,
-                           episode_steps=6 * args.goal_period)
+    cfg = CrashWorldConfig(num_envs=args.num_envs, goal_period_steps=args.goal_period_steps,
+                           episode_steps=6 * args.goal_period_steps)
     console.print(
         f"[bold]DEIMOS selector demo[/]: {len(names)} samplers choose goals for {cfg.num_envs} "
-        f"envs (T = {cfg.resample_steps} steps) in a world where a goal g' crashes the robot "
+        f"envs (T = {cfg.goal_period_steps} steps) in a world where a goal g' crashes the robot "
         "within T with known probability\n"
         "  p = sigmoid(8 (|g'_0| + 0.6 roughness - 1)): fast goals on rough ground are dangerous.")
     with Progress(TextColumn("{task.description:<22}"), BarColumn(), MofNCompleteColumn(),

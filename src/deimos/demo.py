@@ -80,7 +80,7 @@ def run_selector_demo(samplers: Sequence[str] = tuple(SAMPLERS), *, iterations: 
     for name in samplers:
         space = SyntheticCrashWorld.make_space(cfg.goal_dim)
         sampler = make_sampler(name, space, cfg.state_dim, seed=seed)
-        director = Director(sampler, cfg.num_envs, cfg.resample_steps)
+        director = Director(sampler, cfg.num_envs, cfg.goal_period_steps)
         world = SyntheticCrashWorld(director, cfg, seed=seed)
         crash_rates = []
         warm_iteration: int | None = 0 if not sampler.learned else None

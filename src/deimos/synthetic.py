@@ -40,7 +40,7 @@ class CrashWorldConfig:
     """Size of the state vector (``s[0]`` is the roughness)."""
     goal_dim: int = 3
     """Size of the goal vector; the first ``goal_dim // 2`` dims form group ``base``."""
-    resample_steps: int = 10
+    goal_period_steps: int = 10
     """Goal period ``T`` in steps."""
     episode_steps: int = 60
     """Episode time limit in steps (time-outs censor open windows)."""
@@ -64,16 +64,17 @@ class SyntheticCrashWorld:
     Args:
         director: Chooses every goal; its sampler's space must have ``cfg.goal_dim`` dims and
             its state size must be ``cfg.state_dim``.
-        cfg: World parameters (``num_envs`` and ``resample_steps`` must match the director).
+        cfg: World parameters (``num_envs`` and ``goal_period_steps`` must match the director).
         seed: Seed of the world's own randomness (states, crash draws).
 
     """
 
     def __init__(self, director: Director, cfg: CrashWorldConfig, seed: int = 0) -> None:
-        if director.num_envs != cfg.num_envs or director.resample_steps != cfg.resample_steps:
+        if director.num_envs != cfg.num_envs or director.goal_period_steps != cfg.goal_period_steps:
             raise ValueError(
-                f"director has num_envs={director.num_envs}, resample_steps="
-                f"{director.resample_steps}; the world needs {cfg.num_envs}, {cfg.resample_steps}")
+                f"director has num_envs={director.num_envs}, goal_period_steps="
+                f"{director.goal_period_steps}; the world needs {cfg.num_envs}, "
+                f"{cfg.goal_period_steps}")
         if director.space.dim != cfg.goal_dim or director.sampler.state_dim != cfg.state_dim:
             raise ValueError(f"director works on G={director.space.dim}, S="
                              f"{director.sampler.state_dim}; the world has G={cfg.goal_dim}, "
@@ -108,7 +109,7 @@ class SyntheticCrashWorld:
 
     def _set_goals(self, ids: Tensor, goals: Tensor) -> None:
         p = crash_probability(self.states[ids], goals, self.cfg)
-        self.hazard[ids] = 1.0 - (1.0 - p).clamp(min=1e-12) ** (1.0 / self.cfg.resample_steps)
+        self.hazard[ids] = 1.0 - (1.0 - p).clamp(min=1e-12) ** (1.0 / self.cfg.goal_period_steps)
         self.chosen_p.append(p)
         self.chosen_goals.append(goals)
 

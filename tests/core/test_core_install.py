@@ -20,7 +20,7 @@ from deimos import SAMPLERS, Director, GoalSpace, Interactions, make_sampler, ro
 space = GoalSpace.symmetric(3, groups={"base": [0, 1, 2]})
 for name in SAMPLERS:
     director = Director(make_sampler(name, space, 4, seed=0, **(
-        {"min_samples": 2} if SAMPLERS[name].learned else {})), num_envs=3, resample_steps=2)
+        {"min_samples": 2} if SAMPLERS[name].learned else {})), num_envs=3, goal_period_steps=2)
     director.reset(torch.arange(3), torch.zeros(3, 4))
     for step in range(6):
         crashed = torch.tensor([step == 3, False, False])

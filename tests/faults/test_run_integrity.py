@@ -216,8 +216,8 @@ def test_a_checkpoint_of_another_task_names_what_does_not_match(tmp_path: Path) 
 def test_a_goal_period_that_is_not_whole_control_steps_is_refused(period: float,
                                                                   nearest: str) -> None:
     from deimos.tasks import make_env
-    with pytest.raises(ValueError, match=f"goal_period_s={period}.*{nearest}"):
-        make_env("quad", 1, goal_period_s=period)
+    with pytest.raises(ValueError, match=f"goal_period={period}.*{nearest}"):
+        make_env("quad", 1, goal_period=period)
 
 
 def test_bounds_equal_in_float32_are_refused() -> None:

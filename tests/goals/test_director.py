@@ -563,5 +563,17 @@ def test_director_load_rejects_other_shapes() -> None:
     state = Sim(e=3, t=3).d.state_dict()
     with pytest.raises(ValueError, match="num_envs=3"):
         Sim(e=4, t=3).d.load_state_dict(state)
-    with pytest.raises(ValueError, match="resample_steps=3"):
+    with pytest.raises(ValueError, match="goal_period_steps=3"):
+        Sim(e=3, t=2).d.load_state_dict(state)
+
+
+def test_director_loads_state_saved_under_the_old_period_name() -> None:
+    # Checkpoints written before the goal period got one name store it as "resample_steps".
+    a = _mid_episode("uniform")
+    state = a.d.state_dict()
+    state["resample_steps"] = state.pop("goal_period_steps")
+    b = Sim(e=3, t=3, seed=4)
+    b.d.load_state_dict(state)
+    assert torch.equal(b.d.goals, a.d.goals)
+    with pytest.raises(ValueError, match="goal_period_steps=3"):
         Sim(e=3, t=2).d.load_state_dict(state)

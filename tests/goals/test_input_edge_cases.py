@@ -34,7 +34,7 @@ def test_bool_is_not_a_count() -> None:
     sampler = make_sampler("uniform", SPACE, 3)
     with pytest.raises(ValueError, match="num_envs=True"):
         Director(sampler, True, 3)
-    with pytest.raises(ValueError, match="resample_steps=False"):
+    with pytest.raises(ValueError, match="goal_period_steps=False"):
         Director(sampler, 4, False)
     with pytest.raises(ValueError, match="threshold=True"):
         make_sampler("deimos", SPACE, 3, threshold=True)

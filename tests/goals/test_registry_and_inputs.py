@@ -411,8 +411,8 @@ def test_director_bad_num_envs(num_envs: object) -> None:
 
 
 @pytest.mark.parametrize("steps", [0, -2, 1.5, "3"])
-def test_director_bad_resample_steps(steps: object) -> None:
-    with pytest.raises(ValueError, match="resample_steps"):
+def test_director_bad_goal_period_steps(steps: object) -> None:
+    with pytest.raises(ValueError, match="goal_period_steps"):
         Director(make_sampler("uniform", SPACE, S), 3, steps)  # type: ignore[arg-type]
 
 

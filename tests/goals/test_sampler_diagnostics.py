@@ -92,7 +92,7 @@ def test_no_heldout_auc_with_one_class_or_while_cold() -> None:
 def test_every_statistic_a_sampler_and_its_director_report_is_declared(name: str) -> None:
     sampler = make_sampler(name, SPACE, S, seed=0, **({"min_samples": 8} if SAMPLERS[name].learned
                                                       else {}))
-    director = Director(sampler, num_envs=6, resample_steps=2)
+    director = Director(sampler, num_envs=6, goal_period_steps=2)
     seen: set[str] = set()
     director.reset(torch.arange(6), torch.rand(6, S))
     gen = torch.Generator().manual_seed(0)

@@ -14,7 +14,7 @@ def test_cl_gets_the_tasks_per_step_maximum_and_widens_for_a_policy_that_tracks(
     # tracks. Its arm, left at the default pose, does not track the arm targets: no widening.
     # Judged against the old default maximum of 1.0 (the env hands over reward x dt, whose
     # maximum is 0.045 for the base), nothing would ever widen.
-    env = make_env("quad-arm", 16, sampler="cl", terrain="flat", goal_period_s=0.5,
+    env = make_env("quad-arm", 16, sampler="cl", terrain="flat", goal_period=0.5,
                    **evaluation_overrides())
     cl = env.director.sampler
     assert torch.allclose(cl.max_goal_reward, env.max_goal_reward)

@@ -35,7 +35,7 @@ def test_env_speaks_vecenv_with_documented_shapes(task: str, obs_dim: int, goal_
 
 
 def test_robot_stands_at_zero_action_for_five_seconds() -> None:
-    env = env_for("quad-arm", goal_period_s=100.0)
+    env = env_for("quad-arm", goal_period=100.0)
     for _ in range(250):
         _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
         assert not bool(done.any())
@@ -43,7 +43,7 @@ def test_robot_stands_at_zero_action_for_five_seconds() -> None:
 
 
 def test_goal_changes_exactly_every_t_steps_and_at_resets() -> None:
-    env = env_for("quad", goal_period_s=0.1)  # 5 control steps
+    env = env_for("quad", goal_period=0.1)  # 5 control steps
     assert env.cfg.goal_period_steps == 5
     last = env.director.goals.clone()
     changes = []
@@ -83,7 +83,7 @@ def test_tilt_past_the_limit_is_a_crash() -> None:
 
 
 def test_time_out_is_separate_from_crashes() -> None:
-    env = env_for("quad", episode_length_s=0.2, goal_period_s=10.0)  # 10 control steps
+    env = env_for("quad", episode_length_s=0.2, goal_period=10.0)  # 10 control steps
     for t in range(1, 11):
         _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
         assert bool(done.all()) == (t == 10)
@@ -94,7 +94,7 @@ def test_time_out_is_separate_from_crashes() -> None:
 
 
 def test_goal_reward_handed_to_the_director_is_the_tracking_terms() -> None:
-    env = env_for("quad-arm", goal_period_s=0.04)  # windows of 2 steps
+    env = env_for("quad-arm", goal_period=0.04)  # windows of 2 steps
     seen = []
     original = env.director.sampler.observe
     env.director.sampler.observe = lambda b: (seen.append(b), original(b))
@@ -123,7 +123,7 @@ def test_default_reward_scales_are_the_papers_with_base_tracking_times_one_and_a
 def test_same_seed_gives_identical_trajectories() -> None:
     def run(seed: int) -> torch.Tensor:
         env = deimos.make_env("quad", 6, terrain="easy", seed=seed, sampler="deimos",
-                              goal_period_s=0.2)
+                              goal_period=0.2)
         gen = torch.Generator().manual_seed(0)
         for _ in range(30):
             obs, *_ = env.step(torch.randn((6, 12), generator=gen) * 0.5)
@@ -156,7 +156,7 @@ def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
 
 
 def test_progress_is_the_walk_along_the_commanded_direction() -> None:
-    env = env_for("quad", 3, goal_period_s=100.0)
+    env = env_for("quad", 3, goal_period=100.0)
     # commands (m/s): +x, -y at half speed, and the oblique (0.6, 0.8)
     env.director._goals[:, :3] = torch.tensor([[1.0, 0.0, 0.0], [0.0, -0.5, 0.0],
                                                [0.6, 0.8, 0.0]])
@@ -190,7 +190,7 @@ def test_walking_off_the_map_ends_the_episode_as_a_time_out() -> None:
 
 
 def test_new_goals_reach_the_observation_on_the_step_they_are_drawn() -> None:
-    env = env_for("quad", goal_period_s=0.1)
+    env = env_for("quad", goal_period=0.1)
     for _ in range(12):
         obs, *_ = env.step(torch.zeros(4, env.num_actions))
         torch.testing.assert_close(obs["policy"][:, 9:12], env._scaled_commands())

@@ -18,7 +18,7 @@ from deimos.train import load_policy
 
 def _real_observations(checkpoint: Path, steps: int = 20) -> torch.Tensor:
     """Observations met by the checkpoint's policy on the medium preset (8 envs)."""
-    env = make_env("quad-arm", 8, terrain="medium", goal_period_s=0.1, **evaluation_overrides())
+    env = make_env("quad-arm", 8, terrain="medium", goal_period=0.1, **evaluation_overrides())
     policy, obs, seen = load_policy(checkpoint), env.get_observations()["policy"], []
     with torch.inference_mode():
         for _ in range(steps):

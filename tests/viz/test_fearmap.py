@@ -31,11 +31,11 @@ def test_on_the_synthetic_crash_world_the_fear_map_ranks_goals_as_the_truth() ->
     # (0.9) state together: trained 20 iterations, seeds 0-2 gave 0.95-0.99 per state; an
     # untrained network gives |rho| < 0.2; a map that got the danger's symmetry wrong (rising
     # with g'_0 instead of |g'_0|) would give about 0. The bar tells these apart with margin.
-    cfg = CrashWorldConfig(num_envs=128, resample_steps=10, episode_steps=60)
+    cfg = CrashWorldConfig(num_envs=128, goal_period_steps=10, episode_steps=60)
     space = SyntheticCrashWorld.make_space(cfg.goal_dim)
     trained = make_sampler("deimos", space, cfg.state_dim, seed=0)
     untrained = make_sampler("deimos", space, cfg.state_dim, seed=0)
-    director = Director(trained, cfg.num_envs, cfg.resample_steps)
+    director = Director(trained, cfg.num_envs, cfg.goal_period_steps)
     world = SyntheticCrashWorld(director, cfg, seed=0)
     for _ in range(20):
         for _ in range(24):

@@ -23,7 +23,7 @@ class Director:
     step, after physics. Each goal change opens an *interaction window* ``⟨s_t, g_t, g_{t+1}⟩``
     that closes
 
-    - with label 1 (crashed) if the env crashes within ``resample_steps`` (``T``) steps of the
+    - with label 1 (crashed) if the env crashes within ``goal_period_steps`` (``T``) steps of the
       change — a crash on the very step the window ends counts as within ``T``;
     - with label 0 (survived) once ``T`` steps have elapsed without a crash (also when the
       episode times out on that same step);
@@ -41,7 +41,7 @@ class Director:
     Args:
         sampler: Any :class:`~deimos.goals.samplers.base.GoalSampler`.
         num_envs: Number of envs ``E``.
-        resample_steps: Goal period ``T`` in control steps (``>= 1``).
+        goal_period_steps: Goal period ``T`` in control steps (``>= 1``).
         device: Torch device of the director's tensors; defaults to the sampler's device and
             must equal it. Inputs on other devices are moved.
         initial_goal: ``g_t`` of every episode's first interaction, shape ``(G,)``, inside the
@@ -49,18 +49,18 @@ class Director:
 
     """
 
-    def __init__(self, sampler: GoalSampler, num_envs: int, resample_steps: int, *,
+    def __init__(self, sampler: GoalSampler, num_envs: int, goal_period_steps: int, *,
                  device: torch.device | str | None = None,
                  initial_goal: Tensor | Sequence[float] | None = None) -> None:
         require(isinstance(sampler, GoalSampler),
                 f"sampler must be a GoalSampler (see deimos.make_sampler), got {type(sampler)}")
         require(is_int(num_envs) and num_envs >= 1,
                 f"num_envs={num_envs!r} must be an int >= 1")
-        require(is_int(resample_steps) and resample_steps >= 1,
-                f"resample_steps={resample_steps!r} must be an int >= 1")
+        require(is_int(goal_period_steps) and goal_period_steps >= 1,
+                f"goal_period_steps={goal_period_steps!r} must be an int >= 1")
         self.sampler = sampler
         self.num_envs = num_envs
-        self.resample_steps = resample_steps
+        self.goal_period_steps = goal_period_steps
         self.device = sampler.device if device is None else torch.device(device)
         require(self.device == sampler.device,
                 f"Director device {self.device} differs from the sampler's device "
@@ -197,7 +197,7 @@ class Director:
 
         self._win_steps += 1
         self._win_reward += goal_reward
-        full = self._win_steps >= self.resample_steps
+        full = self._win_steps >= self.goal_period_steps
         ending = crashed | timed_out | full
         if bool(ending.any()):
             ids = ending.nonzero().flatten()
@@ -282,7 +282,7 @@ class Director:
     def state_dict(self) -> dict[str, Any]:
         """Goals, open windows, statistics and the sampler's state."""
         return {
-            "num_envs": self.num_envs, "resample_steps": self.resample_steps,
+            "num_envs": self.num_envs, "goal_period_steps": self.goal_period_steps,
             "initial_goal": self.initial_goal.clone(), "goals": self._goals.clone(),
             "win_states": self._win_states.clone(), "win_goals": self._win_goals.clone(),
             "win_open": self._win_open.clone(), "win_steps": self._win_steps.clone(),
@@ -294,11 +294,11 @@ class Director:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` output from a director of the same shape."""
-        require(state["num_envs"] == self.num_envs
-                and state["resample_steps"] == self.resample_steps,
-                f"state_dict is for num_envs={state['num_envs']}, resample_steps="
-                f"{state['resample_steps']}; this director has {self.num_envs}, "
-                f"{self.resample_steps}")
+        # checkpoints written before the goal period got one name call it resample_steps
+        period = state.get("goal_period_steps", state.get("resample_steps"))
+        require(state["num_envs"] == self.num_envs and period == self.goal_period_steps,
+                f"state_dict is for num_envs={state['num_envs']}, goal_period_steps={period}; "
+                f"this director has {self.num_envs}, {self.goal_period_steps}")
         self.sampler.check_state_dict(state["sampler"])  # refuse before anything changes
         require(tuple(state["goals"].shape) == tuple(self._goals.shape),
                 f"state_dict has goals of shape {tuple(state['goals'].shape)}; this director's "

@@ -17,7 +17,7 @@ TASKS = ("quad", "quad-arm")
 
 def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
              sampler_kwargs: dict[str, Any] | None = None, terrain: str = "curriculum",
-             goal_period_s: float = 10.0, seed: int = 0, device: torch.device | str = "cpu",
+             goal_period: float = 10.0, seed: int = 0, device: torch.device | str = "cpu",
              **overrides: Any) -> GoalTrackingEnv:
     """Build a batched goal-tracking task whose goals are chosen by ``sampler``.
 
@@ -28,7 +28,7 @@ def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
         sampler_kwargs: The sampler's hyper-parameters.
         terrain: ``"curriculum"`` (training, 10 levels) or ``"flat" | "easy" | "medium" |
             "hard"`` (evaluation presets).
-        goal_period_s: Seconds between goal changes (the paper's T).
+        goal_period: Seconds between goal changes (the paper's T).
         seed: Seeds the terrain, the env's randomness and the sampler.
         device: Torch device of observations and rewards (physics runs on the CPU).
         **overrides: Any other :class:`~deimos.tasks.config.EnvConfig` field, e.g.
@@ -47,7 +47,7 @@ def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
         raise ValueError(f"make_env: unknown config field(s) {unknown}; EnvConfig has: "
                          f"{', '.join(sorted(known))}")
     cfg = replace(EnvConfig(), task=task, num_envs=num_envs, terrain=terrain,
-                  goal_period_s=goal_period_s, seed=seed, **overrides)
+                  goal_period=goal_period, seed=seed, **overrides)
     return GoalTrackingEnv(cfg, sampler=sampler, sampler_kwargs=sampler_kwargs, device=device)
 
 

@@ -88,7 +88,7 @@ class EnvConfig:
     num_envs: int = 1024
     terrain: str = "curriculum"
     """``"curriculum"`` (training, 10 levels) or ``"flat" | "easy" | "medium" | "hard"``."""
-    goal_period_s: float = 10.0
+    goal_period: float = 10.0
     """Seconds between goal changes (the paper's T; training uses 10 s)."""
     episode_length_s: float = 20.0
     dt: float = 0.005
@@ -146,7 +146,7 @@ class EnvConfig:
     @property
     def goal_period_steps(self) -> int:
         """The goal period in control steps (the env refuses a period that is not whole)."""
-        return max(1, round(self.goal_period_s / self.control_dt))
+        return max(1, round(self.goal_period / self.control_dt))
 
     @property
     def max_episode_length(self) -> int:

@@ -58,14 +58,14 @@ def _check_config(cfg: EnvConfig) -> None:
         problems.append(f"terrain={cfg.terrain!r} (known: 'curriculum', {', '.join(PRESETS)})")
     if not (isinstance(cfg.num_envs, int) and cfg.num_envs >= 1):
         problems.append(f"num_envs={cfg.num_envs!r} (an int >= 1)")
-    if not (cfg.goal_period_s > 0 and math.isfinite(cfg.goal_period_s)):
-        problems.append(f"goal_period_s={cfg.goal_period_s!r} (> 0)")
+    if not (cfg.goal_period > 0 and math.isfinite(cfg.goal_period)):
+        problems.append(f"goal_period={cfg.goal_period!r} (> 0)")
     else:
-        steps = cfg.goal_period_s / cfg.control_dt
+        steps = cfg.goal_period / cfg.control_dt
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
             below, above = math.floor(steps), math.floor(steps) + 1
             valid = [f"{n * cfg.control_dt:g}" for n in (below, above) if n >= 1]
-            problems.append(f"goal_period_s={cfg.goal_period_s!r} is not a whole number of "
+            problems.append(f"goal_period={cfg.goal_period!r} is not a whole number of "
                             f"{cfg.control_dt:g} s control steps (nearest: {' or '.join(valid)})")
     if not (cfg.gait_clock_hz >= 0 and math.isfinite(cfg.gait_clock_hz)):
         problems.append(f"gait_clock_hz={cfg.gait_clock_hz!r} (>= 0; 0 for no clock)")

@@ -82,7 +82,7 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     records: list[dict[str, float | str]] = []
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,
-                       goal_period_s=period, seed=cfg.seed, nthread=nthread,
+                       goal_period=period, seed=cfg.seed, nthread=nthread,
                        **evaluation_overrides())
         steps = math.ceil(cfg.env_steps / cfg.num_envs)
         obs = env.get_observations()["policy"]

@@ -238,7 +238,7 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
-                   terrain="curriculum", goal_period_s=cfg.goal_period, seed=cfg.seed,
+                   terrain="curriculum", goal_period=cfg.goal_period, seed=cfg.seed,
                    reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales},
                    nthread=cfg.threads)
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks

@@ -227,7 +227,7 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
         raise ValueError(f"{checkpoint} comes from a {config['sampler']!r} run: a fear map needs "
                          f"a fear network ({', '.join(FEAR_SAMPLERS)})")
     env = make_env(config["task"], cfg.num_envs, terrain=cfg.terrain,
-                   goal_period_s=cfg.goal_period, seed=cfg.seed, **evaluation_overrides())
+                   goal_period=cfg.goal_period, seed=cfg.seed, **evaluation_overrides())
     names = env.goal_space.names
     unknown = [d for d in cfg.dims if d not in names]
     if unknown or len(set(cfg.dims)) != 2:

@@ -124,7 +124,7 @@ def render_video(cfg: PlayConfig) -> PlayResult:
     own = cfg.sampler == config["sampler"]
     env = make_env(config["task"], cfg.num_envs, sampler=cfg.sampler,
                    sampler_kwargs=config.get("sampler_kwargs", {}) if own else None,
-                   terrain=cfg.terrain, goal_period_s=cfg.goal_period, seed=cfg.seed,
+                   terrain=cfg.terrain, goal_period=cfg.goal_period, seed=cfg.seed,
                    **evaluation_overrides())
     sampler = env.director.sampler
     if own:
