@@ -335,3 +335,20 @@ def test_check_nan_and_inf_name_rows(box: GoalSpace) -> None:
     y[1, 0, 1] = float("-inf")
     with pytest.raises(ValueError, match=r"rows \[2\]"):
         box.check(y, "cands")
+
+
+def test_from_unit_is_one_rounded_affine_map_of_the_bounds_as_given() -> None:
+    # centre and half-width come from the float64 bounds, rounded once to float32, so the map
+    # equals a hand-written ``u * gain + offset`` with gain, offset computed from the same floats
+    lo, hi = [0.20, -0.20, 0.05], [0.45, 0.20, 0.30]
+    space = GoalSpace(lo, hi)
+    gain = torch.tensor([(h - low) / 2 for low, h in zip(lo, hi, strict=True)])
+    offset = torch.tensor([(h + low) / 2 for low, h in zip(lo, hi, strict=True)])
+    u = torch.rand(10_000, 3, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    assert torch.equal(space.from_unit(u), u * gain + offset)
+    assert torch.allclose(space.from_unit(torch.tensor([[-1.0, 1.0, 0.0]])),
+                          torch.tensor([[0.20, 0.20, 0.175]]), rtol=0, atol=1e-7)
+    rebuilt = GoalSpace.from_dict(space.to_dict())
+    assert rebuilt == space
+    assert torch.equal(rebuilt.from_unit(u), space.from_unit(u))
+    assert torch.allclose(space.to_unit(space.from_unit(u)), u, atol=1e-6)

@@ -89,7 +89,12 @@ class GoalSpace:
         self._names = self._check_names(names, dim)
         self._groups = self._check_groups(groups, dim)
         self._is_unit = bool((self._low == -1).all() and (self._high == 1).all())
+        # Centre and half-width from the bounds as given (float64), rounded once: the affine
+        # map to and from [-1, 1] is then exactly ``u * half + centre`` in the working dtype.
+        self._low64, self._high64 = low_v, high_v
+        self._centre64, self._half64 = (low_v + high_v) / 2, (high_v - low_v) / 2
         self._cache: dict[tuple[torch.device, torch.dtype], tuple[Tensor, Tensor]] = {}
+        self._affine: dict[tuple[torch.device, torch.dtype], tuple[Tensor, Tensor]] = {}
 
     @staticmethod
     def _check_names(names: Sequence[str] | None, dim: int) -> tuple[str, ...]:
@@ -248,15 +253,23 @@ class GoalSpace:
         """
         if self._is_unit:
             return x
-        low, high = self._bounds(x)
-        return (x - (low + high) / 2) / ((high - low) / 2)
+        centre, half = self._centre_half(x)
+        return (x - centre) / half
 
     def from_unit(self, u: Tensor) -> Tensor:
         """Inverse of :meth:`to_unit` (also returns ``u`` itself for the paper's box)."""
         if self._is_unit:
             return u
-        low, high = self._bounds(u)
-        return (low + high) / 2 + u * (high - low) / 2
+        centre, half = self._centre_half(u)
+        return u * half + centre
+
+    def _centre_half(self, like: Tensor) -> tuple[Tensor, Tensor]:
+        """``(centre, half-width)`` on ``like``'s device and dtype, cached."""
+        key = (like.device, like.dtype)
+        if key not in self._affine:
+            self._affine[key] = (self._centre64.to(like.device, like.dtype),
+                                 self._half64.to(like.device, like.dtype))
+        return self._affine[key]
 
     def check(self, x: Tensor, what: str = "goals",
               batch_shape: tuple[int, ...] | None = None) -> Tensor:
@@ -282,8 +295,8 @@ class GoalSpace:
     def to_dict(self) -> dict[str, object]:
         """A JSON-friendly description; :meth:`from_dict` rebuilds the same space."""
         return {
-            "low": self._low.tolist(),
-            "high": self._high.tolist(),
+            "low": self._low64.tolist(),
+            "high": self._high64.tolist(),
             "names": list(self._names),
             "groups": self.groups,
         }
@@ -297,14 +310,14 @@ class GoalSpace:
         if not isinstance(other, GoalSpace):
             return NotImplemented
         return (
-            torch.equal(self._low, other._low)
-            and torch.equal(self._high, other._high)
+            torch.equal(self._low64, other._low64)
+            and torch.equal(self._high64, other._high64)
             and self._names == other._names
             and self._groups == other._groups
         )
 
     def __hash__(self) -> int:
-        return hash((tuple(self._low.tolist()), tuple(self._high.tolist()), self._names))
+        return hash((tuple(self._low64.tolist()), tuple(self._high64.tolist()), self._names))
 
     def __repr__(self) -> str:
         lo = [round(v, 4) for v in self._low.tolist()]
