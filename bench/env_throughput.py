@@ -43,11 +43,11 @@ class RawPhysics:
     def __init__(self, env: deimos.tasks.GoalTrackingEnv) -> None:
         m, e = env.mj_model, env.num_envs
         self.env = env
-        self.batch = mujoco.batch.Batch(m, nsim=e, nthread=env.batch.nthread)
+        self.batch = mujoco.batch.Batch(m, nsim=e, nthread=env.sim.batch.nthread)
         self.qpos, self.qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self.ctrl = self.batch.bind("ctrl")
-        self.qpos[:] = env._qpos
-        self.qvel[:] = env._qvel
+        self.qpos[:] = env.sim.qpos
+        self.qvel[:] = env.sim.qvel
         self.batch.forward()
         self.record = {"sensordata": np.zeros((e, env.cfg.decimation, m.nsensordata))}
 
@@ -59,17 +59,17 @@ class RawPhysics:
 
 
 class PhysicsTimer:
-    """Accumulates the wall time an env spends in its physics call (``_simulate``)."""
+    """Accumulates the wall time an env spends in its physics call (``sim.simulate``)."""
 
     def __init__(self, env: deimos.tasks.GoalTrackingEnv) -> None:
         self.seconds = 0.0
-        inner = env._simulate
+        inner = env.sim.simulate
 
         def timed() -> None:
             t0 = time.perf_counter()
             inner()
             self.seconds += time.perf_counter() - t0
-        env._simulate = timed  # type: ignore[method-assign]
+        env.sim.simulate = timed  # type: ignore[method-assign]
 
 
 def rate(step: object, actions: list[torch.Tensor], num_envs: int,

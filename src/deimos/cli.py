@@ -294,21 +294,16 @@ def parse_reward_scales(text: str) -> dict[str, float]:
     """Parse ``term=scale`` pairs (e.g. ``"orientation=-2.5"``) for ``TrainConfig.reward_scales``.
 
     Raises:
-        SystemExit: For an unknown term or a scale that is not a finite number.
+        SystemExit: For an unknown term or a scale that is not a finite number (both named).
 
     """
-    from deimos.tasks.config import CPU_REWARD_SCALES
+    from deimos.tasks.rewards import reward_scale_problems
 
-    out: dict[str, float] = {}
-    for key, value in _parse_kv(text, "reward scale").items():
-        if key not in CPU_REWARD_SCALES:
-            raise SystemExit(f"error: unknown reward term {key!r} (known: "
-                             f"{', '.join(sorted(CPU_REWARD_SCALES))})")
-        if isinstance(value, bool) or not isinstance(value, int | float) \
-                or not math.isfinite(value):
-            raise SystemExit(f"error: reward scale {key}={value!r} is not a finite number")
-        out[key] = float(value)
-    return out
+    scales = _parse_kv(text, "reward scale")
+    problems = reward_scale_problems(scales)
+    if problems:
+        raise SystemExit(f"error: {'; '.join(problems)}")
+    return {key: float(value) for key, value in scales.items()}  # type: ignore[arg-type]
 
 
 def run_train(args: TrainArgs) -> None:

@@ -8,7 +8,7 @@ from rsl_rl.env import VecEnv
 import deimos
 from deimos.tasks import evaluation_overrides
 from deimos.tasks.config import CPU_REWARD_SCALES, GOAL_TERMS, PAPER_REWARD_SCALES
-from deimos.tasks.env import _FOOTPRINT
+from deimos.tasks.events import _FOOTPRINT
 
 EVAL = evaluation_overrides()
 
@@ -56,12 +56,13 @@ def test_goal_changes_exactly_every_t_steps_and_at_resets() -> None:
     assert changes == [5, 10]
     # The command part of the observation follows the goal (vx, vy scaled by 2).
     obs = env.get_observations()["policy"]
-    torch.testing.assert_close(obs[:, 9:11], env.director.goals[:, :2] * 2.0)
+    torch.testing.assert_close(obs[:, env.observations.columns("commands")][:, :2],
+                               env.director.goals[:, :2] * 2.0)
 
 
 def test_trunk_on_the_ground_is_a_crash_on_the_next_step() -> None:
     env = env_for("quad")
-    env._qpos[1, 2] = 0.03  # env 1: trunk box (half-height 0.05) into the ground
+    env.sim.qpos[1, 2] = 0.03  # env 1: trunk box (half-height 0.05) into the ground
     observed = []
     original = env.director.sampler.observe
     env.director.sampler.observe = lambda b: (observed.append(b), original(b))
@@ -70,14 +71,14 @@ def test_trunk_on_the_ground_is_a_crash_on_the_next_step() -> None:
     assert not bool(extras["time_outs"].any())
     assert len(observed) == 1 and observed[0].crashed.tolist() == [True]
     # The crashed env was reset onto its spawn point and got a first goal.
-    assert env.episode_length_buf[1] == 0 and float(env._qpos[1, 2]) > 0.3
+    assert env.episode_length_buf[1] == 0 and float(env.sim.qpos[1, 2]) > 0.3
 
 
 def test_tilt_past_the_limit_is_a_crash() -> None:
     env = env_for("quad")
     angle = math.radians(80)  # roll 80 degrees, limit 60
-    env._qpos[2, 3:7] = [math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
-    env._qpos[2, 2] = 1.0  # in the air, no contact: only the tilt rule can fire
+    env.sim.qpos[2, 3:7] = [math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
+    env.sim.qpos[2, 2] = 1.0  # in the air, no contact: only the tilt rule can fire
     _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
     assert done.tolist() == [False, False, True, False]
 
@@ -135,8 +136,8 @@ def test_same_seed_gives_identical_trajectories() -> None:
 
 def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
     env = deimos.make_env("quad", 6, terrain="curriculum", **EVAL)
-    env.terrain_levels[:] = 3
-    env.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8, 0.2])
+    env.curriculum.levels[:] = 3
+    env.curriculum.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8, 0.2])
     # 0: walked more than half a tile (4 m) along its commands: up
     # 1: commanded nothing, walked nothing: stays
     # 2: commanded 10 m, walked 0.5: down
@@ -146,13 +147,14 @@ def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
     # 5: crashed after 1 s having walked 0.2 of its 1 m: down
     env.episode_length_buf[:] = env.max_episode_length
     env.episode_length_buf[4:] = 50
-    env.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 1.0, 1.0])
+    env.curriculum.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 1.0, 1.0])
     env.director._goals[:, :3] = torch.tensor([1.0, 0.0, 0.0])
-    env._update_terrain_curriculum(torch.arange(6))
-    assert env.terrain_levels.tolist() == [4, 3, 2, 3, 3, 2]
+    env.curriculum.update(torch.arange(6))
+    assert env.curriculum.levels.tolist() == [4, 3, 2, 3, 3, 2]
     # the respawn is on the new level's tile of the env's type
+    cur = env.curriculum
     torch.testing.assert_close(
-        env.env_origins, env._tile_centres[torch.tensor([4, 3, 2, 3, 3, 2]), env.terrain_types])
+        cur.origins, cur.tile_centres[torch.tensor([4, 3, 2, 3, 3, 2]), cur.types])
 
 
 def test_progress_is_the_walk_along_the_commanded_direction() -> None:
@@ -161,29 +163,30 @@ def test_progress_is_the_walk_along_the_commanded_direction() -> None:
     env.director._goals[:, :3] = torch.tensor([[1.0, 0.0, 0.0], [0.0, -0.5, 0.0],
                                                [0.6, 0.8, 0.0]])
     direction = torch.tensor([[1.0, 0.0], [0.0, -1.0], [0.6, 0.8]])
-    env.progress[:] = 0.0
-    env.commanded_distance[:] = 0.0
+    env.curriculum.progress[:] = 0.0
+    env.curriculum.commanded_distance[:] = 0.0
     dt, steps = env.cfg.control_dt, 5
     expected = torch.zeros(3)
     for _ in range(steps):
-        env._qvel[:, :2] = [1.0, 0.0]  # every base is thrown forwards (world x = body x)
+        env.sim.qvel[:, :2] = [1.0, 0.0]  # every base is thrown forwards (world x = body x)
         env.step(torch.zeros(3, env.num_actions))
-        v = env._state["base_lin_vel"][:, :2]  # the body-frame velocity after the step
+        v = env.state["base_lin_vel"][:, :2]  # the body-frame velocity after the step
         expected += (v * direction).sum(dim=1) * dt
     assert (v[:, 0] > 0.5).all(), "the thrown bases must still move forwards"
-    torch.testing.assert_close(env.progress, expected)
-    torch.testing.assert_close(env.commanded_distance,
+    torch.testing.assert_close(env.curriculum.progress, expected)
+    torch.testing.assert_close(env.curriculum.commanded_distance,
                                torch.tensor([1.0, 0.5, 1.0]) * dt * steps)
     # forwards along +x counts fully, across -y hardly, along the oblique by about 0.6
-    assert env.progress[0] > 0.5 * dt * steps
-    assert env.progress[1].abs() < 0.2 * env.progress[0]
-    assert 0.4 * env.progress[0] < env.progress[2] < 0.8 * env.progress[0]
+    progress = env.curriculum.progress
+    assert progress[0] > 0.5 * dt * steps
+    assert progress[1].abs() < 0.2 * progress[0]
+    assert 0.4 * progress[0] < progress[2] < 0.8 * progress[0]
 
 
 def test_walking_off_the_map_ends_the_episode_as_a_time_out() -> None:
     env = env_for("quad")
     x_edge = env.terrain.origin[0] + 0.5  # inside the 1 m margin of the map's edge
-    env._qpos[0, 0] = x_edge
+    env.sim.qpos[0, 0] = x_edge
     _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
     assert done.tolist() == [True, False, False, False]
     assert extras["time_outs"].tolist() == [True, False, False, False]
@@ -193,7 +196,8 @@ def test_new_goals_reach_the_observation_on_the_step_they_are_drawn() -> None:
     env = env_for("quad", goal_period=0.1)
     for _ in range(12):
         obs, *_ = env.step(torch.zeros(4, env.num_actions))
-        torch.testing.assert_close(obs["policy"][:, 9:12], env._scaled_commands())
+        torch.testing.assert_close(obs["policy"][:, env.observations.columns("commands")],
+                                   env.commands * env.command_obs_scale)
 
 
 def test_first_interaction_state_shows_the_initial_goal() -> None:
@@ -213,9 +217,9 @@ def test_ground_friction_randomisation_reaches_the_contacts() -> None:
     env = deimos.make_env("quad", 3, terrain="flat")  # training randomisation on
     env.step(torch.zeros(3, env.num_actions))
     for i in range(3):
-        data = env.batch.get_data(i)
-        mu = env._ground_friction[i, env._terrain_geom, 0]
-        mujoco.mj_forward(env.batch.get_model(i), data)
+        data = env.sim.batch.get_data(i)
+        mu = env.sim.ground_friction[i, env.sim.terrain_geom, 0]
+        mujoco.mj_forward(env.sim.batch.get_model(i), data)
         frictions = {round(float(c.friction[0]), 6) for c in data.contact[:data.ncon]}
         assert frictions == {round(float(mu), 6)}
 
@@ -238,16 +242,16 @@ def test_bad_actions_and_config_are_named() -> None:
 
 def test_terrain_presets_place_robots_on_tiles() -> None:
     env = deimos.make_env("quad", 18, terrain="medium", **EVAL)
-    levels = {env.terrain.levels[i] for i in env.terrain_levels.tolist()}
+    levels = {env.terrain.levels[i] for i in env.curriculum.levels.tolist()}
     assert levels == {4, 5, 6}
-    assert set(env.terrain_types.tolist()) == set(range(6))
+    assert set(env.curriculum.types.tolist()) == set(range(6))
     # Spawned 3 cm above standing height over the highest ground under the footprint.
-    x, y = env._qpos[:, :1], env._qpos[:, 1:2]
+    x, y = env.sim.qpos[:, :1], env.sim.qpos[:, 1:2]
     footprint = env.terrain.height_at(x + _FOOTPRINT[0], y + _FOOTPRINT[1]).max(axis=1)
-    np.testing.assert_allclose(env._qpos[:, 2] - footprint, env.spec.trunk_height + 0.03,
+    np.testing.assert_allclose(env.sim.qpos[:, 2] - footprint, env.spec.trunk_height + 0.03,
                                atol=1e-4)
-    centre = env.terrain.height_at(env._qpos[:, 0], env._qpos[:, 1])
-    assert np.all(env._qpos[:, 2] - centre >= env.spec.trunk_height + 0.03 - 1e-4)
+    centre = env.terrain.height_at(env.sim.qpos[:, 0], env.sim.qpos[:, 1])
+    assert np.all(env.sim.qpos[:, 2] - centre >= env.spec.trunk_height + 0.03 - 1e-4)
 
 
 def test_two_iteration_rsl_rl_training_smoke() -> None:
@@ -286,7 +290,7 @@ def test_goals_map_affinely_to_physical_commands() -> None:
 
 def test_strong_push_is_a_crash_on_the_next_step() -> None:
     env = env_for("quad")
-    env._qvel[3, 3] = 80.0  # a violent roll kick (rad/s, body frame): > 60 deg within 20 ms
+    env.sim.qvel[3, 3] = 80.0  # a violent roll kick (rad/s, body frame): > 60 deg within 20 ms
     _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
     assert done.tolist() == [False, False, False, True]
     assert not bool(extras["time_outs"].any())
@@ -301,8 +305,8 @@ def test_gait_clock_ends_the_observation_and_restarts_with_the_episode() -> None
         phase = 2 * math.pi * 2.5 * 0.02 * k  # 50 Hz control
         expected = torch.tensor([[math.sin(phase), math.cos(phase)]] * 4)
         torch.testing.assert_close(obs["policy"][:, -2:], expected)
-    env._reset_envs(torch.tensor([1]))
-    assert torch.equal(env._obs[1, -2:], torch.tensor([0.0, 1.0]))
+    env.reset_envs(torch.tensor([1]))
+    assert torch.equal(env.obs[1, -2:], torch.tensor([0.0, 1.0]))
     assert env_for("quad", gait_clock_hz=0.0).num_obs == 235  # the paper's observation
 
 
@@ -318,7 +322,7 @@ def test_observation_noise_follows_the_layout_with_legged_gym_scales() -> None:
     for _ in range(3):  # noise changes observations only: the two envs' states stay equal
         a, *_ = clean.step(zero)
         b, *_ = noisy.step(zero)
-    torch.testing.assert_close(noisy._state["qpos"], clean._state["qpos"])
+    torch.testing.assert_close(noisy.state["qpos"], clean.state["qpos"])
     dev = (b["policy"] - a["policy"]).abs()
     # Half-widths by hand: noise_scales x observation scale (legged_gym's noise vector).
     expected = {"base_lin_vel": 0.1 * 2.0, "base_ang_vel": 0.2 * 0.25,

@@ -3,7 +3,14 @@ import math
 import pytest
 import torch
 
-from deimos.tasks.rewards import RewardInputs, compute_terms, quat_rotate_inverse
+from deimos.tasks.config import PAPER_REWARD_SCALES
+from deimos.tasks.rewards import (
+    REWARD_TERMS,
+    RewardInputs,
+    RewardParams,
+    compute_terms,
+    quat_rotate_inverse,
+)
 
 
 def inputs(**over: torch.Tensor) -> RewardInputs:
@@ -24,8 +31,9 @@ def inputs(**over: torch.Tensor) -> RewardInputs:
 
 
 def terms(x: RewardInputs, *names: str) -> dict[str, torch.Tensor]:
-    return compute_terms(x, dt=0.02, tracking_sigma=0.25, ee_tracking_sigma=0.05,
-                         base_height_target=0.3, terms=names)
+    params = RewardParams(dt=0.02, tracking_sigma=0.25, ee_tracking_sigma=0.05,
+                          base_height_target=0.3)
+    return compute_terms(x, params, names)
 
 
 def test_tracking_terms_are_exp_of_squared_error_over_sigma() -> None:
@@ -79,8 +87,15 @@ def test_feet_air_time_rewards_touch_down_after_half_a_second_when_moving() -> N
 
 
 def test_unknown_term_is_rejected() -> None:
-    with pytest.raises(ValueError, match="unknown reward term 'jump'"):
+    with pytest.raises(ValueError, match=r"unknown reward terms \['jump'\].*known: action_rate"):
         terms(inputs(), "jump")
+
+
+def test_the_registry_is_the_list_of_terms_the_paper_scales() -> None:
+    assert set(REWARD_TERMS) == set(PAPER_REWARD_SCALES)
+    out = terms(inputs(), *REWARD_TERMS)
+    assert list(out) == list(REWARD_TERMS)
+    assert all(v.shape == (2,) for v in out.values())
 
 
 def test_quat_rotate_inverse_matches_a_yaw_rotation() -> None:

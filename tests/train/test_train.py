@@ -75,7 +75,7 @@ def test_resume_continues_iterations_and_restores_the_sampler(tmp_path: Path) ->
     saved_fifo = saved["director"]["sampler"]["buffer"]
     assert torch.equal(restored["buffer"]["labels"], saved_fifo["labels"])
     assert restored["warm"] == saved["director"]["sampler"]["warm"]
-    assert torch.equal(env.terrain_levels, saved["terrain_levels"])
+    assert torch.equal(env.curriculum.levels, saved["terrain_levels"])
 
 
 def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -142,9 +142,10 @@ def test_train_uses_the_reward_scale_overrides(tmp_path: Path,
     train(tiny(tmp_path / "run", 1, reward_scales={"orientation": -2.5, "feet_air_time": 0.0}))
     env = built[0]
     dt = env.cfg.control_dt
-    assert env._scales["orientation"] == pytest.approx(-2.5 * dt)
-    assert "feet_air_time" not in env._scales  # a zero scale drops the term
-    assert env._scales["tracking_lin_vel"] == pytest.approx(1.5 * dt)  # the others: defaults
+    assert env.rewards.weights["orientation"] == pytest.approx(-2.5 * dt)
+    assert "feet_air_time" not in env.rewards.weights  # a zero scale drops the term
+    # the others keep their defaults
+    assert env.rewards.weights["tracking_lin_vel"] == pytest.approx(1.5 * dt)
 
 
 @pytest.mark.parametrize(("flag", "value", "message"), [
@@ -155,9 +156,9 @@ def test_train_uses_the_reward_scale_overrides(tmp_path: Path,
     ("--ppo-args", "entropy_coef=1e999", "entropy_coef=inf is not finite"),
     ("--ppo-args", "actor_hidden_dims=(32, 0)", "positive layer widths"),
     ("--ppo-args", "gamma", "PPO argument 'gamma' is not k=v"),
-    ("--reward-scales", "tilt=-1", "unknown reward term 'tilt'.*known: action_rate"),
-    ("--reward-scales", "orientation=nan", "orientation='nan' is not a finite number"),
-    ("--reward-scales", "orientation=True", "orientation=True is not a finite number"),
+    ("--reward-scales", "tilt=-1", r"unknown terms \['tilt'\].*known: action_rate"),
+    ("--reward-scales", "orientation=nan", "must be finite numbers, got orientation='nan'"),
+    ("--reward-scales", "orientation=True", "must be finite numbers, got orientation=True"),
 ])
 def test_cli_train_rejects_bad_overrides(tmp_path: Path, flag: str, value: str,
                                          message: str) -> None:

@@ -63,7 +63,7 @@ def test_policy_json_rebuilds_the_observation_blocks_from_the_raw_state(
     assert meta["iteration"] == 5
     # Rebuild three blocks from the simulator's state with policy.json alone.
     obs = env.get_observations()["policy"].numpy()
-    qpos, qvel = env.batch.bind("qpos"), env.batch.bind("qvel")
+    qpos, qvel = env.sim.qpos, env.sim.qvel
 
     def block(name: str) -> np.ndarray:
         b = blocks[name]

@@ -71,7 +71,7 @@ def policy_metadata(env: Any, checkpoint: str | Path | None = None) -> dict[str,
     ``clip(a, ±action.clip) * action.scale + action.default_joint_positions``.
     """
     cfg, spec = env.cfg, env.spec
-    cmd_scale = env._cmd_obs_scale.tolist()
+    cmd_scale = env.command_obs_scale.tolist()
     scales: dict[str, float | list[float]] = {
         "base_lin_vel": cfg.lin_vel_scale, "base_ang_vel": cfg.ang_vel_scale,
         "projected_gravity": 1.0, "commands": cmd_scale, "dof_pos": cfg.dof_pos_scale,
@@ -89,7 +89,7 @@ def policy_metadata(env: Any, checkpoint: str | Path | None = None) -> dict[str,
             "names": env.goal_space.names,
             "meaning": "command = goal * gain + offset: vx, vy (m/s) and yaw rate (rad/s) in "
                        "the base frame[, end-effector target (m) in the trunk frame]",
-            "gain": env._cmd_gain.tolist(), "offset": env._cmd_offset.tolist()},
+            **_command_map(env)},
         "height_scan": {"x": list(cfg.height_scan_x), "y": list(cfg.height_scan_y),
                         "frame": "base position, turned by the base's yaw"},
         "gait_clock_hz": cfg.gait_clock_hz,
@@ -106,6 +106,17 @@ def policy_metadata(env: Any, checkpoint: str | Path | None = None) -> dict[str,
         meta["iteration"] = int(torch.load(checkpoint, map_location="cpu",
                                            weights_only=False).get("iter", -1))
     return meta
+
+
+def _command_map(env: Any) -> dict[str, list[float]]:
+    """``gain`` and ``offset`` of ``command = goal * gain + offset``, from the env's spaces."""
+    unit = env.goal_space.to_dict()
+    if unit["low"] != [-1.0] * len(unit["low"]) or unit["high"] != [1.0] * len(unit["high"]):
+        raise ValueError("policy metadata expects the goals in [-1, 1]; the env's goal space "
+                         f"is {env.goal_space}")
+    box = env.command_space.to_dict()
+    return {"gain": [(h - lo) / 2 for lo, h in zip(box["low"], box["high"], strict=True)],
+            "offset": [(h + lo) / 2 for lo, h in zip(box["low"], box["high"], strict=True)]}
 
 
 def _file_name(fmt: str) -> str:

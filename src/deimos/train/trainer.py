@@ -367,13 +367,7 @@ def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
 
     def save_with_state(path: str, infos: dict | None = None) -> None:
         target = out / "checkpoints" / Path(path).name
-        state = {
-            "director": env.director.state_dict(),
-            "terrain_levels": env.terrain_levels.clone(),
-            "env_rng": env.gen.get_state(),
-            "torch_rng": torch.get_rng_state(),
-            **(infos or {}),
-        }
+        state = {**env.state_dict(), "torch_rng": torch.get_rng_state(), **(infos or {})}
         write_atomic(target, lambda p: save(str(p), infos=state))
     runner.save = save_with_state
 
@@ -381,13 +375,8 @@ def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
 def _restore(env: Any, infos: dict | None) -> None:
     if not infos:
         return
-    env.director.sampler.load_state_dict(infos["director"]["sampler"])
-    env.terrain_levels[:] = infos["terrain_levels"]
-    env.env_origins[:] = env._tile_centres[env.terrain_levels, env.terrain_types]
-    env.gen.set_state(infos["env_rng"])
     torch.set_rng_state(infos["torch_rng"])
-    # Respawn on the restored levels (first=True: no curriculum step for these resets).
-    env._reset_envs(torch.arange(env.num_envs), first=True)
+    env.load_state_dict(infos)  # respawns every env on the restored levels
 
 
 def _append_progress(path: Path, it: int, losses: dict, stats: dict,

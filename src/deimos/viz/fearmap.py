@@ -169,7 +169,7 @@ def representative_states(env: Any, policy: Any, seconds: float) -> list[Probe]:
     for block, width, _ in env.obs_layout:
         cols[block] = slice(start, start + width)
         start += width
-    types = [env.terrain.types[t] for t in env.terrain_types.tolist()]
+    types = [env.terrain.types[t] for t in env.curriculum.types.tolist()]
     obs = env.get_observations()["policy"]
     states, goals, steps = [], [], []
     with torch.inference_mode():

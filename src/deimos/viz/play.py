@@ -206,7 +206,7 @@ class _Scene:
                              "headless rendering needs EGL (libegl1, libgbm1)") from None
         self.camera = mujoco.MjvCamera()
         self.camera.distance, self.camera.elevation, self.camera.azimuth = 2.4, -22.0, 135.0
-        self.qpos, self.qvel = env.batch.bind("qpos"), env.batch.bind("qvel")
+        self.qpos, self.qvel = env.sim.qpos, env.sim.qvel
         self.marks: list[tuple[str, float, np.ndarray]] = []
         self.counts = {"crash": 0, "goal": 0}
         self.font = _font(max(10, cfg.height // 32))
