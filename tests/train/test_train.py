@@ -8,7 +8,6 @@ import torch
 import deimos
 from deimos.cli import main
 from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, load_policy, train
-from deimos.train.trainer import _restore
 
 TINY_PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(32,), critic_hidden_dims=(32,),
                      num_learning_epochs=1, num_mini_batches=2)
@@ -68,9 +67,9 @@ def test_resume_continues_iterations_and_restores_the_sampler(tmp_path: Path) ->
     # A rerun with nothing left to do is a no-op.
     train(tiny(out, 4, resume=True))
     assert len(rows(out / "progress.csv")) == 4
-    # _restore puts the sampler's FIFO, warm flag and the curriculum back.
+    # The env's load_state_dict puts the sampler's FIFO, warm flag and the curriculum back.
     env = deimos.make_env("quad", 16, sampler="deimos", sampler_kwargs={"min_samples": 4})
-    _restore(env, saved)
+    env.load_state_dict(saved)
     restored = env.director.sampler.state_dict()
     saved_fifo = saved["director"]["sampler"]["buffer"]
     assert torch.equal(restored["buffer"]["labels"], saved_fifo["labels"])

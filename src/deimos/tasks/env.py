@@ -188,7 +188,6 @@ class GoalTrackingEnv(VecEnv):
                                       **f32)
         self.curriculum = TerrainCurriculum(self.terrain, e, cfg.terrain == "curriculum",
                                             cfg.max_init_terrain_level, self.gen, dev)
-        self._last_director_stats: dict[str, float] = {}
         self.state: dict[str, Tensor] = {}
         """The last :meth:`~deimos.tasks.sim.BatchSim.read_state` of every env."""
         self.obs = torch.zeros(e, self.num_obs, device=dev)
@@ -280,12 +279,11 @@ class GoalTrackingEnv(VecEnv):
             ids = done.nonzero().flatten()
             extras["log"] = self._episode_log(ids, crashed)
             self.reset_envs(ids.cpu())
-        extras["log"].update(self._last_director_stats)
         return self.get_observations(), reward, done, extras
 
     # ================================================================== director
     def update_director(self) -> dict[str, float]:
-        """Train the sampler (once per PPO iteration); its statistics join ``extras['log']``.
+        """Train the sampler (once per PPO iteration) and return its statistics.
 
         Besides the director's statistics: ``train/crashes_per_1k_steps`` and
         ``train/crash_share`` (crashes among episode ends) since the last call, and
@@ -299,7 +297,6 @@ class GoalTrackingEnv(VecEnv):
             stats["train/crash_share"] = counts["crashes"] / counts["episode_ends"]
         stats["train/terrain_level"] = self.curriculum.mean_level
         self._iteration_counts = dict.fromkeys(counts, 0)
-        self._last_director_stats = dict(stats)
         return stats
 
     def statistic_names(self) -> tuple[str, ...]:

@@ -1,12 +1,10 @@
-"""``deimos train``: PPO (rsl_rl's OnPolicyRunner) with a Director choosing the training goals.
+"""``deimos train``: PPO with a Director choosing the training goals, in one run directory.
 
-The director's ``update()`` runs once per PPO iteration, on-policy, by wrapping
-``runner.alg.update`` (rsl_rl has no per-iteration callback); its statistics are returned with
-PPO's losses, so rsl_rl logs them to TensorBoard. Checkpoints add to rsl_rl's own (policy,
-critic, optimiser, iteration) the sampler's state, the terrain curriculum and the RNG states,
-written atomically; ``resume`` continues from the newest one. Every ``eval_every`` iterations
-the policy runs the evaluation protocol on separate env instances and one line per cell is
-appended to ``eval.jsonl``.
+A :class:`~deimos.train.runner.DeimosRunner` (rsl_rl's OnPolicyRunner, extended) trains the
+director once per PPO iteration and writes checkpoints with the env's state; ``resume``
+continues from the newest one that loads. After each iteration a row goes to
+``progress.csv``, and at the iterations of :attr:`TrainConfig.eval_iterations` the policy runs
+the evaluation protocol on separate env instances, one line per cell in ``eval.jsonl``.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ from typing import Any
 
 import torch
 
-from deimos.atomic import write_atomic, write_text_atomic
+from deimos.atomic import write_text_atomic
 from deimos.goals.checks import count_problems
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
@@ -230,7 +228,7 @@ def train(cfg: TrainConfig) -> Path:
 
 
 def _train_locked(cfg: TrainConfig, out: Path) -> Path:
-    from rsl_rl.runners import OnPolicyRunner  # imported here: the CLI's help stays fast
+    from deimos.train.runner import DeimosRunner  # imported here: the CLI's help stays fast
 
     config = {**asdict(cfg), "code": code_version()}
     _check_directory(cfg, out, config)
@@ -241,16 +239,11 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
                    terrain="curriculum", goal_period=cfg.goal_period, seed=cfg.seed,
                    reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales},
                    nthread=cfg.threads)
-    with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
-        runner = OnPolicyRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
-                                log_dir=str(out / "tb"), device="cpu")
-    _quiet_rsl_rl_console(runner)
-    _add_state_to_checkpoints(runner, env, out)
+    runner = DeimosRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
+                          out / "tb", checkpoint_dir=out / "checkpoints")
     start = 0
     if cfg.resume:
-        found, infos = _load_newest(runner, out)
-        if found:
-            _restore(env, infos)
+        if _load_newest(runner, out):  # the runner restores the env's state from it
             start = runner.current_learning_iteration + 1
             runner.current_learning_iteration = start
         truncate_logs(out, start - 1)
@@ -268,18 +261,12 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
 
 def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start: int,
            remaining: int) -> None:
-    """Run rsl_rl's loop with the director's update, the progress log and the evaluations."""
+    """Run rsl_rl's loop with the progress log, the evaluations and the progress bar."""
     bar = _Progress(cfg, start) if cfg.progress else None
     evaluations = set(cfg.eval_iterations)
     columns = env.statistic_names()
-    update = runner.alg.update
-    done = [start]  # iterations completed; rsl_rl sets its own counter only after update()
 
-    def update_with_director() -> dict[str, float]:
-        losses = update()
-        stats = env.update_director()
-        it = done[0]
-        done[0] += 1
+    def after_iteration(it: int, losses: dict[str, float], stats: dict[str, float]) -> None:
         _append_progress(out / "progress.csv", it, losses, stats, columns)
         if it in evaluations:
             lines = _evaluate(runner, cfg, it, cfg.eval)
@@ -287,11 +274,8 @@ def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start
                 f.write(lines)
         if bar is not None:
             bar.advance(it + 1)
-        # The statistics reach TensorBoard once, as director/* through the env's extras["log"]
-        # (at the next iteration); adding them to the losses logged them twice, as Loss/*.
-        return losses
 
-    runner.alg.update = update_with_director  # type: ignore[method-assign]
+    runner.on_iteration.append(after_iteration)
     try:
         # Episodes start at random lengths (legged_gym's train script does the same): time-outs,
         # the director's censored windows and curriculum steps then spread over iterations
@@ -325,15 +309,16 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
                   file=sys.stderr)
 
 
-def _load_newest(runner: Any, out: Path) -> tuple[bool, dict | None]:
-    """Load the newest checkpoint that loads; return ``(found, its infos)``.
+def _load_newest(runner: Any, out: Path) -> bool:
+    """Load the newest checkpoint that loads; return whether one did.
 
     A checkpoint that fails to load (truncated, corrupt) is renamed ``<name>.corrupt`` and named,
     and the next older one is tried.
     """
     while (ckpt := latest_checkpoint(out)) is not None:
         try:
-            return True, _load(runner, ckpt)
+            _load(runner, ckpt)
+            return True
         except ValueError:
             raise  # a whole checkpoint that does not fit this task: no older one will
         except Exception as exc:  # torch.load raises several kinds on a broken file
@@ -343,40 +328,7 @@ def _load_newest(runner: Any, out: Path) -> tuple[bool, dict | None]:
                   f"{str(exc).splitlines()[0][:120]}); kept as {broken.name}", file=sys.stderr)
     print(f"resume: no checkpoint in {out / 'checkpoints'}; starting a new run from iteration 0",
           file=sys.stderr)
-    return False, None
-
-
-def _quiet_rsl_rl_console(runner: Any) -> None:
-    """rsl_rl prints a block per iteration; keep its TensorBoard logging, drop the print."""
-    for name in ("log", "init_logging_writer"):
-        method = getattr(runner.logger, name)
-
-        def quiet(*args: Any, _method: Any = method, **kwargs: Any) -> Any:
-            with contextlib.redirect_stdout(io.StringIO()):
-                return _method(*args, **kwargs)
-        setattr(runner.logger, name, quiet)
-
-
-def _add_state_to_checkpoints(runner: Any, env: Any, out: Path) -> None:
-    """Add the director, curriculum and RNG states to rsl_rl's checkpoints.
-
-    rsl_rl saves with ``infos=None``; every checkpoint is also written atomically into
-    ``out/checkpoints``.
-    """
-    save = runner.save
-
-    def save_with_state(path: str, infos: dict | None = None) -> None:
-        target = out / "checkpoints" / Path(path).name
-        state = {**env.state_dict(), "torch_rng": torch.get_rng_state(), **(infos or {})}
-        write_atomic(target, lambda p: save(str(p), infos=state))
-    runner.save = save_with_state
-
-
-def _restore(env: Any, infos: dict | None) -> None:
-    if not infos:
-        return
-    torch.set_rng_state(infos["torch_rng"])
-    env.load_state_dict(infos)  # respawns every env on the restored levels
+    return False
 
 
 def _append_progress(path: Path, it: int, losses: dict, stats: dict,
@@ -418,9 +370,13 @@ class _Progress:
         )
         self.per_it = cfg.num_envs * cfg.ppo.num_steps_per_env
         self.t0, self.start = time.time(), start
+        from rich.console import Console
+
+        # On standard error: rsl_rl's console output (standard output) is dropped meanwhile.
         self.bar = Progress(TextColumn(f"{cfg.task} {cfg.sampler} seed {cfg.seed}"), BarColumn(),
                             MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                            TimeElapsedColumn(), TimeRemainingColumn())
+                            TimeElapsedColumn(), TimeRemainingColumn(),
+                            console=Console(stderr=True))
         self.task = self.bar.add_task("train", total=cfg.iterations, completed=start, rate="")
         self.bar.start()
 
