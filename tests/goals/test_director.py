@@ -577,3 +577,58 @@ def test_director_loads_state_saved_under_the_old_period_name() -> None:
     assert torch.equal(b.d.goals, a.d.goals)
     with pytest.raises(ValueError, match="goal_period_steps=3"):
         Sim(e=3, t=2).d.load_state_dict(state)
+
+
+def test_step_with_active_leaves_the_other_envs_as_they_are() -> None:
+    # Env 1 crashes at step 1 and is reset one step later (a next-step autoreset): the step in
+    # between is not its step, so nothing of it may be read or counted.
+    sim = Sim(e=3, t=3)
+    sim.reset([0, 1, 2])
+    sim.step(crashed=[1], reward=torch.ones(3, 2))
+    assert only(sim.take()).crashed.tolist() == [True]
+    garbage = states_at(2, 3)
+    garbage[1] = float("nan")  # rows of inactive envs are not read
+    reward = torch.full((3, 2), 0.5)
+    reward[1] = float("inf")
+    active = torch.tensor([True, False, True])
+    _, changed = sim.d.step(garbage, flags(3, [1]), flags(3, [1]), reward, active=active)
+    assert changed.tolist() == [False, False, False] and not sim.take()
+    assert sim.d.window_steps.tolist() == [2, 1, 2]  # env 1's count is its closed window's
+    sim.reset([1])
+    assert sim.d.window_steps.tolist() == [2, 0, 2]
+    _, changed = sim.d.step(states_at(3, 3), flags(3, []), flags(3, []),
+                           torch.full((3, 2), 0.5))
+    assert changed.tolist() == [True, False, True]  # envs 0 and 2 end their T = 3 window
+    closed = only(sim.take())
+    assert closed.crashed.tolist() == [False, False]
+    # (1 + 0.5 + 0.5) / 3 steps: env 1's inf on the inactive step never reached a window
+    torch.testing.assert_close(closed.goal_reward, torch.full((2, 2), 2.0 / 3))
+
+
+def test_step_with_every_env_active_is_a_plain_step() -> None:
+    a, b = Sim(e=3, t=2, seed=5), Sim(e=3, t=2, seed=5)
+    a.reset([0, 1, 2])
+    b.reset([0, 1, 2])
+    for t in range(1, 6):
+        crashed = [t % 3]
+        reward = torch.rand(3, 2, generator=torch.Generator().manual_seed(t))
+        out_a = a.d.step(states_at(t, 3), flags(3, crashed), flags(3, []), reward)
+        out_b = b.d.step(states_at(t, 3), flags(3, crashed), flags(3, []), reward,
+                         active=torch.ones(3, dtype=torch.bool))
+        assert torch.equal(out_a[0], out_b[0]) and torch.equal(out_a[1], out_b[1])
+        a.reset(crashed)
+        b.reset(crashed)
+    assert_batches_equal(a.take(), b.take())
+
+
+def test_step_checks_the_active_rows_only_and_names_them() -> None:
+    sim = Sim(e=3, t=3)
+    sim.reset([0, 1, 2])
+    bad = states_at(1, 3)
+    bad[2, 0] = float("nan")
+    with pytest.raises(ValueError, match=r"NaN/inf for env ids \[2\]"):
+        sim.d.step(bad, flags(3, []), flags(3, []), torch.zeros(3, 2),
+                   active=torch.tensor([True, False, True]))
+    with pytest.raises(ValueError, match="active"):
+        sim.d.step(states_at(1, 3), flags(3, []), flags(3, []), torch.zeros(3, 2),
+                   active=torch.ones(2, dtype=torch.bool))

@@ -162,7 +162,7 @@ class Director:
         return self._open(ids, states, previous)
 
     def step(self, states: Tensor, crashed: Tensor, timed_out: Tensor,
-             goal_reward: Tensor) -> tuple[Tensor, Tensor]:
+             goal_reward: Tensor, active: Tensor | None = None) -> tuple[Tensor, Tensor]:
         """Advance every window by one control step.
 
         Args:
@@ -170,6 +170,11 @@ class Director:
             crashed: ``(E,)`` bool, the env reached a crash state this step.
             timed_out: ``(E,)`` bool, the episode hit its time limit this step.
             goal_reward: ``(E, n_groups)`` goal-matching reward of this step, per group.
+            active: ``(E,)`` bool, the envs that took this step (default: all). The others are
+                left as they are, and their rows of the other arguments are not read: e.g.
+                envs that a vector env resets on this step instead of stepping them
+                (Gymnasium's next-step autoreset), whose window their crash or time-out
+                already closed.
 
         Returns:
             ``(goals (E, G), changed (E,) bool)``: the goals after this step and where they
@@ -177,8 +182,6 @@ class Director:
 
         """
         s_dim, k = self.sampler.state_dim, self.space.n_groups
-        states = check_states(states, s_dim, "Director.step(): states",
-                              rows=self.num_envs).to(self.device)
         crashed = self._check_flags(crashed, "crashed")
         timed_out = self._check_flags(timed_out, "timed_out")
         require(isinstance(goal_reward, Tensor) and goal_reward.shape == (self.num_envs, k),
@@ -186,18 +189,39 @@ class Director:
                 f"{list(self.space.group_names)}), got "
                 f"{tuple(goal_reward.shape) if isinstance(goal_reward, Tensor) else goal_reward!r}")
         goal_reward = goal_reward.to(self.device, torch.float32)
-        bad = nonfinite_rows(goal_reward)
+        if active is None:
+            states = check_states(states, s_dim, "Director.step(): states",
+                                  rows=self.num_envs).to(self.device)
+            bad = nonfinite_rows(goal_reward)
+        else:
+            active = self._check_flags(active, "active")
+            require(isinstance(states, Tensor) and states.shape == (self.num_envs, s_dim),
+                    f"Director.step(): states must be a ({self.num_envs}, {s_dim}) tensor, got "
+                    f"{tuple(states.shape) if isinstance(states, Tensor) else states!r}")
+            states = states.to(self.device).float()
+            ids = active.nonzero().flatten().tolist()
+            bad = [ids[i] for i in nonfinite_rows(states[ids])]
+            require(not bad, f"Director.step(): states contain NaN/inf for env ids {bad[:50]} "
+                    "(a blown-up simulation?)")
+            bad = [ids[i] for i in nonfinite_rows(goal_reward[ids])]
+            goal_reward = torch.where(active.unsqueeze(1), goal_reward, 0.0)
+            crashed, timed_out = crashed & active, timed_out & active
         require(not bad, f"goal_reward is NaN/inf for env ids {bad[:50]}")
-        closed = ~self._win_open
+        closed = ~self._win_open if active is None else ~self._win_open & active
         if bool(closed.any()):
             raise ValueError(
                 f"envs {closed.nonzero().flatten().tolist()[:20]} have no open interaction window: "
                 "call Director.reset(env_ids, states) after their crash/time-out (and once at "
                 "start-up for all envs) before the next step()")
 
-        self._win_steps += 1
+        if active is None:
+            self._win_steps += 1
+        else:
+            self._win_steps += active.long()
         self._win_reward += goal_reward
         full = self._win_steps >= self.goal_period_steps
+        if active is not None:
+            full &= active
         ending = crashed | timed_out | full
         if bool(ending.any()):
             ids = ending.nonzero().flatten()
