@@ -10,6 +10,7 @@ import torch
 from torch import Tensor
 
 from deimos import Director, GoalSampler, GoalSpace, Interactions, make_sampler
+from deimos.goals.recording import record_observed as record
 
 # Centre (0, 2); two groups so goal_reward has two columns.
 SPACE = GoalSpace([-1.0, 0.0], [1.0, 4.0], names=["v", "h"], groups={"a": [0], "b": [1]})
@@ -17,19 +18,6 @@ CENTRE = torch.tensor([0.0, 2.0])
 S = 3
 LEARNED_HP = dict(min_samples=16, buffer_size=256, epochs=2, minibatch_size=64,
                   num_candidates=32, hidden_dims=(16, 16))
-
-
-def record(sampler: GoalSampler) -> list[Interactions]:
-    """Capture (copies of) every batch the director hands to ``sampler.observe``."""
-    seen: list[Interactions] = []
-    original = sampler.observe
-
-    def observe(batch: Interactions) -> None:
-        seen.append(batch.detach_clone())
-        original(batch)
-
-    sampler.observe = observe  # type: ignore[method-assign]
-    return seen
 
 
 def flags(e: int, ids: Iterable[int]) -> Tensor:

@@ -18,7 +18,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import TimeLimit
 
-from deimos import GoalSampler, Interactions
+from deimos.goals.recording import record_observed as record  # noqa: F401 (re-exported)
 
 DT = 0.25
 
@@ -97,19 +97,6 @@ class SetGoalsLog:
 def env_goals(vec_env: SyncVectorEnv) -> np.ndarray:
     """The goal each sub-env holds, ``(E, 1)``."""
     return np.stack(vec_env.get_attr("goal"))
-
-
-def record(sampler: GoalSampler) -> list[Interactions]:
-    """Capture (copies of) every batch the director hands to ``sampler.observe``."""
-    seen: list[Interactions] = []
-    original = sampler.observe
-
-    def observe(batch: Interactions) -> None:
-        seen.append(batch.detach_clone())
-        original(batch)
-
-    sampler.observe = observe  # type: ignore[method-assign]
-    return seen
 
 
 def x_reward(obs, info, goals) -> np.ndarray:
