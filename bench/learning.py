@@ -160,7 +160,7 @@ def main() -> None:
     eval_cfg = EvalConfig()
     num_envs = args.num_envs
     if args.quick:
-        num_envs, eval_cfg = 16, EvalConfig(num_envs=4, env_steps=4 * 500)
+        num_envs, eval_cfg = 16, EvalConfig(num_envs=4, env_steps=4 * 600)
     for task in tasks:
         steps = int(args.steps) if args.steps else (num_envs * 24 * 2 if args.quick
                                                      else DEFAULT_STEPS[task])

@@ -127,7 +127,7 @@ def demo(args: DemoArgs) -> None:
     run = TrainConfig(task="quad-arm", steps=int(args.steps), num_envs=args.num_envs,
                       checkpoint_every=10, eval_every=5, eval_tail=14, progress=False,
                       eval=EvalConfig(goal_periods=(2.0, 10.0), terrains=("medium",),
-                                      env_steps=8 * 500, num_envs=8))
+                                      env_steps=8 * 600, num_envs=8))
     cfg = StudyConfig(samplers=("uniform", "deimos"), seeds=parse_seeds(args.seeds),
                       out=args.out, train=run)
     console.print("[bold]deimos demo[/]: PPO on quad-arm, goals chosen by uniform and by DEIMOS, "

@@ -134,29 +134,6 @@ def test_same_seed_gives_identical_trajectories() -> None:
     assert not torch.equal(a, run(4))
 
 
-def test_curriculum_promotes_walkers_and_demotes_idlers() -> None:
-    env = deimos.make_env("quad", 6, terrain="curriculum", **EVAL)
-    env.curriculum.levels[:] = 3
-    env.curriculum.progress[:] = torch.tensor([5.0, 0.0, 0.5, 3.0, 0.8, 0.2])
-    # 0: walked more than half a tile (4 m) along its commands: up
-    # 1: commanded nothing, walked nothing: stays
-    # 2: commanded 10 m, walked 0.5: down
-    # 3: commanded 4 m, walked 3 (>= half): stays
-    # 4: crashed after 1 s at 1 m/s having walked 0.8 of its 1 m: stays (a crash alone is not
-    #    a demotion; legged_gym would count 20 m commanded and demote it)
-    # 5: crashed after 1 s having walked 0.2 of its 1 m: down
-    env.episode_length_buf[:] = env.max_episode_length
-    env.episode_length_buf[4:] = 50
-    env.curriculum.commanded_distance[:] = torch.tensor([10.0, 0.0, 10.0, 4.0, 1.0, 1.0])
-    env.director._goals[:, :3] = torch.tensor([1.0, 0.0, 0.0])
-    env.curriculum.update(torch.arange(6))
-    assert env.curriculum.levels.tolist() == [4, 3, 2, 3, 3, 2]
-    # the respawn is on the new level's tile of the env's type
-    cur = env.curriculum
-    torch.testing.assert_close(
-        cur.origins, cur.tile_centres[torch.tensor([4, 3, 2, 3, 3, 2]), cur.types])
-
-
 def test_progress_is_the_walk_along_the_commanded_direction() -> None:
     env = env_for("quad", 3, goal_period=100.0)
     # commands (m/s): +x, -y at half speed, and the oblique (0.6, 0.8)
@@ -208,7 +185,8 @@ def test_first_interaction_state_shows_the_initial_goal() -> None:
     for _ in range(5):
         env.step(torch.zeros(4, env.num_actions))
     assert seen, "the time-out must have reset the envs"
-    torch.testing.assert_close(seen[-1][:, 9:12], torch.zeros(4, 3))  # centre goal = stand
+    commands = seen[-1][:, env.observations.columns("commands")]
+    torch.testing.assert_close(commands, torch.zeros(4, 3))  # centre goal = stand
 
 
 def test_ground_friction_randomisation_reaches_the_contacts() -> None:

@@ -86,7 +86,7 @@ def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     ckpt = latest_checkpoint(out)
     assert ckpt is not None
     main(["eval", "--checkpoint", str(ckpt), "--cells", "medium:2,hard:0.5", "--env-steps",
-          "400", "--num-envs", "4"])
+          "480", "--num-envs", "4"])
     text = capsys.readouterr().out
     assert "medium" in text and "hard" in text and "crashes" in text
     with pytest.raises(SystemExit, match="does not exist"):

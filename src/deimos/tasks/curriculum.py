@@ -94,5 +94,12 @@ class TerrainCurriculum:
         if levels.shape != self.levels.shape:
             raise ValueError(f"terrain_levels has shape {tuple(levels.shape)}; this curriculum "
                              f"has {tuple(self.levels.shape)} envs")
+        rows = self.tile_centres.shape[0]
+        integer = not levels.is_floating_point() and levels.dtype != torch.bool
+        if not integer or (levels.numel() and (int(levels.min()) < 0
+                                                or int(levels.max()) >= rows)):
+            raise ValueError(f"terrain_levels must be integer levels in [0, {rows - 1}] (this "
+                             f"terrain's rows), got {levels.dtype} values in "
+                             f"[{levels.min().item()}, {levels.max().item()}]")
         self.levels[:] = levels
         self.origins[:] = self.tile_centres[self.levels, self.types]

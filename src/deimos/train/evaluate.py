@@ -73,12 +73,12 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     cfg = cfg or EvalConfig()
     grid = list(cells) if cells is not None else cfg.grid
     seconds = math.ceil(cfg.env_steps / cfg.num_envs) * EnvConfig().control_dt
-    too_long = [p for _, p in grid if p > seconds]
+    too_long = [p for _, p in grid if p >= seconds]
     if too_long:
         raise ValueError(
             f"evaluation: env_steps={cfg.env_steps} over num_envs={cfg.num_envs} gives "
-            f"{seconds:.2f} s per env, shorter than the goal period T={max(too_long)} s: the goal "
-            "would never change in that cell; raise env_steps or lower num_envs")
+            f"{seconds:.2f} s per env, not longer than the goal period T={max(too_long)} s: the "
+            "goal would never change in that cell; raise env_steps or lower num_envs")
     records: list[dict[str, float | str]] = []
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,

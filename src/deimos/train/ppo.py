@@ -8,6 +8,10 @@ from typing import Any
 
 __all__ = ["PPOConfig"]
 
+_ACTIVATIONS = ("elu", "selu", "relu", "crelu", "lrelu", "tanh", "sigmoid", "softplus", "gelu",
+                "swish", "mish", "identity")
+"""rsl_rl's activation names (``rsl_rl.utils.resolve_nn_activation``)."""
+
 
 @dataclass(frozen=True)
 class PPOConfig:
@@ -37,14 +41,18 @@ class PPOConfig:
     schedule: str = "adaptive"
 
     def __post_init__(self) -> None:
+        from deimos.goals.checks import count_problems
+
         v = self.__dict__
-        problems = [f"{k}={v[k]!r} (an int >= 1)"
-                    for k in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches")
-                    if not (isinstance(v[k], int) and v[k] >= 1)]
+        problems = count_problems(self, dict.fromkeys(
+            ("num_steps_per_env", "num_learning_epochs", "num_mini_batches"), 1))
         reals = ("gamma", "lam", "init_noise_std", "learning_rate", "clip_param", "max_grad_norm",
                  "desired_kl", "value_loss_coef", "entropy_coef")
-        finite = {k for k in reals if math.isfinite(v[k])}
-        problems += [f"{k}={v[k]!r} is not finite" for k in reals if k not in finite]
+        numbers = {k for k in reals
+                   if isinstance(v[k], int | float) and not isinstance(v[k], bool)}
+        problems += [f"{k}={v[k]!r} (a number)" for k in reals if k not in numbers]
+        finite = {k for k in numbers if math.isfinite(v[k])}
+        problems += [f"{k}={v[k]!r} is not finite" for k in numbers if k not in finite]
         problems += [f"{k}={v[k]!r} (in (0, 1])" for k in ("gamma", "lam")
                      if k in finite and not 0.0 < v[k] <= 1.0]
         problems += [f"{k}={v[k]!r} (> 0)"
@@ -52,9 +60,12 @@ class PPOConfig:
                                "desired_kl") if k in finite and not v[k] > 0]
         problems += [f"{k}={v[k]!r} (>= 0)" for k in ("value_loss_coef", "entropy_coef")
                      if k in finite and not v[k] >= 0]
-        problems += [f"{k}={v[k]!r} (positive layer widths)"
+        problems += [f"{k}={v[k]!r} (one or more positive layer widths)"
                      for k in ("actor_hidden_dims", "critic_hidden_dims")
-                     if not all(isinstance(w, int) and w >= 1 for w in v[k])]
+                     if not v[k] or not all(isinstance(w, int) and not isinstance(w, bool)
+                                            and w >= 1 for w in v[k])]
+        if self.activation not in _ACTIVATIONS:
+            problems.append(f"activation={self.activation!r} (one of {', '.join(_ACTIVATIONS)})")
         if self.schedule not in ("adaptive", "fixed"):
             problems.append(f"schedule={self.schedule!r} ('adaptive' or 'fixed')")
         if problems:
