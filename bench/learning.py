@@ -1,7 +1,7 @@
 """It must learn: PPO with uniform goals on quad and quad-arm against the untrained policy.
 
 Run:  python bench/learning.py [--task quad|quad-arm|both] [--steps N] [--out DIR] [--quick]
-                                [--ppo-args K=V,...] [--reward-scales TERM=S,...]
+                                [--ppo K=V ...] [--reward-scales TERM=S ...]
 
 For each task, trains the ``uniform`` sampler at the CPU default configuration (``deimos
 train``'s defaults: 2048 envs, T = 10 s, terrain curriculum) for ``--steps`` env-steps, then runs
@@ -30,7 +30,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from deimos.atomic import write_text_atomic
-from deimos.cli import parse_ppo_args, parse_reward_scales
+from deimos.cli_types import parse_setting_pairs
+from deimos.tasks.rewards import reward_scale_problems
 from deimos.train import (
     EvalConfig,
     TrainConfig,
@@ -149,13 +150,19 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--out", default="bench_runs/learning")
     ap.add_argument("--quick", action="store_true", help="tiny smoke run (checks the pipeline)")
-    ap.add_argument("--ppo-args", default="", help='PPO overrides, e.g. "gamma=0.995" '
-                    "(as deimos train --ppo-args)")
-    ap.add_argument("--reward-scales", default="", help='reward-scale overrides, e.g. '
-                    '"orientation=-2.5" (as deimos train --reward-scales)')
+    ap.add_argument("--ppo", nargs="*", default=[], metavar="K=V",
+                    help="PPOConfig overrides, e.g. gamma=0.995 (deimos train's --ppo.gamma)")
+    ap.add_argument("--reward-scales", nargs="*", default=[], metavar="TERM=SCALE",
+                    help="reward-scale overrides, e.g. orientation=-2.5")
     args = ap.parse_args()
-    ppo = parse_ppo_args(args.ppo_args)
-    scales = parse_reward_scales(args.reward_scales)
+    try:
+        ppo = PPOConfig(**parse_setting_pairs(args.ppo, "PPO setting"))
+        scales = parse_setting_pairs(args.reward_scales, "reward scale")
+        problems = reward_scale_problems(scales)
+        if problems:
+            raise ValueError("; ".join(problems))
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"error: {exc}") from None
     tasks = ("quad", "quad-arm") if args.task == "both" else (args.task,)
     eval_cfg = EvalConfig()
     num_envs = args.num_envs

@@ -3,25 +3,23 @@
 from __future__ import annotations
 
 import importlib.util
-import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Annotated, Any, Union
+from dataclasses import dataclass
+from typing import Annotated, Any, Union
 
 import tyro
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from deimos.cli_types import Cells, Seeds
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.rundir import RunLockedError
+from deimos.study.config import StudyConfig
+from deimos.train.config import TrainConfig
 from deimos.viz.config import PlayConfig
 
-if TYPE_CHECKING:
-    from deimos.train import TrainConfig
-    from deimos.train.ppo import PPOConfig
-
-__all__ = ["DemoArgs", "RunArgs", "StudyArgs", "TrainArgs", "main"]
+__all__ = ["DemoArgs", "main"]
 
 _TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
 """What the ``tasks`` extra installs."""
@@ -114,24 +112,25 @@ class DemoArgs:
     """Env-steps per run (the paper trains 8 M per run; this shows the pipeline, not the
     final result)."""
     num_envs: int = 512
-    seeds: str = "0-1"
+    seeds: Seeds = (0, 1)
+    """Seeds: a range 0-29, a list 0,3,7 or both."""
 
 
 def demo(args: DemoArgs) -> None:
     """Run the demo study, write its report, and say where it is."""
-    from deimos.study import StudyConfig, parse_seeds, run_study
+    from deimos.study import run_study
     from deimos.study.report import write_report
-    from deimos.train import EvalConfig, TrainConfig
+    from deimos.train import EvalConfig
 
     console = Console()
     run = TrainConfig(task="quad-arm", steps=int(args.steps), num_envs=args.num_envs,
                       checkpoint_every=10, eval_every=5, eval_tail=14, progress=False,
                       eval=EvalConfig(goal_periods=(2.0, 10.0), terrains=("medium",),
                                       env_steps=8 * 600, num_envs=8))
-    cfg = StudyConfig(samplers=("uniform", "deimos"), seeds=parse_seeds(args.seeds),
-                      out=args.out, train=run)
+    cfg = StudyConfig(samplers=("uniform", "deimos"), seeds=args.seeds, out=args.out, train=run)
+    seeds = ", ".join(map(str, args.seeds))
     console.print("[bold]deimos demo[/]: PPO on quad-arm, goals chosen by uniform and by DEIMOS, "
-                  f"seeds {args.seeds}, {int(args.steps):,} env-steps each, evaluated every 5 "
+                  f"seeds {seeds}, {int(args.steps):,} env-steps each, evaluated every 5 "
                   "iterations and at 14 points before the end, on medium terrain at T = 2 and "
                   f"10 s. Output: {args.out}")
     run_study(cfg, report=console.print)
@@ -140,179 +139,20 @@ def demo(args: DemoArgs) -> None:
                   f"TensorBoard: tensorboard --logdir {args.out}")
 
 
-@dataclass(frozen=True)
-class RunArgs:
-    """What `deimos train` and `deimos study` share: how every run trains and is evaluated."""
-
-    task: str = "quad-arm"
-    """quad or quad-arm."""
-    steps: float = 3e6
-    """Env-steps to train for (per run)."""
-    num_envs: int = 2048
-    goal_period: float = 10.0
-    """Training goal period T (s)."""
-    checkpoint_every: int = 12
-    """Iterations between checkpoints."""
-    eval_every: int = 48
-    """Iterations between the sparse evaluations that draw the training curves (0: none)."""
-    eval_tail: int = 14
-    """Evaluations at the end of training, the last at the final iteration (the paper's
-    aggregation reads the last 14)."""
-    eval_tail_every: int = 2
-    """Iterations between the tail's evaluations."""
-    final_eval_factor: int = 5
-    """The final policy is evaluated once more with this many times each cell's env-steps, into
-    final_eval.jsonl (0: not)."""
-    cells: str = ""
-    """Evaluation cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
-    0.5/2/10 s."""
-    eval_env_steps: int = 64_000
-    """Env-steps per evaluation cell (spread over eval_num_envs envs)."""
-    eval_num_envs: int = 64
-    """Envs per evaluation cell."""
-    ppo_args: str = ""
-    """PPO hyper-parameters (PPOConfig fields) as k=v pairs, e.g. "gamma=0.995,entropy_coef=0.005";
-    pass the same ones again with --resume."""
-    reward_scales: str = ""
-    """Reward scales that replace the defaults, as term=scale pairs, e.g. "orientation=-2.5"."""
-
-    def train_config(self, **per_run: Any) -> TrainConfig:
-        """The run configuration these arguments describe, with ``per_run`` fields set."""
-        from deimos.train import EvalConfig, TrainConfig
-
-        steps = self.steps
-        if not (math.isfinite(steps) and steps >= 1):
-            raise SystemExit(f"error: --steps {steps!r} must be a finite number >= 1")
-        try:
-            return TrainConfig(task=self.task, steps=int(steps), num_envs=self.num_envs,
-                               goal_period=self.goal_period,
-                               checkpoint_every=self.checkpoint_every,
-                               eval_every=self.eval_every, eval_tail=self.eval_tail,
-                               eval_tail_every=self.eval_tail_every,
-                               final_eval_factor=self.final_eval_factor,
-                               eval=EvalConfig(cells=parse_cells(self.cells),
-                                               env_steps=self.eval_env_steps,
-                                               num_envs=self.eval_num_envs),
-                               ppo=parse_ppo_args(self.ppo_args),
-                               reward_scales=parse_reward_scales(self.reward_scales), **per_run)
-        except ValueError as exc:
-            raise SystemExit(f"error: {exc}") from None
-
-
-@dataclass(frozen=True)
-class TrainArgs(RunArgs):
-    """Train one policy with PPO (rsl_rl) while a sampler chooses its training goals."""
-
-    sampler: str = "deimos"
-    """A registered sampler (see `deimos samplers`)."""
-    seed: int = 0
-    out: str | None = None
-    """Run directory; default runs/<task>-<sampler>-s<seed>."""
-    resume: bool = False
-    """Continue from the newest checkpoint in the run directory."""
-    override: bool = False
-    """With --resume: continue even where the settings differ from the run's config.json."""
-    sampler_args: str = ""
-    """Sampler hyper-parameters as k=v pairs, e.g. "threshold=0.6,num_candidates=64"."""
-
-
-def parse_cells(text: str) -> tuple[tuple[str, float], ...]:
-    """``"medium:2,hard:0.5"`` -> ``(("medium", 2.0), ("hard", 0.5))``; "" gives ()."""
-    cells = []
-    for item in filter(None, (c.strip() for c in text.split(","))):
-        terrain, sep, period = item.partition(":")
-        try:
-            cells.append((terrain.strip(), float(period)))
-        except ValueError:
-            sep = ""
-        if not sep or not terrain.strip():
-            raise SystemExit(f"error: cell {item!r}: use terrain:T pairs, e.g. medium:2")
-    return tuple(cells)
-
-
-def _split_top_level(text: str) -> list[str]:
-    """Split at the commas outside brackets: "a=1,b=(2, 3)" -> ["a=1", "b=(2, 3)"]."""
-    parts, depth, start = [], 0, 0
-    for i, ch in enumerate(text):
-        depth += (ch in "([{") - (ch in ")]}")
-        if ch == "," and depth == 0:
-            parts.append(text[start:i])
-            start = i + 1
-    return [*parts, text[start:]]
-
-
-def _parse_kv(text: str, what: str = "sampler argument") -> dict[str, object]:
-    import ast
-
-    out: dict[str, object] = {}
-    for item in filter(None, (s.strip() for s in _split_top_level(text))):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise SystemExit(f"error: {what} {item!r} is not k=v")
-        try:
-            out[key.strip()] = ast.literal_eval(value.strip())
-        except (ValueError, SyntaxError):
-            out[key.strip()] = value.strip()
-    return out
-
-
-def parse_ppo_args(text: str) -> PPOConfig:
-    """legged_gym's PPO values with some replaced by the ``k=v`` pairs of ``text``.
-
-    ``text`` names :class:`~deimos.train.ppo.PPOConfig` fields, e.g.
-    ``"gamma=0.995,actor_hidden_dims=(128, 64)"``; "" gives the defaults.
-
-    Raises:
-        SystemExit: For a name that is not a PPOConfig field, or a value of the wrong kind.
-
-    """
-    from deimos.train.ppo import PPOConfig
-
-    overrides = _parse_kv(text, "PPO argument")
-    defaults = PPOConfig()
-    known = {f.name: getattr(defaults, f.name) for f in fields(PPOConfig)}
-    unknown = sorted(set(overrides) - set(known))
-    if unknown:
-        raise SystemExit(f"error: unknown PPO argument(s) {', '.join(unknown)} (known: "
-                         f"{', '.join(known)})")
-    for key, value in overrides.items():
-        default = known[key]
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            overrides[key] = value = float(value)
-        if isinstance(default, tuple) and isinstance(value, list | tuple):
-            overrides[key] = value = tuple(value)
-        if type(value) is not type(default):
-            raise SystemExit(f"error: PPO argument {key}={value!r} should be a "
-                             f"{type(default).__name__} like {default!r}")
-    try:
-        return replace(defaults, **overrides)
-    except ValueError as exc:
-        raise SystemExit(f"error: {exc}") from None
-
-
-def parse_reward_scales(text: str) -> dict[str, float]:
-    """Parse ``term=scale`` pairs (e.g. ``"orientation=-2.5"``) for ``TrainConfig.reward_scales``.
-
-    Raises:
-        SystemExit: For an unknown term or a scale that is not a finite number (both named).
-
-    """
+def _check_reward_scales(cfg: TrainConfig) -> None:
+    """Refuse unknown reward terms and non-finite scales before a run directory exists."""
     from deimos.tasks.rewards import reward_scale_problems
 
-    scales = _parse_kv(text, "reward scale")
-    problems = reward_scale_problems(scales)
+    problems = reward_scale_problems(cfg.reward_scales)
     if problems:
         raise SystemExit(f"error: {'; '.join(problems)}")
-    return {key: float(value) for key, value in scales.items()}  # type: ignore[arg-type]
 
 
-def run_train(args: TrainArgs) -> None:
+def run_train(cfg: TrainConfig) -> None:
     """Train and say where the run lives."""
     from deimos.train import train
 
-    out = args.out or f"runs/{args.task}-{args.sampler}-s{args.seed}"
-    cfg = args.train_config(sampler=args.sampler, seed=args.seed, out=out, resume=args.resume,
-                            override=args.override, sampler_kwargs=_parse_kv(args.sampler_args))
+    _check_reward_scales(cfg)
     try:
         path = train(cfg)
     except (ValueError, RunLockedError) as exc:
@@ -327,7 +167,7 @@ class EvalArgs:
 
     checkpoint: str
     """A model_<it>.pt inside a run's checkpoints/ folder."""
-    cells: str = ""
+    cells: Cells = ()
     """Cells as terrain:T pairs, e.g. "medium:2,hard:0.5"; default easy/medium/hard x
     0.5/2/10 s."""
     env_steps: int = 64_000
@@ -344,7 +184,7 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
 
     console = console or Console()
     ckpt = Path(args.checkpoint)
-    cells = list(parse_cells(args.cells)) or None
+    cells = list(args.cells) or None
     try:
         eval_cfg = EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs)
         config = checkpoint_config(ckpt)
@@ -362,55 +202,19 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     return records
 
 
-@dataclass(frozen=True)
-class StudyArgs(RunArgs):
-    """Train a grid of samplers x seeds, one run directory each; re-running resumes it."""
-
-    samplers: str = "uniform,deimos"
-    """Comma-separated sampler names."""
-    seeds: str = "0-1"
-    """Seeds: a range "0-29", a list "0,3,7" or both."""
-    sampler_args: tuple[str, ...] = ()
-    """Hyper-parameters per sampler as sampler:k=v,... items, e.g. deimos:threshold=0.6
-    cl:step=0.2."""
-    backend: str = "local"
-    """local (worker processes on this machine, no Ray needed) or ray."""
-    workers: int = 1
-    """Runs at once; on the local backend each worker trains with cores / workers threads."""
-    address: str | None = None
-    """An existing Ray cluster's address (ray backend)."""
-    out: str = "runs/study"
-
-
-def parse_sampler_args(items: Sequence[str]) -> dict[str, dict[str, object]]:
-    """``["deimos:threshold=0.6,num_candidates=64"]`` -> ``{"deimos": {...}}``."""
-    out: dict[str, dict[str, object]] = {}
-    for item in items:
-        name, sep, pairs = item.partition(":")
-        if not sep or not name.strip():
-            raise SystemExit(f"error: sampler argument {item!r}: use sampler:k=v,..., e.g. "
-                             "deimos:threshold=0.6")
-        out.setdefault(name.strip(), {}).update(_parse_kv(pairs))
-    return out
-
-
-def run_study_cli(args: StudyArgs) -> None:
+def run_study_cli(cfg: StudyConfig) -> None:
     """Run the study and print where it is."""
-    from deimos.study import StudyConfig, parse_seeds, run_study
+    from deimos.study import run_study
 
-    base = args.train_config(progress=False)
+    _check_reward_scales(cfg.train)
     try:
-        cfg = StudyConfig(samplers=tuple(_parse_samplers(args.samplers)),
-                          seeds=parse_seeds(args.seeds), out=args.out, train=base,
-                          sampler_args=parse_sampler_args(args.sampler_args),
-                          backend=args.backend, workers=args.workers, address=args.address)
         result = run_study(cfg)
     except (ValueError, RunLockedError) as exc:
         raise SystemExit(f"error: {exc}") from None
     if result["failed"]:
         names = ", ".join(f"{s} seed {k}" for s, k in result["failed"])
         Console(stderr=True).print(f"[red]{len(result['failed'])} run(s) failed[/] ({names}): "
-                                   f"see {args.out}/failures.jsonl")
+                                   f"see {cfg.out}/failures.jsonl")
         raise SystemExit(1)
 
 
@@ -580,9 +384,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     subcommands: dict[str, tuple[type, Callable[[Any], object]]] = {
         "demo": (DemoArgs, demo),
         "selector-demo": (SelectorDemoArgs, selector_demo),
-        "train": (TrainArgs, run_train),
+        "train": (TrainConfig, run_train),
         "eval": (EvalArgs, run_eval),
-        "study": (StudyArgs, run_study_cli),
+        "study": (StudyConfig, run_study_cli),
         "report": (ReportArgs, run_report),
         "collect": (CollectArgs, run_collect),
         "export": (ExportArgs, run_export),
@@ -592,9 +396,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     }
     choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]
                     for name, (cls, _) in subcommands.items())
-    command = tyro.cli(Union[choices], args=argv, prog="deimos",  # noqa: UP007
-                       description="DEIMOS: fear-driven training-goal selection for "
-                                   "goal-conditioned RL.")
+    try:
+        command = tyro.cli(Union[choices], args=argv, prog="deimos",  # noqa: UP007
+                           description="DEIMOS: fear-driven training-goal selection for "
+                                       "goal-conditioned RL.")
+    except ValueError as exc:  # a config's own validation (e.g. --ppo.gamma 1.5)
+        raise SystemExit(f"error: {exc}") from None
     name = next(n for n, (cls, _) in subcommands.items() if cls is type(command))
     if name in _NEEDS_TASKS:
         missing = [m for m in _TASK_MODULES if importlib.util.find_spec(m) is None]

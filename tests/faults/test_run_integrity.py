@@ -165,8 +165,8 @@ def test_a_study_with_failed_runs_exits_non_zero_and_names_them(
         raise RuntimeError("simulated failure")
     monkeypatch.setattr(runner_mod, "train", broken)
     with pytest.raises(SystemExit) as exit_info:
-        main(["study", "--task", "quad", "--samplers", "uniform", "--seeds", "0-1",
-              "--num-envs", "8", "--steps", "64", "--out", str(tmp_path)])
+        main(["study", "--train.task", "quad", "--samplers", "uniform", "--seeds", "0-1",
+              "--train.num-envs", "8", "--train.steps", "64", "--out", str(tmp_path)])
     assert exit_info.value.code == 1
     assert "2 run(s) failed (uniform seed 0, uniform seed 1)" in capsys.readouterr().err
 
@@ -181,8 +181,8 @@ def test_a_run_killed_mid_rollout_resumes_with_every_iteration_once(tmp_path: Pa
     args = [sys.executable, "-m", "deimos.cli", "train", "--task", "quad", "--sampler", "deimos",
             "--num-envs", "8", "--steps", str(8 * 24 * 40), "--checkpoint-every", "4",
             "--eval-every", "3", "--eval-tail", "0", "--final-eval-factor", "0",
-            "--cells", "easy:0.5", "--eval-env-steps", "120", "--eval-num-envs", "4",
-            "--ppo-args", "actor_hidden_dims=(16,),critic_hidden_dims=(16,)", "--out", str(out)]
+            "--eval.cells", "easy:0.5", "--eval.env-steps", "120", "--eval.num-envs", "4",
+            "--ppo.actor-hidden-dims", "16", "--ppo.critic-hidden-dims", "16", "--out", str(out)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline:

@@ -1,4 +1,5 @@
 import json
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -89,13 +90,14 @@ def test_failing_run_is_retried_once_and_recorded(tmp_path: Path, monkeypatch) -
     assert any("attempt 2 failed" in m for m in messages)
 
 
-def test_study_cli_validates_input(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match="bogus"):
-        main(["study", "--samplers", "uniform,bogus", "--out", str(tmp_path)])
-    with pytest.raises(SystemExit, match="seeds"):
-        main(["study", "--seeds", "x", "--out", str(tmp_path)])
-    with pytest.raises(SystemExit, match="backend"):
-        main(["study", "--backend", "slurm", "--out", str(tmp_path)])
+def test_study_cli_validates_input(tmp_path: Path, cli_error: Callable[[], str]) -> None:
+    for words, named in ((["--samplers", "uniform,bogus"], "unknown sampler(s) ['bogus']"),
+                         (["--seeds", "x"], "seeds 'x': 'x' is not an int"),
+                         (["--backend", "slurm"], "backend='slurm'")):
+        with pytest.raises(SystemExit) as info:
+            main(["study", *words, "--out", str(tmp_path)])
+        assert named in f"{info.value} {cli_error()}"
+    assert not any(tmp_path.iterdir())
 
 
 def test_two_run_study_on_a_local_ray(tmp_path: Path) -> None:
@@ -161,11 +163,12 @@ def test_two_workers_write_the_same_runs_as_one(tmp_path: Path) -> None:
 
 def test_study_cli_takes_what_train_takes(tmp_path: Path) -> None:
     out = tmp_path / "cli"
-    main(["study", "--task", "quad", "--samplers", "uniform,deimos", "--seeds", "0",
-          "--num-envs", "8", "--steps", "64", "--eval-every", "0", "--eval-tail", "0",
-          "--final-eval-factor", "0", "--ppo-args",
-          "num_steps_per_env=8,actor_hidden_dims=(16,),critic_hidden_dims=(16,)",
-          "--reward-scales", "orientation=-2.5", "--sampler-args", "deimos:threshold=0.3",
+    main(["study", "--train.task", "quad", "--samplers", "uniform,deimos", "--seeds", "0",
+          "--train.num-envs", "8", "--train.steps", "64", "--train.eval-every", "0",
+          "--train.eval-tail", "0", "--train.final-eval-factor", "0",
+          "--train.ppo.num-steps-per-env", "8", "--train.ppo.actor-hidden-dims", "16",
+          "--train.ppo.critic-hidden-dims", "16",
+          "--train.reward-scales", "orientation=-2.5", "--sampler-args", "deimos:threshold=0.3",
           "--out", str(out)])
     config = json.loads((out / "deimos" / "seed0" / "config.json").read_text())
     assert config["sampler_kwargs"] == {"threshold": 0.3}

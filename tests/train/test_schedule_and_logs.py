@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -148,17 +149,19 @@ def test_exported_torchscript_policy_matches_the_checkpoint(tmp_path: Path) -> N
 
 
 @pytest.mark.parametrize("flag,value,message", [
-    ("--steps", "nan", "--steps nan must be a finite number"),
-    ("--steps", "inf", "--steps inf must be a finite number"),
-    ("--steps", "-5", "--steps -5.0 must be a finite number"),
+    ("--steps", "nan", "steps 'nan' must be a finite number >= 1"),
+    ("--steps", "inf", "steps 'inf' must be a finite number >= 1"),
+    ("--steps", "-5", "steps '-5' must be a finite number >= 1"),
     ("--eval-every", "-1", "eval_every=-1"),
     ("--num-envs", "0", "num_envs=0"),
 ])
 def test_cli_refuses_bad_budgets_before_writing(tmp_path: Path, flag: str, value: str,
-                                                message: str) -> None:
+                                                message: str, cli_error: Callable[[], str],
+                                                ) -> None:
     from deimos.cli import main
-    with pytest.raises(SystemExit, match=message):
+    with pytest.raises(SystemExit) as info:
         main(["train", "--task", "quad", flag, value, "--out", str(tmp_path / "run")])
+    assert message in f"{info.value} {cli_error()}"
     assert not (tmp_path / "run").exists()
 
 

@@ -1,5 +1,7 @@
 import csv
 import json
+import re
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -101,10 +103,10 @@ def test_cli_train_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
 
 def test_cli_rejects_bad_sampler_arguments(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="not k=v"):
-        main(["train", "--sampler-args", "threshold", "--out", str(tmp_path / "x")])
+        main(["train", "--sampler-kwargs", "threshold", "--out", str(tmp_path / "x")])
     with pytest.raises(SystemExit, match="threshold=2"):
         main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10",
-              "--sampler-args", "threshold=2", "--out", str(tmp_path / "y")])
+              "--sampler-kwargs", "threshold=2", "--out", str(tmp_path / "y")])
 
 
 def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path) -> None:
@@ -112,8 +114,9 @@ def test_cli_train_applies_ppo_and_reward_overrides(tmp_path: Path) -> None:
     main(["train", "--task", "quad", "--sampler", "uniform", "--num-envs", "8", "--steps", "192",
           "--out", str(out), "--eval-every", "0", "--eval-tail", "0", "--final-eval-factor", "0",
           "--checkpoint-every", "1",
-          "--ppo-args", "gamma=0.995,actor_hidden_dims=(32, 16),num_learning_epochs=1",
-          "--reward-scales", "orientation=-2.5,feet_air_time=0"])
+          "--ppo.gamma", "0.995", "--ppo.actor-hidden-dims", "32", "16",
+          "--ppo.num-learning-epochs", "1",
+          "--reward-scales", "orientation=-2.5", "feet_air_time=0"])
     config = json.loads((out / "config.json").read_text())
     assert config["ppo"]["gamma"] == 0.995
     assert config["ppo"]["actor_hidden_dims"] == [32, 16]
@@ -147,24 +150,36 @@ def test_train_uses_the_reward_scale_overrides(tmp_path: Path,
     assert env.rewards.weights["tracking_lin_vel"] == pytest.approx(1.5 * dt)
 
 
-@pytest.mark.parametrize(("flag", "value", "message"), [
-    ("--ppo-args", "gama=0.9", "unknown PPO argument.*gama.*known: num_steps_per_env"),
-    ("--ppo-args", "gamma=1.5", r"gamma=1\.5 \(in \(0, 1\]\)"),
-    ("--ppo-args", "num_mini_batches=0", r"num_mini_batches=0 \(an int >= 1\)"),
-    ("--ppo-args", "learning_rate=fast", "learning_rate='fast' should be a float"),
-    ("--ppo-args", "entropy_coef=1e999", "entropy_coef=inf is not finite"),
-    ("--ppo-args", "actor_hidden_dims=(32, 0)", "positive layer widths"),
-    ("--ppo-args", "gamma", "PPO argument 'gamma' is not k=v"),
-    ("--reward-scales", "tilt=-1", r"unknown terms \['tilt'\].*known: action_rate"),
-    ("--reward-scales", "orientation=nan", "must be finite numbers, got orientation='nan'"),
-    ("--reward-scales", "orientation=True", "must be finite numbers, got orientation=True"),
+@pytest.mark.parametrize(("words", "message"), [
+    (["--ppo.gamma", "1.5"], r"gamma=1\.5 \(in \(0, 1\]\)"),
+    (["--ppo.num-mini-batches", "0"], r"num_mini_batches=0 \(an int >= 1\)"),
+    (["--ppo.entropy-coef", "1e999"], "entropy_coef=inf is not finite"),
+    (["--ppo.actor-hidden-dims", "32", "0"], "positive layer widths"),
+    (["--ppo.activation", "leaky"], "activation='leaky'"),
+    (["--reward-scales", "tilt=-1"], r"unknown terms \['tilt'\].*known: action_rate"),
+    (["--reward-scales", "orientation=nan"], "must be finite numbers, got orientation='nan'"),
+    (["--reward-scales", "orientation=True"], "must be finite numbers, got orientation=True"),
+    (["--reward-scales", "orientation"], "scale 'orientation' is not k=v"),
 ])
-def test_cli_train_rejects_bad_overrides(tmp_path: Path, flag: str, value: str,
-                                         message: str) -> None:
-    with pytest.raises(SystemExit, match=message):
-        main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10", flag, value,
+def test_cli_train_rejects_bad_overrides(tmp_path: Path, words: list[str], message: str,
+                                         cli_error: Callable[[], str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["train", "--task", "quad", "--num-envs", "4", "--steps", "10", *words,
               "--out", str(tmp_path / "x")])
+    assert re.search(message, f"{info.value} {cli_error()}")
     assert not (tmp_path / "x").exists()  # refused before anything is written
+
+
+@pytest.mark.parametrize(("words", "named"), [
+    (["--ppo.gama", "0.9"], "--ppo.gama"),
+    (["--ppo.learning-rate", "fast"], "fast"),
+])
+def test_cli_train_names_unknown_or_mistyped_flags(tmp_path: Path, words: list[str], named: str,
+                                                   cli_error: Callable[[], str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["train", "--task", "quad", *words, "--out", str(tmp_path / "x")])
+    assert named in cli_error()
+    assert not (tmp_path / "x").exists()
 
 
 def test_env_rejects_non_finite_reward_scales() -> None:

@@ -18,71 +18,17 @@ import time
 import traceback
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 from deimos.atomic import write_text_atomic
-from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
+from deimos.cli_types import parse_seeds
 from deimos.rundir import RunLock
-from deimos.train.trainer import TrainConfig, train
+from deimos.study.config import StudyConfig
+from deimos.train.config import TrainConfig
+from deimos.train.trainer import train
 
 __all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study", "study_runs"]
-
-
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """``"0-29"``, ``"0,3,7"`` or ``"0-4,10"`` -> seeds."""
-    seeds: list[int] = []
-    for part in filter(None, (p.strip() for p in text.split(","))):
-        lo, sep, hi = part.partition("-")
-        try:
-            seeds += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
-        except ValueError:
-            raise ValueError(f"seeds {text!r}: {part!r} is not an int or a range a-b") from None
-    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds {text!r} must name distinct non-negative ints")
-    return tuple(seeds)
-
-
-@dataclass(frozen=True)
-class StudyConfig:
-    """A grid of training runs: every sampler x every seed, from one run configuration."""
-
-    samplers: tuple[str, ...] = ("uniform", "deimos")
-    seeds: tuple[int, ...] = (0, 1)
-    out: str = "runs/study"
-    train: TrainConfig = field(default_factory=TrainConfig)
-    """Every run's configuration (task, steps, PPO, reward scales, evaluation, ...); each run
-    replaces its ``sampler``, ``seed``, ``out``, ``sampler_kwargs`` and sets ``resume``."""
-    sampler_args: dict[str, dict[str, Any]] = field(default_factory=dict)
-    """Hyper-parameters per sampler name, e.g. ``{"deimos": {"threshold": 0.6}}``."""
-    backend: str = "local"
-    """``local`` (processes on this machine) or ``ray``."""
-    workers: int = 1
-    """Runs at once. On the local backend each of ``W`` worker processes trains with
-    ``cores // W`` threads (unless ``train.threads`` says otherwise)."""
-    address: str | None = None
-    """Ray cluster address (ray backend); None starts a local Ray."""
-
-    def __post_init__(self) -> None:
-        unknown = [s for s in self.samplers if s not in SAMPLERS]
-        if unknown or not self.samplers:
-            raise ValueError(f"unknown sampler(s) {unknown}; known: {', '.join(SAMPLERS)}")
-        repeated = sorted({s for s in self.samplers if self.samplers.count(s) > 1})
-        if repeated:
-            raise ValueError(f"sampler(s) {repeated} named twice: each method is one directory")
-        if self.backend not in ("local", "ray"):
-            raise ValueError(f"backend={self.backend!r}: use 'local' or 'ray'")
-        if not (isinstance(self.workers, int) and self.workers >= 1):
-            raise ValueError(f"workers={self.workers!r} must be an int >= 1")
-        for name, kwargs in self.sampler_args.items():
-            if name not in self.samplers:
-                raise ValueError(f"sampler arguments for {name!r}, which is not in the study's "
-                                 f"samplers {list(self.samplers)}")
-            bad = sorted(set(kwargs) - set(hyperparameters(name)))
-            if bad:
-                raise ValueError(f"unknown hyper-parameter(s) {bad} for sampler {name!r}; it "
-                                 f"takes: {', '.join(hyperparameters(name)) or 'none'}")
 
 
 @dataclass(frozen=True)

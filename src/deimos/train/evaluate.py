@@ -10,44 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 
-from deimos.goals.checks import count_problems
 from deimos.tasks import EnvConfig, evaluation_overrides, make_env
+from deimos.train.config import EvalConfig
 
-__all__ = ["EvalConfig", "evaluate"]
-
-
-@dataclass(frozen=True)
-class EvalConfig:
-    """Which cells to evaluate and how long."""
-
-    goal_periods: tuple[float, ...] = (0.5, 2.0, 10.0)
-    """Goal periods T (s)."""
-    terrains: tuple[str, ...] = ("easy", "medium", "hard")
-    """Terrain presets."""
-    env_steps: int = 64_000
-    """Env-steps per cell (num_envs x control steps): by default 1000 control steps (20 s, one
-    full episode, two goal periods of 10 s) for each of 64 envs."""
-    num_envs: int = 64
-    seed: int = 0
-    cells: tuple[tuple[str, float], ...] = ()
-    """Explicit ``(terrain, T)`` cells, e.g. ``(("medium", 2.0), ("hard", 2.0))``; empty: every
-    terrain x every goal period."""
-
-    def __post_init__(self) -> None:
-        bad = count_problems(self, {"env_steps": 1, "num_envs": 1, "seed": 0})
-        if bad:
-            raise ValueError(f"EvalConfig: {', '.join(bad)}")
-
-    @property
-    def grid(self) -> list[tuple[str, float]]:
-        """The cells evaluated, in order."""
-        return [(t, float(p)) for t, p in self.cells] or [(t, p) for t in self.terrains
-                                                          for p in self.goal_periods]
+__all__ = ["EvalConfig", "evaluate"]  # EvalConfig lives in deimos.train.config
 
 
 def evaluate(policy: Callable[[Tensor], Tensor], task: str,

@@ -12,23 +12,22 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import math
 import re
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import torch
 
 from deimos.atomic import write_text_atomic
-from deimos.goals.checks import count_problems
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.tasks.config import CPU_REWARD_SCALES
-from deimos.train.evaluate import EvalConfig, evaluate
+from deimos.train.config import EvalConfig, TrainConfig
+from deimos.train.evaluate import evaluate
 from deimos.train.export import export_policy
 from deimos.train.ppo import PPOConfig
 
@@ -37,76 +36,6 @@ __all__ = ["TrainConfig", "checkpoint_config", "export_policy", "initial_policy"
            "list_checkpoints", "load_policy", "train"]
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """One training run."""
-
-    task: str = "quad-arm"
-    """``quad`` or ``quad-arm``."""
-    sampler: str = "deimos"
-    """A registered sampler name."""
-    seed: int = 0
-    steps: int = 3_000_000
-    """Env-steps to train for (rounded up to whole PPO iterations)."""
-    num_envs: int = 2048
-    """Parallel envs (legged_gym: 4096): 2048 x 24 steps = 49 k samples per PPO iteration; much
-    smaller batches make the adaptive learning rate collapse (docs/measurements.md)."""
-    goal_period: float = 10.0
-    """Training goal period T (s)."""
-    out: str = "runs/run"
-    """Run directory (config.json, progress.csv, eval.jsonl, checkpoints, tb/)."""
-    resume: bool = False
-    """Continue from the newest checkpoint in ``out``."""
-    checkpoint_every: int = 12
-    """Iterations between checkpoints (12 x 2048 x 24 = 0.59 M env-steps)."""
-    eval_every: int = 48
-    """Iterations between the sparse evaluations that draw the training curves (0: none)."""
-    eval_tail: int = 14
-    """Evaluations at the end of training, the last at the final iteration: the paper's
-    aggregation (rolling mean of 5, sum of the last 10) reads a run's last 14 points."""
-    eval_tail_every: int = 2
-    """Iterations between the tail's evaluations."""
-    final_eval_factor: int = 5
-    """After training, the final policy is evaluated once more with this many times each cell's
-    env-steps, into ``final_eval.jsonl`` (0: not)."""
-    eval: EvalConfig = field(default_factory=EvalConfig)
-    sampler_kwargs: dict[str, Any] = field(default_factory=dict)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    reward_scales: dict[str, float] = field(default_factory=dict)
-    """Reward scales that replace the task's defaults (term -> scale, e.g. ``{"orientation":
-    -2.5}``); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
-    progress: bool = True
-    """Show a progress bar (steps/s, ETA)."""
-    override: bool = False
-    """With ``resume``: continue even where the settings differ from the run's config.json."""
-    threads: int = 0
-    """CPU threads of torch and of MuJoCo's batch stepping (0: their defaults, every core)."""
-
-    def __post_init__(self) -> None:
-        counts = {"eval_every": 0, "eval_tail": 0, "eval_tail_every": 1, "final_eval_factor": 0,
-                  "checkpoint_every": 1, "threads": 0, "num_envs": 1, "steps": 1}
-        bad = count_problems(self, counts)
-        if bad:
-            raise ValueError(f"TrainConfig: {', '.join(bad)}")
-
-    @property
-    def iterations(self) -> int:
-        """PPO iterations covering ``steps``."""
-        return max(1, math.ceil(self.steps / (self.num_envs * self.ppo.num_steps_per_env)))
-
-    @property
-    def eval_iterations(self) -> tuple[int, ...]:
-        """The iterations after which the policy is evaluated (0-based, sorted).
-
-        Every ``eval_every``-th iteration (the sparse series of the curves) plus ``eval_tail``
-        iterations ``eval_tail_every`` apart that end at the final one.
-        """
-        n = self.iterations
-        sparse = range(self.eval_every - 1, n, self.eval_every) if self.eval_every else ()
-        tail = (n - 1 - k * self.eval_tail_every for k in range(self.eval_tail))
-        return tuple(sorted({*sparse, *(i for i in tail if i >= 0)}))
 
 
 def list_checkpoints(out: str | Path) -> list[Path]:
@@ -218,6 +147,8 @@ def train(cfg: TrainConfig) -> Path:
     directory holds (else nothing is written and the differing fields are named); it continues
     from the newest checkpoint that loads, and the logs are cut back to that iteration.
     """
+    if not cfg.out:
+        cfg = replace(cfg, out=f"runs/{cfg.task}-{cfg.sampler}-s{cfg.seed}")
     out = Path(cfg.out)
     try:
         out.mkdir(parents=True, exist_ok=True)

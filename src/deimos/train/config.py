@@ -1,0 +1,119 @@
+"""The configurations of a training run and of the evaluation protocol (they are the CLI).
+
+Plain frozen dataclasses, validated on construction, importable without the tasks extra:
+``deimos train`` is :class:`TrainConfig` on the command line (``--ppo.gamma 0.995``,
+``--eval.cells medium:2``), and :class:`~deimos.study.config.StudyConfig` holds one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from deimos.cli_types import Cells, EnvSteps, ScalePairs, SettingPairs
+from deimos.goals.checks import count_problems
+from deimos.train.ppo import PPOConfig
+
+__all__ = ["EvalConfig", "TrainConfig"]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Which cells to evaluate and how long."""
+
+    goal_periods: tuple[float, ...] = (0.5, 2.0, 10.0)
+    """Goal periods T (s)."""
+    terrains: tuple[str, ...] = ("easy", "medium", "hard")
+    """Terrain presets."""
+    env_steps: int = 64_000
+    """Env-steps per cell (num_envs x control steps): by default 1000 control steps (20 s, one
+    full episode, two goal periods of 10 s) for each of 64 envs."""
+    num_envs: int = 64
+    seed: int = 0
+    cells: Cells = ()
+    """Explicit ``(terrain, T)`` cells, e.g. ``(("medium", 2.0), ("hard", 2.0))``; empty: every
+    terrain x every goal period."""
+
+    def __post_init__(self) -> None:
+        bad = count_problems(self, {"env_steps": 1, "num_envs": 1, "seed": 0})
+        if bad:
+            raise ValueError(f"EvalConfig: {', '.join(bad)}")
+
+    @property
+    def grid(self) -> list[tuple[str, float]]:
+        """The cells evaluated, in order."""
+        return [(t, float(p)) for t, p in self.cells] or [(t, p) for t in self.terrains
+                                                          for p in self.goal_periods]
+
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    task: str = "quad-arm"
+    """``quad`` or ``quad-arm``."""
+    sampler: str = "deimos"
+    """A registered sampler name."""
+    seed: int = 0
+    steps: EnvSteps = 3_000_000
+    """Env-steps to train for (rounded up to whole PPO iterations)."""
+    num_envs: int = 2048
+    """Parallel envs (legged_gym: 4096): 2048 x 24 steps = 49 k samples per PPO iteration; much
+    smaller batches make the adaptive learning rate collapse (docs/measurements.md)."""
+    goal_period: float = 10.0
+    """Training goal period T (s)."""
+    out: str = ""
+    """Run directory (config.json, progress.csv, eval.jsonl, checkpoints, tb/); empty:
+    ``runs/<task>-<sampler>-s<seed>``."""
+    resume: bool = False
+    """Continue from the newest checkpoint in ``out``."""
+    checkpoint_every: int = 12
+    """Iterations between checkpoints (12 x 2048 x 24 = 0.59 M env-steps)."""
+    eval_every: int = 48
+    """Iterations between the sparse evaluations that draw the training curves (0: none)."""
+    eval_tail: int = 14
+    """Evaluations at the end of training, the last at the final iteration: the paper's
+    aggregation (rolling mean of 5, sum of the last 10) reads a run's last 14 points."""
+    eval_tail_every: int = 2
+    """Iterations between the tail's evaluations."""
+    final_eval_factor: int = 5
+    """After training, the final policy is evaluated once more with this many times each cell's
+    env-steps, into ``final_eval.jsonl`` (0: not)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    sampler_kwargs: SettingPairs = field(default_factory=dict)
+    """The sampler's hyper-parameters (see ``deimos samplers``), e.g. ``threshold=0.6``."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    reward_scales: ScalePairs = field(default_factory=dict)
+    """Reward scales that replace the task's defaults (term -> scale, ``orientation=-2.5`` on
+    the command line); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
+    progress: bool = True
+    """Show a progress bar (steps/s, ETA)."""
+    override: bool = False
+    """With ``resume``: continue even where the settings differ from the run's config.json."""
+    threads: int = 0
+    """CPU threads of torch and of MuJoCo's batch stepping (0: their defaults, every core)."""
+
+    def __post_init__(self) -> None:
+        counts = {"eval_every": 0, "eval_tail": 0, "eval_tail_every": 1, "final_eval_factor": 0,
+                  "checkpoint_every": 1, "threads": 0, "num_envs": 1, "steps": 1}
+        bad = count_problems(self, counts)
+        if bad:
+            raise ValueError(f"TrainConfig: {', '.join(bad)}")
+
+    @property
+    def iterations(self) -> int:
+        """PPO iterations covering ``steps``."""
+        return max(1, math.ceil(self.steps / (self.num_envs * self.ppo.num_steps_per_env)))
+
+    @property
+    def eval_iterations(self) -> tuple[int, ...]:
+        """The iterations after which the policy is evaluated (0-based, sorted).
+
+        Every ``eval_every``-th iteration (the sparse series of the curves) plus ``eval_tail``
+        iterations ``eval_tail_every`` apart that end at the final one.
+        """
+        n = self.iterations
+        sparse = range(self.eval_every - 1, n, self.eval_every) if self.eval_every else ()
+        tail = (n - 1 - k * self.eval_tail_every for k in range(self.eval_tail))
+        return tuple(sorted({*sparse, *(i for i in tail if i >= 0)}))
