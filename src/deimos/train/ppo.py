@@ -17,9 +17,8 @@ _ACTIVATIONS = ("elu", "selu", "relu", "crelu", "lrelu", "tanh", "sigmoid", "sof
 class PPOConfig:
     """legged_gym's ``LeggedRobotCfgPPO`` values, except where noted.
 
-    CPU changes: hidden layers ``(256, 128, 64)`` instead of ``(512, 256, 128)`` (one PPO update
-    over 98 k samples takes ≈ 6 s instead of ≈ 16 s on 2 cores, the network size, not physics,
-    bounds CPU training).
+    CPU change: hidden layers ``(256, 128, 64)`` instead of ``(512, 256, 128)``: on a CPU the
+    network's size, not physics, bounds training speed (docs/measurements.md).
     """
 
     num_steps_per_env: int = 24
