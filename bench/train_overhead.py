@@ -38,7 +38,7 @@ def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[
     import deimos.train.trainer as trainer
     from deimos.tasks.env import GoalTrackingEnv
 
-    append, step = trainer._append_progress, GoalTrackingEnv.step
+    append, step = trainer.append_progress, GoalTrackingEnv.step
 
     def stamp(*args, **kwargs):  # type: ignore[no-untyped-def]
         stamps.append(time.perf_counter())
@@ -51,13 +51,13 @@ def train_rate(sampler: str, num_envs: int, iterations: int, out: str) -> tuple[
             return step(self, actions)
         finally:
             in_step[0] += time.perf_counter() - t0
-    trainer._append_progress = stamp
+    trainer.append_progress = stamp
     GoalTrackingEnv.step = timed_step  # type: ignore[method-assign]
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             train(cfg)
     finally:
-        trainer._append_progress = append
+        trainer.append_progress = append
         GoalTrackingEnv.step = step  # type: ignore[method-assign]
     steps = per_it * (len(stamps) - 1)
     return (steps / (stamps[-1] - stamps[0]),

@@ -179,8 +179,8 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     """Load the checkpoint's policy, run the protocol, print a table."""
     from pathlib import Path
 
+    from deimos.train.checkpoints import checkpoint_config, load_policy
     from deimos.train.evaluate import EvalConfig, evaluate
-    from deimos.train.trainer import checkpoint_config, load_policy
 
     console = console or Console()
     ckpt = Path(args.checkpoint)

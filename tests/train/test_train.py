@@ -235,14 +235,14 @@ def test_a_checkpoint_from_another_observation_layout_is_named(tmp_path: Path,
                                                                 monkeypatch) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "run"
     train(tiny(out, 1, eval_every=0, eval_tail=0, final_eval_factor=0))
-    import deimos.train.trainer as trainer
-    make_env = trainer.make_env
+    import deimos.train.checkpoints as checkpoints
+    make_env = checkpoints.make_env
     # This version's task without its gait clock: 235 observation values instead of 237.
-    monkeypatch.setattr(trainer, "make_env",
+    monkeypatch.setattr(checkpoints, "make_env",
                         lambda *a, **kw: make_env(*a, **{**kw, "gait_clock_hz": 0.0}))
     with pytest.raises(ValueError, match=r"model_0\.pt does not fit the 'quad' task .*"
                                          r"observation values: 237 in the checkpoint, 235 here"):
-        trainer.load_policy(latest_checkpoint(out))
+        checkpoints.load_policy(latest_checkpoint(out))
 
 
 def test_training_stays_in_train_mode_after_a_periodic_evaluation(tmp_path: Path,

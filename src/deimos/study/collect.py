@@ -26,8 +26,8 @@ MAX_POLICY_BYTES = 2_000_000
 def collect_results(study: str | Path, dest: str | Path,
                     report: Callable[[str], None] = print) -> list[Path]:
     """Copy every finished, not yet collected run of ``study`` into ``dest``; return them."""
+    from deimos.train.checkpoints import latest_checkpoint
     from deimos.train.export import export_policy
-    from deimos.train.trainer import latest_checkpoint
 
     study, dest = Path(study), Path(dest)
     if not study.is_dir():

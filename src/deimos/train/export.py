@@ -126,7 +126,7 @@ def _file_name(fmt: str) -> str:
 
 
 def _runner(checkpoint: str | Path) -> Any:
-    from deimos.train.trainer import _checkpoint_runner  # trainer imports this module
+    from deimos.train.checkpoints import _checkpoint_runner
 
     return _checkpoint_runner(Path(checkpoint))
 

@@ -28,7 +28,7 @@ def checkpoints_in(path: Path) -> list[Path]:
         return [path]
     if not path.is_dir():
         raise ValueError(f"checkpoint or run directory {path} does not exist")
-    from deimos.train.trainer import list_checkpoints
+    from deimos.train.checkpoints import list_checkpoints
 
     found = list_checkpoints(path)
     if not found:

@@ -28,7 +28,7 @@ import torch
 from torch import Tensor
 
 from deimos.goals.metrics import roc_auc
-from deimos.train.trainer import checkpoint_config
+from deimos.train.checkpoints import checkpoint_config
 from deimos.viz.checkpoints import checkpoints_in, load_sampler_state, spread
 
 if TYPE_CHECKING:
@@ -220,7 +220,7 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
     """
     from deimos.goals.samplers.registry import make_sampler
     from deimos.tasks import evaluation_overrides, make_env
-    from deimos.train.trainer import load_policy
+    from deimos.train.checkpoints import load_policy
 
     config = checkpoint_config(checkpoint)
     if config["sampler"] not in FEAR_SAMPLERS:

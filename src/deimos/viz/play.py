@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 import torch
 
-from deimos.train.trainer import checkpoint_config
+from deimos.train.checkpoints import checkpoint_config
 from deimos.viz.checkpoints import load_sampler_state
 from deimos.viz.config import PlayConfig
 
@@ -115,7 +115,7 @@ def render_video(cfg: PlayConfig) -> PlayResult:
     """
     ffmpeg = require_video()
     from deimos.tasks import EnvConfig, evaluation_overrides, make_env
-    from deimos.train.trainer import load_policy
+    from deimos.train.checkpoints import load_policy
 
     ckpt = Path(cfg.checkpoint)
     config = checkpoint_config(ckpt)

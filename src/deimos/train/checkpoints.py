@@ -1,0 +1,150 @@
+"""A run's checkpoints: finding them, loading them, and the policies they hold.
+
+Checkpoints are rsl_rl's (``out/checkpoints/model_<iteration>.pt``) with the env's state added
+by :class:`~deimos.train.runner.DeimosRunner`; a policy is read with the run's ``config.json``,
+which names the task and the networks.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from deimos.tasks import GoalTrackingEnv, make_env
+from deimos.train.ppo import PPOConfig
+
+__all__ = ["as_policy", "checkpoint_config", "initial_policy", "latest_checkpoint",
+           "list_checkpoints", "load_newest", "load_policy"]
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+def list_checkpoints(out: str | Path) -> list[Path]:
+    """Every ``out/checkpoints/model_<i>.pt``, by iteration."""
+    folder = Path(out) / "checkpoints"
+    found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
+             if (m := _CKPT.search(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
+    found = list_checkpoints(out)
+    return found[-1] if found else None
+
+
+def load_policy(checkpoint: str | Path) -> Any:
+    """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
+    return as_policy(_checkpoint_runner(Path(checkpoint)).get_inference_policy())
+
+
+def checkpoint_config(checkpoint: str | Path) -> dict[str, Any]:
+    """The ``config.json`` of the run a checkpoint belongs to (``<run>/checkpoints/model_i.pt``).
+
+    Raises:
+        ValueError: Naming the missing checkpoint or config.json.
+
+    """
+    checkpoint = Path(checkpoint)
+    if not checkpoint.is_file():
+        raise ValueError(f"checkpoint {checkpoint} does not exist")
+    path = checkpoint.parent.parent / "config.json"
+    if not path.is_file():
+        raise ValueError(f"{path} is missing: a checkpoint is read with its run's config.json")
+    return json.loads(path.read_text())
+
+
+def _checkpoint_runner(checkpoint: Path) -> Any:
+    """An inference runner holding a checkpoint (its run's config.json gives task and PPO)."""
+    config = checkpoint_config(checkpoint)
+    ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
+                       for k, v in config["ppo"].items()})
+    runner = _inference_runner(config["task"], ppo, config["seed"])
+    _load(runner, checkpoint)
+    return runner
+
+
+def _load(runner: Any, checkpoint: Path) -> Any:
+    """``runner.load``, with a clear error for a checkpoint whose networks do not fit the task."""
+    try:
+        return runner.load(str(checkpoint))
+    except RuntimeError as exc:
+        if "size mismatch" not in str(exc):
+            raise
+        saved = _actor_shape(torch.load(checkpoint, map_location="cpu", weights_only=False))
+        here = _actor_shape({"actor_state_dict": runner.alg.get_policy().state_dict()})
+        names = ("observation values", "actions", "hidden layers")
+        differ = "; ".join(f"{n}: {a} in the checkpoint, {b} here"
+                           for n, a, b in zip(names, saved, here, strict=True) if a != b)
+        raise ValueError(
+            f"checkpoint {checkpoint} does not fit the {runner.env.cfg.task!r} task and "
+            f"network it is loaded into ({differ}): it comes from another task, observation "
+            "layout or network size") from exc
+
+
+def _actor_shape(checkpoint: dict) -> tuple[int, int, tuple[int, ...]]:
+    """(observation size, action count, hidden widths) of a checkpoint's actor MLP."""
+    weights = [t for k, t in checkpoint["actor_state_dict"].items()
+               if k.startswith("mlp.") and k.endswith(".weight")]
+    return (int(weights[0].shape[1]), int(weights[-1].shape[0]),
+            tuple(int(w.shape[0]) for w in weights[:-1]))
+
+
+def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
+                   stochastic: bool = False) -> Any:
+    """A freshly initialised actor (``ppo``'s networks, seeded by ``seed``).
+
+    The "untrained policy" that learning checks compare a trained one against. Its mean action
+    (``stochastic=False``) is small, so the robot mostly stands; ``stochastic=True`` samples
+    from the initial action distribution (std ``ppo.init_noise_std``), i.e. how PPO's first
+    rollouts behave.
+    """
+    torch.manual_seed(seed)
+    runner = _inference_runner(task, ppo or PPOConfig(), seed)
+    return as_policy(runner.get_inference_policy(), stochastic=stochastic)
+
+
+def _inference_runner(task: str, ppo: PPOConfig, seed: int) -> Any:
+    """An rsl_rl runner on a 1-env task; its ``get_inference_policy()`` is in eval mode."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = make_env(task, 1, terrain="flat")
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
+        return OnPolicyRunner(env, ppo.runner_config(1, seed), log_dir=None, device="cpu")
+
+
+def as_policy(actor: Any, stochastic: bool = False) -> Any:
+    """``obs (E, D) -> actions``: the actor's mean action (or a sample) on the observation."""
+    def policy(obs: torch.Tensor) -> torch.Tensor:
+        groups = GoalTrackingEnv.observation_groups(obs)
+        return actor(groups, stochastic_output=True) if stochastic else actor(groups)
+    return policy
+
+
+def load_newest(runner: Any, out: Path) -> bool:
+    """Load the newest checkpoint that loads; return whether one did.
+
+    A checkpoint that fails to load (truncated, corrupt) is renamed ``<name>.corrupt`` and named,
+    and the next older one is tried.
+    """
+    while (ckpt := latest_checkpoint(out)) is not None:
+        try:
+            _load(runner, ckpt)
+            return True
+        except ValueError:
+            raise  # a whole checkpoint that does not fit this task: no older one will
+        except Exception as exc:  # torch.load raises several kinds on a broken file
+            broken = ckpt.with_name(ckpt.name + ".corrupt")
+            ckpt.rename(broken)
+            print(f"resume: skipped {ckpt.name}, which does not load ({type(exc).__name__}: "
+                  f"{str(exc).splitlines()[0][:120]}); kept as {broken.name}", file=sys.stderr)
+    print(f"resume: no checkpoint in {out / 'checkpoints'}; starting a new run from iteration 0",
+          file=sys.stderr)
+    return False

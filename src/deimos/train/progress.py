@@ -1,0 +1,61 @@
+"""What a run reports while it trains: ``progress.csv`` rows and the progress bar."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from deimos.train.config import TrainConfig
+
+__all__ = ["ProgressBar", "append_progress"]
+
+
+def append_progress(path: Path, it: int, losses: dict, stats: dict,
+                     columns: tuple[str, ...]) -> None:
+    """One CSV row per iteration with a fixed header (empty where a value is absent).
+
+    The header is PPO's losses and ``columns``, every statistic the env's director can report.
+    """
+    values = {"iteration": it, "time": time.time(), **losses, **stats}
+    if path.exists():
+        with path.open() as f:
+            header = f.readline().strip().split(",")
+    else:
+        header = ["iteration", "time", *sorted(losses), *columns]
+        path.write_text(",".join(header) + "\n")
+    with path.open("a") as f:
+        f.write(",".join("" if values.get(k) is None else f"{values[k]}" for k in header) + "\n")
+
+
+class ProgressBar:
+    """A rich progress bar of a run's iterations with its env-steps/s, on standard error."""
+
+    def __init__(self, cfg: TrainConfig, start: int) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+        self.per_it = cfg.num_envs * cfg.ppo.num_steps_per_env
+        self.t0, self.start = time.time(), start
+        from rich.console import Console
+
+        # On standard error: rsl_rl's console output (standard output) is dropped meanwhile.
+        self.bar = Progress(TextColumn(f"{cfg.task} {cfg.sampler} seed {cfg.seed}"), BarColumn(),
+                            MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                            TimeElapsedColumn(), TimeRemainingColumn(),
+                            console=Console(stderr=True))
+        self.task = self.bar.add_task("train", total=cfg.iterations, completed=start, rate="")
+        self.bar.start()
+
+    def advance(self, done: int) -> None:
+        """Show ``done`` iterations and the env-steps/s since the bar started."""
+        rate = (done - self.start) * self.per_it / max(time.time() - self.t0, 1e-9)
+        self.bar.update(self.task, completed=done, rate=f"{rate:,.0f} steps/s")
+
+    def close(self) -> None:
+        """Stop drawing the bar."""
+        self.bar.stop()
