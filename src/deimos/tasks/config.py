@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 __all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
-           "EnvConfig", "NoiseConfig", "RandomizationConfig"]
+           "EnvConfig", "NoiseConfig", "RandomizationConfig", "env_config_problems"]
 
 PAPER_REWARD_SCALES: dict[str, float] = {
     "action_rate": -0.01,
@@ -152,3 +153,32 @@ class EnvConfig:
     def max_episode_length(self) -> int:
         """Episode length in control steps."""
         return round(self.episode_length_s / self.control_dt)
+
+
+def env_config_problems(cfg: EnvConfig) -> list[str]:
+    """What is wrong with ``cfg``, one phrase per problem (empty: nothing), naming the field."""
+    from deimos.tasks.rewards import reward_scale_problems  # rewards imports this module
+    from deimos.tasks.terrain import PRESETS
+
+    problems = []
+    if cfg.task not in ("quad", "quad-arm"):
+        problems.append(f"task={cfg.task!r} (known: 'quad', 'quad-arm')")
+    if cfg.terrain != "curriculum" and cfg.terrain not in PRESETS:
+        problems.append(f"terrain={cfg.terrain!r} (known: 'curriculum', {', '.join(PRESETS)})")
+    if not (isinstance(cfg.num_envs, int) and cfg.num_envs >= 1):
+        problems.append(f"num_envs={cfg.num_envs!r} (an int >= 1)")
+    if not (cfg.goal_period > 0 and math.isfinite(cfg.goal_period)):
+        problems.append(f"goal_period={cfg.goal_period!r} (> 0)")
+    else:
+        steps = cfg.goal_period / cfg.control_dt
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
+            below, above = math.floor(steps), math.floor(steps) + 1
+            valid = [f"{n * cfg.control_dt:g}" for n in (below, above) if n >= 1]
+            problems.append(f"goal_period={cfg.goal_period!r} is not a whole number of "
+                            f"{cfg.control_dt:g} s control steps (nearest: {' or '.join(valid)})")
+    if not (cfg.gait_clock_hz >= 0 and math.isfinite(cfg.gait_clock_hz)):
+        problems.append(f"gait_clock_hz={cfg.gait_clock_hz!r} (>= 0; 0 for no clock)")
+    if not cfg.episode_length_s >= cfg.control_dt:
+        problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
+    problems += reward_scale_problems(cfg.reward_scales)
+    return problems

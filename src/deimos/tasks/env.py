@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -38,55 +36,16 @@ from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
 from deimos.goals.samplers.registry import hyperparameters, make_sampler
 from deimos.goals.space import GoalSpace
-from deimos.tasks.config import EnvConfig
+from deimos.tasks.config import EnvConfig, env_config_problems
 from deimos.tasks.curriculum import TerrainCurriculum
 from deimos.tasks.events import Pushes, draw_friction, spawn_states
 from deimos.tasks.models import build_model
 from deimos.tasks.observations import ObservationBuilder
-from deimos.tasks.rewards import RewardInputs, RewardLedger, RewardParams, reward_scale_problems
-from deimos.tasks.sim import BatchSim
-from deimos.tasks.terrain import PRESETS, make_terrain
+from deimos.tasks.rewards import RewardInputs, RewardLedger, RewardParams
+from deimos.tasks.sim import BatchSim, torch_threads
+from deimos.tasks.terrain import make_terrain
 
 __all__ = ["GoalTrackingEnv"]
-
-
-def _check_config(cfg: EnvConfig) -> None:
-    problems = []
-    if cfg.task not in ("quad", "quad-arm"):
-        problems.append(f"task={cfg.task!r} (known: 'quad', 'quad-arm')")
-    if cfg.terrain != "curriculum" and cfg.terrain not in PRESETS:
-        problems.append(f"terrain={cfg.terrain!r} (known: 'curriculum', {', '.join(PRESETS)})")
-    if not (isinstance(cfg.num_envs, int) and cfg.num_envs >= 1):
-        problems.append(f"num_envs={cfg.num_envs!r} (an int >= 1)")
-    if not (cfg.goal_period > 0 and math.isfinite(cfg.goal_period)):
-        problems.append(f"goal_period={cfg.goal_period!r} (> 0)")
-    else:
-        steps = cfg.goal_period / cfg.control_dt
-        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
-            below, above = math.floor(steps), math.floor(steps) + 1
-            valid = [f"{n * cfg.control_dt:g}" for n in (below, above) if n >= 1]
-            problems.append(f"goal_period={cfg.goal_period!r} is not a whole number of "
-                            f"{cfg.control_dt:g} s control steps (nearest: {' or '.join(valid)})")
-    if not (cfg.gait_clock_hz >= 0 and math.isfinite(cfg.gait_clock_hz)):
-        problems.append(f"gait_clock_hz={cfg.gait_clock_hz!r} (>= 0; 0 for no clock)")
-    if not cfg.episode_length_s >= cfg.control_dt:
-        problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
-    problems += reward_scale_problems(cfg.reward_scales)
-    if problems:
-        raise ValueError("invalid EnvConfig: " + "; ".join(problems))
-
-
-@contextmanager
-def _torch_threads(n: int) -> Iterator[None]:
-    """Run a block with ``n`` torch intra-op threads, restoring the previous count after."""
-    previous = torch.get_num_threads()
-    if previous != n:
-        torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        if previous != n:
-            torch.set_num_threads(previous)
 
 
 class GoalTrackingEnv(VecEnv):
@@ -110,7 +69,9 @@ class GoalTrackingEnv(VecEnv):
     def __init__(self, cfg: EnvConfig, *, sampler: str = "uniform",
                  sampler_kwargs: dict[str, Any] | None = None,
                  device: torch.device | str = "cpu") -> None:
-        _check_config(cfg)
+        problems = env_config_problems(cfg)
+        if problems:
+            raise ValueError("invalid EnvConfig: " + "; ".join(problems))
         self.cfg = cfg
         self.device = dev = torch.device(device)
         self.num_envs = e = cfg.num_envs
@@ -212,7 +173,7 @@ class GoalTrackingEnv(VecEnv):
         OpenMP threads spinning after parallel torch ops slow MuJoCo's thread pool
         (docs/measurements.md). The caller's thread count is restored on return.
         """
-        with _torch_threads(1):
+        with torch_threads(1):
             return self._step(actions)
 
     def _step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:

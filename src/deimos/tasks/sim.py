@@ -8,6 +8,9 @@ rewards, crashes and observations read.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import mujoco
 import mujoco.batch
 import numpy as np
@@ -18,7 +21,20 @@ from deimos.tasks.models import RobotSpec
 from deimos.tasks.rewards import quat_rotate_inverse
 from deimos.tasks.terrain import Terrain
 
-__all__ = ["BatchSim"]
+__all__ = ["BatchSim", "torch_threads"]
+
+
+@contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run a block with ``n`` torch intra-op threads, restoring the previous count after."""
+    previous = torch.get_num_threads()
+    if previous != n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if previous != n:
+            torch.set_num_threads(previous)
 
 
 class BatchSim:
