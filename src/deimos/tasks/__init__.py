@@ -17,7 +17,8 @@ TASKS = ("quad", "quad-arm")
 
 def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
              sampler_kwargs: dict[str, Any] | None = None, terrain: str = "curriculum",
-             goal_period: float = 10.0, seed: int = 0, device: torch.device | str = "cpu",
+             goal_period: float = EnvConfig.goal_period, seed: int = 0,
+             device: torch.device | str = "cpu",
              **overrides: Any) -> GoalTrackingEnv:
     """Build a batched goal-tracking task whose goals are chosen by ``sampler``.
 
