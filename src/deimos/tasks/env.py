@@ -1,28 +1,16 @@
 """The batched MuJoCo goal-tracking task, an ``rsl_rl`` ``VecEnv`` whose goals come from a Director.
 
-The env orchestrates its parts: :class:`~deimos.tasks.sim.BatchSim` (physics),
-:class:`~deimos.tasks.observations.ObservationBuilder`, :class:`~deimos.tasks.rewards.RewardLedger`,
-:class:`~deimos.tasks.curriculum.TerrainCurriculum` and the events of
-:mod:`deimos.tasks.events`. Order of one :meth:`GoalTrackingEnv.step` (legged_gym's
-``post_physics_step``):
-
-1. clip actions, set PD targets ``a · action_scale + q₀``, push if due, step ``decimation``
-   substeps;
-2. read the state: base velocities, gravity, contacts, end-effector position;
-3. crashes (trunk or arm link touches the terrain, or the trunk tilts past ``max_tilt_deg``)
-   and time-outs (``episode_length_s``, or leaving the map), reward terms (``scale · dt``), the
-   goal reward per group, the curriculum's walk;
-4. the observation, then ``director.step(obs, crashed, timed_out, goal_reward)``: ``s_t`` is
-   that observation, whose command block holds the goal ``g_t``; the block then takes the goals
-   the director returns, so the policy sees a new goal on the step it is drawn;
-5. reset crashed and timed-out envs (curriculum step, spawn, randomisation): their observation
-   is built with the director's initial goal as command (the first interaction's ``g_t``),
-   ``director.reset`` draws their first goals, which the command block then takes.
+The env only orchestrates: physics (:mod:`~deimos.tasks.sim`), terminations, rewards with their
+motion history, the terrain curriculum, the observation, and spawn and push events. One
+:meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``) simulates, reads the state,
+flags crashes and time-outs, computes rewards, builds the observation (``s_t``, its command
+block holding ``g_t``), then lets the director speak: envs that get a new goal see it in the
+same observation. Done envs reset last; their first observation carries the director's initial
+goal as ``g_t`` before ``director.reset`` draws their first goals.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from typing import Any
 
@@ -35,14 +23,16 @@ from torch import Tensor
 from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
 from deimos.goals.samplers.registry import hyperparameters, make_sampler
-from deimos.goals.space import GoalSpace
+from deimos.tasks.commands import TaskCommands
 from deimos.tasks.config import EnvConfig, env_config_problems
 from deimos.tasks.curriculum import TerrainCurriculum
 from deimos.tasks.events import Pushes, draw_friction, spawn_states
 from deimos.tasks.models import build_model
+from deimos.tasks.motion_history import MotionHistory
 from deimos.tasks.observations import ObservationBuilder
-from deimos.tasks.rewards import RewardInputs, RewardLedger, RewardParams
+from deimos.tasks.rewards import RewardLedger, RewardParams
 from deimos.tasks.sim import BatchSim, torch_threads
+from deimos.tasks.terminations import EpisodeEndCounts, Terminations
 from deimos.tasks.terrain import make_terrain
 
 __all__ = ["GoalTrackingEnv"]
@@ -96,20 +86,9 @@ class GoalTrackingEnv(VecEnv):
         k = cfg.soft_dof_pos_limit
         self.dof_pos_soft_limits = torch.stack([mid - k * half, mid + k * half], dim=1)
 
-        # --- goals: the paper's box, and the same goals in physical units
-        v, w = cfg.lin_vel_range, cfg.yaw_rate_range
-        names, low, high = ["vx", "vy", "yaw_rate"], [-v, -v, -w], [v, v, w]
-        groups = {"base": [0, 1, 2]}
-        obs_scale = [cfg.lin_vel_scale, cfg.lin_vel_scale, cfg.ang_vel_scale]
-        if spec.has_arm:
-            names += ["ee_x", "ee_y", "ee_z"]
-            low, high = low + list(cfg.ee_low), high + list(cfg.ee_high)
-            groups["arm"] = [3, 4, 5]
-            obs_scale += [1.0, 1.0, 1.0]
-        self.goal_space = GoalSpace.symmetric(len(names), names=names, groups=groups)
-        self.command_space = GoalSpace(low, high, names=names, groups=groups)
-        self.command_obs_scale = torch.tensor(obs_scale, **f32)
-        """Factor from physical commands to the observation's command block."""
+        self.task_commands = tc = TaskCommands(cfg, spec.has_arm, dev)
+        self.goal_space, self.command_space = tc.goal_space, tc.command_space
+        self.command_obs_scale = tc.obs_scale
 
         self.observations = ObservationBuilder(cfg, spec, self.goal_space.dim, self.terrain,
                                                self.default_dof_pos, dev)
@@ -130,23 +109,13 @@ class GoalTrackingEnv(VecEnv):
                                    seed=cfg.seed, **kwargs)
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=dev)
 
-        # --- per-env buffers
-        z = torch.zeros
-        self.actions = z((e, nj), device=dev)
-        self.last_actions = z((e, nj), device=dev)
-        self.last_dof_vel = z((e, nj), device=dev)
-        self.feet_air_time = z((e, 4), device=dev)
-        self.last_contacts = z((e, 4), dtype=torch.bool, device=dev)
-        self.crash_count = 0
-        self._iteration_counts = {"steps": 0, "crashes": 0, "episode_ends": 0}
-        """Control steps, crashes and episode ends since the last :meth:`update_director`."""
+        self.actions = torch.zeros((e, nj), device=dev)
+        self.history = MotionHistory(e, nj, self.default_dof_pos, self.dof_pos_soft_limits,
+                                     cfg.control_dt)
+        self.terminations = Terminations(self.terrain, cfg.max_tilt_deg, cfg.max_episode_length,
+                                         dev)
+        self.counts = EpisodeEndCounts()
         self.pushes = Pushes(cfg.randomization, cfg.control_dt, e, self.gen)
-        nx, ny = self.terrain.heights.shape
-        hs = self.terrain.horizontal_scale
-        ox, oy = self.terrain.origin
-        self._map_low = torch.tensor([ox + 1.0, oy + 1.0], **f32)
-        self._map_high = torch.tensor([ox + (nx - 1) * hs - 1.0, oy + (ny - 1) * hs - 1.0],
-                                      **f32)
         self.curriculum = TerrainCurriculum(self.terrain, e, cfg.terrain == "curriculum",
                                             cfg.max_init_terrain_level, self.gen, dev)
         self.state: dict[str, Tensor] = {}
@@ -193,49 +162,25 @@ class GoalTrackingEnv(VecEnv):
         self.episode_length_buf += 1
         st = self.sim.read_state()
 
-        crashed = st["crash_contact"] | (st["projected_gravity"][:, 2]
-                                         > -math.cos(math.radians(cfg.max_tilt_deg)))
-        # Leaving the map (within 1 m of the heightfield's edge) ends the episode like a
-        # time-out: not the policy's failure, bootstrapped by PPO, censored for the director.
-        xy = st["base_pos"][:, :2]
-        off_map = ((xy < self._map_low) | (xy > self._map_high)).any(dim=1)
-        timed_out = ((self.episode_length_buf >= self.max_episode_length) | off_map) & ~crashed
+        crashed, timed_out = self.terminations(st, self.episode_length_buf)
         commands = self.commands
-        contact_filt = st["foot_contact"] | self.last_contacts
-        first_contact = (self.feet_air_time > 0) & contact_filt
-        self.feet_air_time += cfg.control_dt
-        inputs = RewardInputs(
-            base_lin_vel=st["base_lin_vel"], base_ang_vel=st["base_ang_vel"],
-            projected_gravity=st["projected_gravity"], base_height=st["base_height"],
-            commands=commands, ee_pos=st["ee_pos"], dof_pos=st["dof_pos"],
-            dof_vel=st["dof_vel"], last_dof_vel=self.last_dof_vel,
-            default_dof_pos=self.default_dof_pos, dof_pos_soft_limits=self.dof_pos_soft_limits,
-            torques=st["torques"], actions=self.actions, last_actions=self.last_actions,
-            penalised_contacts=st["penalised_contacts"], foot_contact=st["foot_contact"],
-            first_contact=first_contact, feet_air_time=self.feet_air_time, terminated=crashed)
+        inputs = self.history.reward_inputs(st, commands, self.actions, crashed)
         reward, goal_reward = self.rewards.step(inputs, self._reward_params,
                                                 cfg.only_positive_rewards)
-        self.feet_air_time *= (~contact_filt).float()
-        self.last_contacts = st["foot_contact"]
+        self.history.advance(st, self.actions)
         self.last_goal_reward = goal_reward
         """(E, n_groups) goal-matching reward of the last step (tracking terms x scale x dt)."""
         self.curriculum.record_walk(commands, st["base_lin_vel"], cfg.control_dt)
-        self.last_actions = self.actions.clone()
-        self.last_dof_vel = st["dof_vel"].clone()
         self.state = st
         self.obs = self.observations.build(st, commands * self.command_obs_scale, self.actions,
                                            self.episode_length_buf, self.gen)
 
         goals, changed = self.director.step(self.obs, crashed, timed_out, goal_reward)
         if bool(changed.any()):  # the policy sees a new goal on the step it is drawn
-            self.obs[changed, self._cmd_cols] = self._command_block(goals[changed])
+            self.obs[changed, self._cmd_cols] = self.task_commands.block(goals[changed])
         done = crashed | timed_out
         extras: dict[str, Any] = {"time_outs": timed_out.clone(), "log": {}}
-        self.crash_count += int(crashed.sum())
-        counts = self._iteration_counts
-        counts["steps"] += self.num_envs
-        counts["crashes"] += int(crashed.sum())
-        counts["episode_ends"] += int(done.sum())
+        self.counts.record(crashed, done)
         if bool(done.any()):
             ids = done.nonzero().flatten()
             extras["log"] = self._episode_log(ids, crashed)
@@ -250,20 +195,19 @@ class GoalTrackingEnv(VecEnv):
         ``train/crash_share`` (crashes among episode ends) since the last call, and
         ``train/terrain_level`` (the curriculum's mean level now).
         """
-        stats = self.director.update()
-        counts = self._iteration_counts
-        if counts["steps"]:
-            stats["train/crashes_per_1k_steps"] = 1000.0 * counts["crashes"] / counts["steps"]
-        if counts["episode_ends"]:
-            stats["train/crash_share"] = counts["crashes"] / counts["episode_ends"]
+        stats = {**self.director.update(), **self.counts.statistics()}
         stats["train/terrain_level"] = self.curriculum.mean_level
-        self._iteration_counts = dict.fromkeys(counts, 0)
         return stats
 
     def statistic_names(self) -> tuple[str, ...]:
         """Every key :meth:`update_director` can return: the director's and ``train/*``."""
-        return (*self.director.statistic_names(), "train/crashes_per_1k_steps",
-                "train/crash_share", "train/terrain_level")
+        return (*self.director.statistic_names(), *EpisodeEndCounts.NAMES,
+                "train/terrain_level")
+
+    @property
+    def crash_count(self) -> int:
+        """Crashes of every env since the env was made."""
+        return self.counts.total_crashes
 
     @property
     def max_goal_reward(self) -> Tensor:
@@ -272,16 +216,12 @@ class GoalTrackingEnv(VecEnv):
 
     def to_commands(self, goals: Tensor) -> Tensor:
         """Physical commands of goals of :attr:`goal_space` (``(..., G)``)."""
-        return self.command_space.from_unit(self.goal_space.to_unit(goals))
+        return self.task_commands.to_commands(goals)
 
     @property
     def commands(self) -> Tensor:
         """Physical commands ``(E, 3 | 6)``: vx, vy (m/s), yaw rate (rad/s)[, ee target (m)]."""
         return self.to_commands(self.director.goals)
-
-    def _command_block(self, goals: Tensor) -> Tensor:
-        """The observation's command block for goals (legged_gym's ``commands_scale``)."""
-        return self.to_commands(goals) * self.command_obs_scale
 
     # ================================================================== checkpoints
     def state_dict(self) -> dict[str, Any]:
@@ -312,10 +252,7 @@ class GoalTrackingEnv(VecEnv):
         self.sim.place(ids.numpy(), qpos, qvel, friction)
         self.episode_length_buf[ids] = 0
         self.actions[ids] = 0.0
-        self.last_actions[ids] = 0.0
-        self.last_dof_vel[ids] = 0.0
-        self.feet_air_time[ids] = 0.0
-        self.last_contacts[ids] = False
+        self.history.reset(ids)
         self.curriculum.reset_walk(ids)
         self.rewards.reset(ids)
         self.state = st = self.sim.read_state()
@@ -323,11 +260,11 @@ class GoalTrackingEnv(VecEnv):
         rows = {k: (v[dev_ids] if v is not None else None) for k, v in st.items()}
         # s_t of the first interaction: the spawn state with the window's g_t (the director's
         # initial goal) as its command, not the previous episode's last goal.
-        initial = self._command_block(self.director.initial_goal).expand(len(dev_ids), -1)
+        initial = self.task_commands.block(self.director.initial_goal).expand(len(dev_ids), -1)
         obs = self.observations.build(rows, initial, self.actions[dev_ids],
                                       self.episode_length_buf[dev_ids], self.gen)
         goals = self.director.reset(dev_ids, obs)
-        obs[:, self._cmd_cols] = self._command_block(goals)
+        obs[:, self._cmd_cols] = self.task_commands.block(goals)
         self.obs[dev_ids] = obs
 
     def _episode_log(self, ids: Tensor, crashed: Tensor) -> dict[str, float]:
