@@ -23,7 +23,28 @@ from rsl_rl.runners import OnPolicyRunner
 
 from deimos.atomic import write_atomic
 
-__all__ = ["DeimosRunner", "DirectedPPO"]
+__all__ = ["CHECKPOINT_FORMAT", "DeimosRunner", "DirectedPPO", "resume_state_problem"]
+
+CHECKPOINT_FORMAT = 1
+"""Format of the state a training checkpoint carries beside rsl_rl's (``infos``). Checkpoints
+without the key (813c5b8 and before) are format 1: the same keys."""
+
+RESUME_KEYS = ("director", "terrain_levels", "env_rng", "torch_rng")
+"""What a checkpoint's ``infos`` must hold for a run to continue from it."""
+
+
+def resume_state_problem(infos: dict[str, Any]) -> str | None:
+    """Why a checkpoint's ``infos`` cannot continue a run, or ``None`` if it can."""
+    fmt = infos.get("checkpoint_format", 1)
+    if not isinstance(fmt, int) or fmt > CHECKPOINT_FORMAT:
+        return (f"its checkpoint_format is {fmt!r}, newer than this deimos-rl reads "
+                f"(format {CHECKPOINT_FORMAT}); upgrade deimos-rl to resume it")
+    missing = [k for k in RESUME_KEYS if k not in infos]
+    if missing:
+        return (f"it has no {', '.join(missing)} (it is not a deimos-rl training checkpoint, "
+                "or was written by something else); `deimos play` and `load_policy` can still "
+                "read its policy")
+    return None
 
 IterationCallback = Callable[[int, dict[str, float], dict[str, float]], None]
 
@@ -97,16 +118,26 @@ class DeimosRunner(OnPolicyRunner):
 
     def save(self, path: str, infos: dict | None = None) -> None:
         """rsl_rl's checkpoint plus the env's and torch's state, atomically in checkpoint_dir."""
-        state = {**self.env.state_dict(), "torch_rng": torch.get_rng_state(), **(infos or {})}
+        state = {"checkpoint_format": CHECKPOINT_FORMAT, **self.env.state_dict(),
+                 "torch_rng": torch.get_rng_state(), **(infos or {})}
         target = self.checkpoint_dir / Path(path).name
         target.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(target, lambda p: super(DeimosRunner, self).save(str(p), infos=state))
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict | None:
-        """rsl_rl's load; a checkpoint with env state also restores it (and respawns the envs)."""
+        """rsl_rl's load, then the env's state and torch's RNG (the envs respawn).
+
+        Raises:
+            ValueError: For a checkpoint that is no training checkpoint of this package (no env
+                state to continue from) or is of a newer format than this code knows, naming
+                what is missing or the format.
+
+        """
         infos = super().load(path, load_cfg, strict, map_location)
-        if infos:
-            torch.set_rng_state(infos["torch_rng"])
-            self.env.load_state_dict(infos)
+        problem = resume_state_problem(infos or {})
+        if problem:
+            raise ValueError(f"checkpoint {path} cannot be resumed: {problem}")
+        torch.set_rng_state(infos["torch_rng"])
+        self.env.load_state_dict(infos)
         return infos
