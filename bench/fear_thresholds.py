@@ -1,16 +1,18 @@
-"""What other thresholds would have done: pass and fallback fractions of a DEIMOS run's fear.
+"""Pass and fallback fractions of a DEIMOS run's fear networks at other thresholds.
 
 Run:  python bench/fear_thresholds.py RUN_DIR [--thresholds 0.1 0.2 ...] [--last 0.25] [--quick]
 
-The threshold τ of ``deimos`` is not given by the paper, and its fear is uncalibrated, so a τ
-sweep must pick values where DEIMOS differs from Uniform: if nearly every candidate passes, or
-none does (then the fallback draws a uniform goal), DEIMOS is Uniform. For each checkpoint of a
-finished run (``deimos`` or ``deimos-min-threshold``), its fear network scores ``N`` uniform
-candidates at the states and goals of the interactions in its FIFO (the decision points ``s_t,
-g_t`` the policy met most recently); for every τ it prints the fraction of candidates at or
-above τ (``pass``) and of decision points where none is (``fallback``), then their mean over
-the last part of training. The run's own τ is printed with its logged fractions beside the
-rescored ones, as a check. Nothing here looks at evaluation crashes.
+``deimos`` picks a random candidate whose fear is at least τ and falls back to a uniform one
+where none is; ``deimos-min-threshold`` applies the same rule to the fear minus each decision's
+minimum. Where nearly every candidate passes, or almost none does, both choose like Uniform.
+For each checkpoint of a run, its fear network scores ``N`` uniform candidates at the decision
+points ``(s_t, g_t)`` of the interactions in its FIFO, and the sampler's own rule gives, for
+every τ, the share of candidates that pass, of decision points that fall back, and of decision
+points where some candidates pass and some do not (``mixed``: only there does the choice differ
+from a uniform one); the last line averages them over the last part of training. Beside them,
+the run's logged fractions at its own τ over the next iteration (the one that network chose
+for) are a rough check: they cover every goal change of that rollout, the FIFO only the
+uncensored ones of several.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import csv
 import json
 import statistics
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -32,9 +35,28 @@ THRESHOLDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 FEAR_SAMPLERS = ("deimos", "deimos-min-threshold")
 
 
-def rescore(run: Path, thresholds: tuple[float, ...], seed: int = 0,
+def fractions(sampler: Any, scores: torch.Tensor, thresholds: tuple[float, ...],
+              ) -> dict[float, tuple[float, float, float]]:
+    """``{τ: (pass, fallback, mixed)}`` of ``(B, N)`` fears under the sampler's threshold rule.
+
+    ``pass``: candidates at or above τ (after the sampler's ``_thresholded``, the fear itself or
+    fear minus the row's minimum); ``fallback``: decision points where none passes; ``mixed``:
+    decision points where some pass and some do not, the only ones where the choice is not
+    uniform over all candidates.
+    """
+    values, out = sampler._thresholded(scores), {}
+    for t in thresholds:
+        passed = values >= t
+        n = passed.sum(dim=1)
+        out[t] = (float(passed.float().mean()), float((n == 0).float().mean()),
+                  float(((n > 0) & (n < scores.shape[1])).float().mean()))
+    return out
+
+
+def rescore(run: Path, thresholds: tuple[float, ...], seed: int = 0, limit: int = 0,
             ) -> dict[int, dict[float, tuple[float, float]]]:
-    """``{iteration: {τ: (pass fraction, fallback fraction)}}`` for each warm checkpoint."""
+    """``{iteration: {τ: (pass, fallback, mixed)}}`` for each warm checkpoint (``limit``: the
+    first that many only; 0: all)."""
     cfg = json.loads((run / "config.json").read_text())
     if cfg["sampler"] not in FEAR_SAMPLERS:
         raise SystemExit(f"error: {run} ran {cfg['sampler']!r}; this reads {FEAR_SAMPLERS}")
@@ -55,12 +77,10 @@ def rescore(run: Path, thresholds: tuple[float, ...], seed: int = 0,
             continue
         states, goals = fifo["states"], fifo["goals"]
         cands = space.sample_uniform((states.shape[0], sampler.num_candidates), generator=gen)
-        scores = sampler.scores(states, goals, cands)
-        if cfg["sampler"] == "deimos-min-threshold":
-            scores = scores - scores.min(dim=1, keepdim=True).values
-        out[int(state["iter"])] = {
-            t: (float((scores >= t).float().mean()),
-                float((~(scores >= t).any(dim=1)).float().mean())) for t in thresholds}
+        out[int(state["iter"])] = fractions(sampler, sampler.scores(states, goals, cands),
+                                            thresholds)
+        if limit and len(out) >= limit:
+            break
     return out
 
 
@@ -86,27 +106,28 @@ def main() -> None:
     if any(not 0 <= t <= 1 for t in args.thresholds):
         raise SystemExit(f"error: --thresholds {args.thresholds} must lie in [0, 1]")
     thresholds = tuple(args.thresholds)
-    table = rescore(args.run, thresholds)
+    table = rescore(args.run, thresholds, limit=3 if args.quick else 0)
     if not table:
         raise SystemExit(f"error: {args.run} has no checkpoint with a warm fear network")
-    if args.quick:
-        table = dict(list(table.items())[:3])
     own = json.loads((args.run / "config.json").read_text())["sampler_kwargs"].get(
         "threshold", 0.5)
     log = logged(args.run)
-    print(f"{args.run}: pass / fallback fraction per threshold (its own τ = {own})")
-    head = " ".join(f"{'τ=' + format(t, 'g'):>11}" for t in thresholds)
-    print(f"{'iteration':>9} {head}   logged at τ={own:g}")
+    print(f"{args.run}: pass / fallback / mixed fraction per threshold (its own τ = {own})")
+    head = " ".join(f"{'τ=' + format(t, 'g'):>14}" for t in thresholds)
+    print(f"{'iteration':>9} {head}   logged pass/fallback at τ={own:g}, next iteration")
     for it, row in table.items():
-        cells = " ".join(f"{p:5.2f}/{f:5.2f}" for p, f in row.values())
-        mine = log.get(it)
-        print(f"{it:>9} {cells}   " + (f"{mine[0]:5.2f}/{mine[1]:5.2f}" if mine else "-"))
+        mine = log.get(it + 1)
+        print(f"{it:>9} {_cells(row.values())}   "
+              + (f"{mine[0]:4.2f}/{mine[1]:4.2f}" if mine else "-"))
     last = max(table)
     tail = [row for it, row in table.items() if it >= last * (1 - args.last)]
-    means = " ".join(f"{statistics.fmean(r[t][0] for r in tail):5.2f}/"
-                     f"{statistics.fmean(r[t][1] for r in tail):5.2f}" for t in thresholds)
-    print(f"{'last ' + format(args.last, '.0%'):>9} {means}   (mean over {len(tail)} checkpoints)")
+    means = [tuple(statistics.fmean(r[t][k] for r in tail) for k in range(3)) for t in thresholds]
+    print(f"{'last ' + format(args.last, '.0%'):>9} {_cells(means)}   "
+          f"(mean over {len(tail)} checkpoints)")
 
+
+def _cells(rows: Any) -> str:
+    return " ".join(f"{p:4.2f}/{f:4.2f}/{m:4.2f}" for p, f, m in rows)
 
 if __name__ == "__main__":
     main()

@@ -8,6 +8,9 @@ from pathlib import Path
 from types import ModuleType
 
 import pytest
+import torch
+
+from deimos import GoalSpace, make_sampler
 
 THRESHOLDS = (0.0, 0.2, 0.5, 0.8, 1.0)
 
@@ -22,15 +25,33 @@ def test_pass_falls_and_fallback_rises_with_the_threshold(
     for it, row in table.items():
         passes = [row[t][0] for t in THRESHOLDS]
         fallbacks = [row[t][1] for t in THRESHOLDS]
+        assert row[0.0][2] == 0.0   # all pass: no decision point is mixed
         assert passes == sorted(passes, reverse=True), it
         assert fallbacks == sorted(fallbacks), it
-        assert row[0.0] == (1.0, 0.0)          # every fear is >= 0: all pass, none falls back
-        assert all(0.0 <= p <= 1.0 and 0.0 <= f <= 1.0 for p, f in row.values())
-        # A decision point falls back only when none of its candidates pass, so the fallback
-        # share can never exceed the share of candidates that fail.
-        assert all(f <= 1.0 - p + 1e-9 for p, f in row.values())
+        assert row[0.0][:2] == (1.0, 0.0)      # every fear is >= 0: all pass, none falls back
+        for p, f, m in row.values():
+            assert 0.0 <= p <= 1.0 and 0.0 <= f <= 1.0
+            # Fallback, mixed and all-pass points partition the decision points; a point falls
+            # back only when none of its candidates pass, so fallbacks never exceed failures.
+            assert f + m <= 1.0 + 1e-9 and f <= 1.0 - p + 1e-9
     if sampler == "deimos-min-threshold":   # fear minus the row's minimum is 0 somewhere
-        assert all(row[1.0] == (0.0, 1.0) for row in table.values())
+        assert all(row[1.0] == (0.0, 1.0, 0.0) for row in table.values())
+
+
+SCORES = torch.tensor([[0.1, 0.4, 0.6, 0.9], [0.2, 0.2, 0.3, 0.3]])
+
+
+@pytest.mark.parametrize(("sampler", "want"), [
+    # fear >= τ: τ = 0.25 passes 0.4, 0.6, 0.9 and 0.3, 0.3; τ = 0.55 passes 0.6, 0.9 only.
+    ("deimos", {0.25: (5 / 8, 0.0, 1.0), 0.55: (2 / 8, 1 / 2, 1 / 2)}),
+    # fear - row minimum: [0, 0.3, 0.5, 0.8] and [0, 0, 0.1, 0.1].
+    ("deimos-min-threshold", {0.25: (3 / 8, 1 / 2, 1 / 2), 0.55: (1 / 8, 1 / 2, 1 / 2)}),
+])
+def test_fractions_of_a_hand_made_score_table(
+        sampler: str, want: dict, load_bench: Callable[[str], ModuleType]) -> None:
+    s = make_sampler(sampler, GoalSpace.symmetric(3), 4, seed=0)
+    got = load_bench("fear_thresholds").fractions(s, SCORES, (0.25, 0.55))
+    assert got == {t: pytest.approx(v) for t, v in want.items()}
 
 
 def test_a_run_of_another_sampler_is_refused(

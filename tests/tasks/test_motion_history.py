@@ -58,7 +58,37 @@ def test_last_actions_and_velocities_lag_one_step_and_reset_clears_them() -> Non
     assert hist.feet_air_time[1].tolist() == [0.0] * 4
 
 
-def test_advance_before_reward_inputs_is_refused() -> None:
+def test_contact_filter_holds_the_last_steps_contact() -> None:
+    # legged_gym's filter: a foot counts as in contact if it touches now or touched on the last
+    # step, so the step after lift-off still clears its air time.
     hist = _history(1)
+    down, up = [[True, False, False, False]], [[False] * 4]
+    air = []
+    for contacts in (down, up, up, up):
+        st = _state(contacts, 0.0)
+        hist.reward_inputs(st, torch.zeros(1, 3), torch.zeros(1, 2),
+                           torch.zeros(1, dtype=torch.bool))
+        hist.advance(st, torch.zeros(1, 2))
+        st["foot_contact"][:] = True          # the history keeps its own copy
+        air.append(float(hist.feet_air_time[0, 0]))
+    assert air == pytest.approx([0.0, 0.0, DT, 2 * DT])
+
+
+def test_history_copies_the_states_velocities() -> None:
+    hist = _history(1)
+    st = _state([[False] * 4], 2.0)
+    hist.reward_inputs(st, torch.zeros(1, 3), torch.zeros(1, 2), torch.zeros(1, dtype=torch.bool))
+    hist.advance(st, torch.zeros(1, 2))
+    st["dof_vel"][:] = 7.0
+    assert hist.last_dof_vel.tolist() == [[2.0, 2.0]]
+
+
+def test_calls_out_of_order_are_refused() -> None:
+    hist = _history(1)
+    st = _state([[False] * 4], 0.0)
     with pytest.raises(RuntimeError, match="before reward_inputs"):
-        hist.advance(_state([[False] * 4], 0.0), torch.zeros(1, 2))
+        hist.advance(st, torch.zeros(1, 2))
+    args = (st, torch.zeros(1, 3), torch.zeros(1, 2), torch.zeros(1, dtype=torch.bool))
+    hist.reward_inputs(*args)
+    with pytest.raises(RuntimeError, match="called twice"):
+        hist.reward_inputs(*args)

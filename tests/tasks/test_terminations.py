@@ -24,7 +24,7 @@ def _tilted(deg: float) -> list[float]:
 
 def test_map_bounds_are_one_metre_inside_the_heightfield() -> None:
     terrain = make_terrain("flat")
-    term = Terminations(terrain, 60.0, 100, torch.device("cpu"))
+    term = Terminations(terrain, 60.0, torch.device("cpu"))
     nx, ny = terrain.heights.shape
     hs, (ox, oy) = terrain.horizontal_scale, terrain.origin
     assert term.map_low.tolist() == pytest.approx([ox + 1.0, oy + 1.0])
@@ -34,7 +34,7 @@ def test_map_bounds_are_one_metre_inside_the_heightfield() -> None:
 
 def test_crashes_and_time_outs_of_hand_made_states() -> None:
     terrain = make_terrain("flat")
-    term = Terminations(terrain, 60.0, 100, torch.device("cpu"))
+    term = Terminations(terrain, 60.0, torch.device("cpu"))
     st = _state(7)
     centre = (term.map_low + term.map_high) / 2
     st["base_pos"][:, :2] = centre
@@ -45,7 +45,7 @@ def test_crashes_and_time_outs_of_hand_made_states() -> None:
     st["crash_contact"][5] = True                          # crashed on its last step
     st["base_pos"][6, 1] = term.map_low[1] - 0.1
     length = torch.tensor([0, 0, 0, 0, 100, 100, 0])
-    crashed, timed_out = term(st, length)
+    crashed, timed_out = term(st, length, 100)
     assert crashed.tolist() == [True, True, False, False, False, True, False]
     assert timed_out.tolist() == [False, False, False, True, True, False, True]
 

@@ -68,7 +68,14 @@ def test_old_run_resumes_with_todays_code(tmp_path: Path) -> None:
     assert [r["iteration"] for r in rows] == ["0", "1", "2", "3", "4"]
     assert rows[:3] == old_rows   # the old iterations are kept as they were
     assert latest_checkpoint(run).name == "model_4.pt"
-    assert all(float(r["sampler/buffer"]) > 0 for r in rows[3:])
+    # The director continues: its FIFO holds at least the checkpoint's interactions, and the
+    # fear network is warm from the first resumed iteration (a fresh director would start empty
+    # and cold).
+    saved = torch.load(latest_checkpoint(OLD_RUN), map_location="cpu", weights_only=False)
+    fifo = saved["infos"]["director"]["sampler"]["buffer"]["labels"].numel()
+    assert fifo > 16
+    assert float(rows[3]["sampler/buffer"]) >= fifo
+    assert float(rows[3]["sampler/warm"]) == 1.0
 
 
 def test_a_checkpoint_missing_its_director_names_what_is_missing(tmp_path: Path) -> None:
@@ -84,14 +91,18 @@ def test_a_checkpoint_missing_its_director_names_what_is_missing(tmp_path: Path)
         train(cfg)
 
 
-def test_a_checkpoint_of_a_newer_format_names_its_format(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("fmt", "message"), [(99, "99, newer than this deimos-rl"),
+                                             (0, "0, not a format number"),
+                                             (True, "True, not a format number")])
+def test_a_checkpoint_of_another_format_names_its_format(tmp_path: Path, fmt: object,
+                                                         message: str) -> None:
     run = tmp_path / "old"
     shutil.copytree(OLD_RUN, run)
     path = latest_checkpoint(run)
     saved = torch.load(path, map_location="cpu", weights_only=False)
-    saved["infos"]["checkpoint_format"] = 99
+    saved["infos"]["checkpoint_format"] = fmt
     torch.save(saved, path)
     cfg = dataclasses.replace(_make_old().old_config(str(run)), resume=True,
                               steps=16 * 24 * 5)
-    with pytest.raises(ValueError, match="checkpoint_format is 99"):
+    with pytest.raises(ValueError, match=f"checkpoint_format is {message}"):
         train(cfg)

@@ -2,11 +2,13 @@
 
 The env only orchestrates: physics (:mod:`~deimos.tasks.sim`), terminations, rewards with their
 motion history, the terrain curriculum, the observation, and spawn and push events. One
-:meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``) simulates, reads the state,
-flags crashes and time-outs, computes rewards, builds the observation (``s_t``, its command
-block holding ``g_t``), then lets the director speak: envs that get a new goal see it in the
-same observation. Done envs reset last; their first observation carries the director's initial
-goal as ``g_t`` before ``director.reset`` draws their first goals.
+:meth:`GoalTrackingEnv.step` (legged_gym's ``post_physics_step``) clips the actions, sets PD
+targets ``a · action_scale + q₀``, pushes if due, steps ``decimation`` substeps and reads the
+state; then it flags crashes and time-outs, computes rewards, records the curriculum's walk,
+builds the observation (``s_t``, its command block holding ``g_t``) and lets the director
+speak: envs that get a new goal see it in the same observation. Done envs reset last; their
+first observation carries the director's initial goal as ``g_t`` before ``director.reset``
+draws their first goals.
 """
 
 from __future__ import annotations
@@ -112,8 +114,7 @@ class GoalTrackingEnv(VecEnv):
         self.actions = torch.zeros((e, nj), device=dev)
         self.history = MotionHistory(e, nj, self.default_dof_pos, self.dof_pos_soft_limits,
                                      cfg.control_dt)
-        self.terminations = Terminations(self.terrain, cfg.max_tilt_deg, cfg.max_episode_length,
-                                         dev)
+        self.terminations = Terminations(self.terrain, cfg.max_tilt_deg, dev)
         self.counts = EpisodeEndCounts()
         self.pushes = Pushes(cfg.randomization, cfg.control_dt, e, self.gen)
         self.curriculum = TerrainCurriculum(self.terrain, e, cfg.terrain == "curriculum",
@@ -136,7 +137,7 @@ class GoalTrackingEnv(VecEnv):
         return self.observation_groups(self.obs)
 
     def step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
-        """Advance every env by one control step (see the module docstring for the order).
+        """Advance every env by one control step (the module docstring gives the order).
 
         The env's own torch work runs on one intra-op thread: its tensors are small, and idle
         OpenMP threads spinning after parallel torch ops slow MuJoCo's thread pool
@@ -162,7 +163,8 @@ class GoalTrackingEnv(VecEnv):
         self.episode_length_buf += 1
         st = self.sim.read_state()
 
-        crashed, timed_out = self.terminations(st, self.episode_length_buf)
+        crashed, timed_out = self.terminations(st, self.episode_length_buf,
+                                                self.max_episode_length)
         commands = self.commands
         inputs = self.history.reward_inputs(st, commands, self.actions, crashed)
         reward, goal_reward = self.rewards.step(inputs, self._reward_params,

@@ -39,7 +39,13 @@ class MotionHistory:
 
     def reward_inputs(self, state: dict[str, Tensor], commands: Tensor, actions: Tensor,
                       crashed: Tensor) -> RewardInputs:
-        """The reward terms' inputs for this step; call :meth:`advance` after the rewards."""
+        """The reward terms' inputs for this step; call :meth:`advance` after the rewards.
+
+        The inputs hold the live buffers (``feet_air_time``, ``last_*``): use them before
+        :meth:`advance` changes them.
+        """
+        if self._contact_filt is not None:
+            raise RuntimeError("MotionHistory.reward_inputs called twice without advance")
         self._contact_filt = contact_filt = state["foot_contact"] | self.last_contacts
         first_contact = (self.feet_air_time > 0) & contact_filt
         self.feet_air_time += self.dt
@@ -60,7 +66,7 @@ class MotionHistory:
             raise RuntimeError("MotionHistory.advance called before reward_inputs")
         self.feet_air_time *= (~self._contact_filt).float()
         self._contact_filt = None
-        self.last_contacts = state["foot_contact"]
+        self.last_contacts = state["foot_contact"].clone()
         self.last_actions = actions.clone()
         self.last_dof_vel = state["dof_vel"].clone()
 

@@ -15,7 +15,7 @@ from torch import Tensor
 
 from deimos.tasks.terrain import Terrain
 
-__all__ = ["Terminations"]
+__all__ = ["EpisodeEndCounts", "Terminations"]
 
 
 class Terminations:
@@ -24,13 +24,11 @@ class Terminations:
     Args:
         terrain: The heightfield (its size and origin bound the map).
         max_tilt_deg: Tilt of the trunk from upright that counts as a crash.
-        max_episode_length: Control steps after which an episode times out.
         device: Where the map bounds live.
 
     """
 
-    def __init__(self, terrain: Terrain, max_tilt_deg: float, max_episode_length: int,
-                 device: torch.device) -> None:
+    def __init__(self, terrain: Terrain, max_tilt_deg: float, device: torch.device) -> None:
         nx, ny = terrain.heights.shape
         hs = terrain.horizontal_scale
         ox, oy = terrain.origin
@@ -39,14 +37,18 @@ class Terminations:
         self.map_high = torch.tensor([ox + (nx - 1) * hs - 1.0, oy + (ny - 1) * hs - 1.0],
                                      **f32)
         self.min_gravity_z = -math.cos(math.radians(max_tilt_deg))
-        self.max_episode_length = max_episode_length
 
-    def __call__(self, state: dict[str, Tensor], episode_length: Tensor) -> tuple[Tensor, Tensor]:
-        """``(crashed, timed_out)``, both ``(E,)`` bool and never both true."""
+    def __call__(self, state: dict[str, Tensor], episode_length: Tensor,
+                 max_episode_length: int) -> tuple[Tensor, Tensor]:
+        """``(crashed, timed_out)``, both ``(E,)`` bool and never both true.
+
+        ``episode_length`` counts each env's control steps; it times out at
+        ``max_episode_length`` (the env's, which rsl_rl also reads).
+        """
         crashed = state["crash_contact"] | (state["projected_gravity"][:, 2] > self.min_gravity_z)
         xy = state["base_pos"][:, :2]
         off_map = ((xy < self.map_low) | (xy > self.map_high)).any(dim=1)
-        timed_out = ((episode_length >= self.max_episode_length) | off_map) & ~crashed
+        timed_out = ((episode_length >= max_episode_length) | off_map) & ~crashed
         return crashed, timed_out
 
 

@@ -139,7 +139,9 @@ def load_newest(runner: Any, out: Path) -> bool:
             _load(runner, ckpt)
             return True
         except ValueError:
-            raise  # a whole checkpoint that does not fit this task: no older one will
+            # Refused whole (another task or network, no env state, a newer format): an older
+            # checkpoint of the same run would be refused alike.
+            raise
         except Exception as exc:  # torch.load raises several kinds on a broken file
             broken = ckpt.with_name(ckpt.name + ".corrupt")
             ckpt.rename(broken)

@@ -27,7 +27,7 @@ __all__ = ["CHECKPOINT_FORMAT", "DeimosRunner", "DirectedPPO", "resume_state_pro
 
 CHECKPOINT_FORMAT = 1
 """Format of the state a training checkpoint carries beside rsl_rl's (``infos``). Checkpoints
-without the key (813c5b8 and before) are format 1: the same keys."""
+without the key, written before it existed, are format 1: the same keys."""
 
 RESUME_KEYS = ("director", "terrain_levels", "env_rng", "torch_rng")
 """What a checkpoint's ``infos`` must hold for a run to continue from it."""
@@ -36,7 +36,9 @@ RESUME_KEYS = ("director", "terrain_levels", "env_rng", "torch_rng")
 def resume_state_problem(infos: dict[str, Any]) -> str | None:
     """Why a checkpoint's ``infos`` cannot continue a run, or ``None`` if it can."""
     fmt = infos.get("checkpoint_format", 1)
-    if not isinstance(fmt, int) or fmt > CHECKPOINT_FORMAT:
+    if type(fmt) is not int or fmt < 1:
+        return f"its checkpoint_format is {fmt!r}, not a format number (1, 2, ...)"
+    if fmt > CHECKPOINT_FORMAT:
         return (f"its checkpoint_format is {fmt!r}, newer than this deimos-rl reads "
                 f"(format {CHECKPOINT_FORMAT}); upgrade deimos-rl to resume it")
     missing = [k for k in RESUME_KEYS if k not in infos]
