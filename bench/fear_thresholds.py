@@ -9,7 +9,9 @@ For each checkpoint of a run, its fear network scores ``N`` uniform candidates a
 points ``(s_t, g_t)`` of the interactions in its FIFO, and the sampler's own rule gives, for
 every τ, the share of candidates that pass, of decision points that fall back, and of decision
 points where some candidates pass and some do not (``mixed``: only there does the choice differ
-from a uniform one); the last line averages them over the last part of training. Beside them,
+from a uniform one), and the share of the fear's variance that lies between decision points
+rather than between the candidates of one; the last line averages them over the last part of
+training. Beside them,
 the run's logged fractions at its own τ over the next iteration (the one that network chose
 for) are a rough check: they cover every goal change of that rollout, the FIFO only the
 uncensored ones of several.
@@ -22,7 +24,7 @@ import csv
 import json
 import statistics
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 
@@ -53,10 +55,30 @@ def fractions(sampler: Any, scores: torch.Tensor, thresholds: tuple[float, ...],
     return out
 
 
+def state_share(scores: torch.Tensor) -> float:
+    """The share of the fears' variance that lies between decision points, not within them.
+
+    By the law of total variance over equal-sized rows: the variance of the row means over the
+    variance of all ``(B, N)`` fears. Near 1, the fear says where the robot is in danger but
+    hardly which next goal is the dangerous one.
+    """
+    total = float(scores.var(unbiased=False))
+    return float(scores.mean(dim=1).var(unbiased=False)) / total if total > 0 else 0.0
+
+
+class Rescored(NamedTuple):
+    """One checkpoint's fear at other thresholds."""
+
+    fractions: dict[float, tuple[float, float, float]]
+    """``{τ: (pass, fallback, mixed)}`` (see :func:`fractions`)."""
+    state_share: float
+    """See :func:`state_share`."""
+
+
 def rescore(run: Path, thresholds: tuple[float, ...], seed: int = 0, limit: int = 0,
-            ) -> dict[int, dict[float, tuple[float, float]]]:
-    """``{iteration: {τ: (pass, fallback, mixed)}}`` for each warm checkpoint (``limit``: the
-    first that many only; 0: all)."""
+            ) -> dict[int, Rescored]:
+    """:class:`Rescored` per warm checkpoint's iteration (``limit``: the first that many only;
+    0: all)."""
     cfg = json.loads((run / "config.json").read_text())
     if cfg["sampler"] not in FEAR_SAMPLERS:
         raise SystemExit(f"error: {run} ran {cfg['sampler']!r}; this reads {FEAR_SAMPLERS}")
@@ -77,8 +99,9 @@ def rescore(run: Path, thresholds: tuple[float, ...], seed: int = 0, limit: int 
             continue
         states, goals = fifo["states"], fifo["goals"]
         cands = space.sample_uniform((states.shape[0], sampler.num_candidates), generator=gen)
-        out[int(state["iter"])] = fractions(sampler, sampler.scores(states, goals, cands),
-                                            thresholds)
+        scores = sampler.scores(states, goals, cands)
+        out[int(state["iter"])] = Rescored(fractions(sampler, scores, thresholds),
+                                           state_share(scores))
         if limit and len(out) >= limit:
             break
     return out
@@ -114,15 +137,17 @@ def main() -> None:
     log = logged(args.run)
     print(f"{args.run}: pass / fallback / mixed fraction per threshold (its own τ = {own})")
     head = " ".join(f"{'τ=' + format(t, 'g'):>14}" for t in thresholds)
-    print(f"{'iteration':>9} {head}   logged pass/fallback at τ={own:g}, next iteration")
+    print(f"{'iteration':>9} {head}  state share   logged pass/fallback at τ={own:g}, next it.")
     for it, row in table.items():
         mine = log.get(it + 1)
-        print(f"{it:>9} {_cells(row.values())}   "
+        print(f"{it:>9} {_cells(row.fractions.values())}  {row.state_share:11.2f}   "
               + (f"{mine[0]:4.2f}/{mine[1]:4.2f}" if mine else "-"))
     last = max(table)
     tail = [row for it, row in table.items() if it >= last * (1 - args.last)]
-    means = [tuple(statistics.fmean(r[t][k] for r in tail) for k in range(3)) for t in thresholds]
-    print(f"{'last ' + format(args.last, '.0%'):>9} {_cells(means)}   "
+    means = [tuple(statistics.fmean(r.fractions[t][k] for r in tail) for k in range(3))
+             for t in thresholds]
+    share = statistics.fmean(r.state_share for r in tail)
+    print(f"{'last ' + format(args.last, '.0%'):>9} {_cells(means)}  {share:11.2f}   "
           f"(mean over {len(tail)} checkpoints)")
 
 

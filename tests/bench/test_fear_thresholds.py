@@ -22,7 +22,9 @@ def test_pass_falls_and_fallback_rises_with_the_threshold(
     out = tiny_fear_run(tmp_path / "run", sampler)
     table = load_bench("fear_thresholds").rescore(out, THRESHOLDS)
     assert table, "the tiny run's later checkpoints have a warm fear network"
-    for it, row in table.items():
+    for it, rescored in table.items():
+        row = rescored.fractions
+        assert 0.0 <= rescored.state_share <= 1.0 + 1e-6
         passes = [row[t][0] for t in THRESHOLDS]
         fallbacks = [row[t][1] for t in THRESHOLDS]
         assert row[0.0][2] == 0.0   # all pass: no decision point is mixed
@@ -35,7 +37,7 @@ def test_pass_falls_and_fallback_rises_with_the_threshold(
             # back only when none of its candidates pass, so fallbacks never exceed failures.
             assert f + m <= 1.0 + 1e-9 and f <= 1.0 - p + 1e-9
     if sampler == "deimos-min-threshold":   # fear minus the row's minimum is 0 somewhere
-        assert all(row[1.0] == (0.0, 1.0, 0.0) for row in table.values())
+        assert all(r.fractions[1.0] == (0.0, 1.0, 0.0) for r in table.values())
 
 
 SCORES = torch.tensor([[0.1, 0.4, 0.6, 0.9], [0.2, 0.2, 0.3, 0.3]])
@@ -52,6 +54,18 @@ def test_fractions_of_a_hand_made_score_table(
     s = make_sampler(sampler, GoalSpace.symmetric(3), 4, seed=0)
     got = load_bench("fear_thresholds").fractions(s, SCORES, (0.25, 0.55))
     assert got == {t: pytest.approx(v) for t, v in want.items()}
+
+
+def test_state_share_of_hand_made_fears(load_bench: Callable[[str], ModuleType]) -> None:
+    bench = load_bench("fear_thresholds")
+    # Rows differ, candidates do not: all variance is between decision points.
+    assert bench.state_share(torch.tensor([[0.1, 0.1], [0.5, 0.5]])) == pytest.approx(1.0)
+    # Equal row means: none is.
+    assert bench.state_share(torch.tensor([[0.1, 0.5], [0.5, 0.1]])) == pytest.approx(0.0)
+    # [[0, 0.2], [0.6, 0.6]]: row means 0.1, 0.6 (variance 0.0625); all values: mean 0.35,
+    # variance (0.1225 + 0.0225 + 0.0625 + 0.0625) / 4 = 0.0675.
+    assert bench.state_share(torch.tensor([[0.0, 0.2], [0.6, 0.6]])) == pytest.approx(
+        0.0625 / 0.0675, rel=1e-5)
 
 
 def test_a_run_of_another_sampler_is_refused(
