@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
@@ -14,3 +15,26 @@ def cli_error(capsys: pytest.CaptureFixture[str]) -> Callable[[], str]:
         lines = capsys.readouterr().err.splitlines()
         return " ".join(line.strip("│╭╮╰╯─ ") for line in lines).replace("  ", " ")
     return read
+
+
+def _tiny_fear_run(out: Path, sampler: str = "deimos") -> Path:
+    """8 iterations of quad, 16 envs, T = 0.1 s, a FIFO of 64, checkpoints every 2 iterations.
+
+    Short goal periods close interactions every iteration, and the small FIFO makes some
+    2-iteration windows hold more than it keeps.
+    """
+    from deimos.train import EvalConfig, PPOConfig, TrainConfig, train
+
+    return train(TrainConfig(task="quad", sampler=sampler, num_envs=16, steps=16 * 8 * 8,
+                             goal_period=0.1, out=str(out), checkpoint_every=2, eval_every=0,
+                             eval_tail=0, final_eval_factor=0, progress=False,
+                             ppo=PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
+                                           critic_hidden_dims=(16,)),
+                             sampler_kwargs={"min_samples": 4, "buffer_size": 64},
+                             eval=EvalConfig(env_steps=64, num_envs=4)))
+
+
+@pytest.fixture
+def tiny_fear_run() -> Callable[..., Path]:
+    """``tiny_fear_run(out, sampler="deimos")`` trains a tiny run of a fear sampler into ``out``."""
+    return _tiny_fear_run

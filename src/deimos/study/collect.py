@@ -1,14 +1,17 @@
 """``deimos collect``: copy a study's finished runs into a folder small enough to commit.
 
 Per finished run (one with ``done.json``): ``config.json``, ``progress.csv``, ``eval.jsonl``,
-``final_eval.jsonl`` and the final policy as TorchScript (``policy.pt``, kept only under
-:data:`MAX_POLICY_BYTES`); never checkpoints or TensorBoard logs. ``deimos report`` reads the
+``final_eval.jsonl``, the final policy as TorchScript (``policy.pt``, kept only under
+:data:`MAX_POLICY_BYTES`) and, for a run with a threshold rule, its fear networks rescored at
+other thresholds (``fear_thresholds.csv``, see :mod:`deimos.study.fear_thresholds`); never
+checkpoints or TensorBoard logs. ``deimos report`` reads the
 result as it reads the study. Each file is written atomically and ``done.json`` last, so a run
 that was cut midway is collected again in full next time; collected runs are skipped.
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -26,6 +29,7 @@ MAX_POLICY_BYTES = 2_000_000
 def collect_results(study: str | Path, dest: str | Path,
                     report: Callable[[str], None] = print) -> list[Path]:
     """Copy every finished, not yet collected run of ``study`` into ``dest``; return them."""
+    from deimos.study.fear_thresholds import CSV_NAME, FEAR_SAMPLERS, rescore, write_threshold_csv
     from deimos.train.checkpoints import latest_checkpoint
     from deimos.train.export import export_policy
 
@@ -50,6 +54,11 @@ def collect_results(study: str | Path, dest: str | Path,
             if size > MAX_POLICY_BYTES:
                 policy.unlink()
                 note = f"policy from {ckpt.name} left out ({size / 1e6:.1f} MB > 2 MB)"
+            if json.loads((run / "config.json").read_text()).get("sampler") in FEAR_SAMPLERS:
+                table = rescore(run)
+                if table:
+                    write_threshold_csv(table, target / CSV_NAME)
+                    note += f"; {CSV_NAME} from {len(table)} checkpoints"
         write_atomic(target / "done.json",
                      lambda p, src=run / "done.json": shutil.copyfile(src, p))
         report(f"collected {run.relative_to(study)}: {note}")

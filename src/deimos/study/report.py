@@ -16,8 +16,9 @@ crashes and goal rewards, mean ± SE over seeds. From each run's ``progress.csv`
 (crashes per 1 000 env-steps, goal reward per group), the training curriculum's terrain level,
 and the fear network's diagnostics for the DEIMOS variants, each per iteration as mean ± SE over
 seeds, with tables of each run's mean over its last 10 % of iterations (mean ± SE over seeds).
-Columns an older run lacks are skipped. Where run directories hold checkpoints, fear maps of one
-seed per DEIMOS variant over training (:mod:`deimos.viz.fearmap`).
+Columns an older run lacks are skipped. From each DEIMOS run's ``fear_thresholds.csv``, its
+fear at other thresholds (:mod:`deimos.study.fear_thresholds`). Where run directories hold
+checkpoints, fear maps of one seed per DEIMOS variant over training (:mod:`deimos.viz.fearmap`).
 """
 
 from __future__ import annotations
@@ -270,6 +271,8 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     lines += _training_section(study, curves)
     lines += _terrain_section(study, curves)
     lines += _fear_section(study, curves)
+    from deimos.study.fear_thresholds import report_section
+    lines += report_section(study)
     lines += _fear_map_section(study)
     write_text_atomic(study / "report.md", "\n".join(lines).rstrip("\n") + "\n")
     return study / "report.md"

@@ -1,0 +1,205 @@
+"""What other thresholds would have done with a DEIMOS run's fear networks.
+
+``deimos`` picks a random candidate whose fear is at least τ and falls back to a uniform one
+where none is; ``deimos-min-threshold`` applies that rule to the fear minus each decision's
+minimum. Where nearly every candidate passes, or almost none does, both choose like Uniform, and
+the paper does not give τ. Each checkpoint's fear network scores ``N`` uniform candidates at
+the decision points ``(s_t, g_t)`` of the interactions in its FIFO, and the sampler's own rule
+gives, per τ, the share of candidates that pass, of decision points that fall back, and of
+decision points where some pass and some do not (``mixed``: only there does the choice differ
+from a uniform one). The state share of the fear's variance says whether the fear tells which
+next goal is dangerous or mostly where the robot is. Checkpoints are not kept in results, so
+``deimos collect`` writes each fear run's table as ``fear_thresholds.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from deimos.atomic import write_text_atomic
+
+__all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "fractions", "read_threshold_csv",
+           "report_section", "rescore", "state_share", "tail_means", "write_threshold_csv"]
+
+THRESHOLDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
+"""The thresholds a collected run is rescored at."""
+FEAR_SAMPLERS = ("deimos", "deimos-min-threshold")
+"""The samplers with a threshold rule."""
+CSV_NAME = "fear_thresholds.csv"
+"""A collected fear run's table, beside its progress.csv."""
+
+
+def fractions(sampler: Any, scores: torch.Tensor, thresholds: tuple[float, ...],
+              ) -> dict[float, tuple[float, float, float]]:
+    """``{τ: (pass, fallback, mixed)}`` of ``(B, N)`` fears under the sampler's threshold rule.
+
+    ``pass``: candidates at or above τ (after the sampler's ``_thresholded``: the fear itself,
+    or the fear minus the row's minimum); ``fallback``: decision points where none passes;
+    ``mixed``: decision points where some pass and some do not.
+    """
+    values, out = sampler._thresholded(scores), {}
+    for t in thresholds:
+        passed = values >= t
+        n = passed.sum(dim=1)
+        out[t] = (float(passed.float().mean()), float((n == 0).float().mean()),
+                  float(((n > 0) & (n < scores.shape[1])).float().mean()))
+    return out
+
+
+def state_share(scores: torch.Tensor) -> float:
+    """The share of the fears' variance that lies between decision points, not within them.
+
+    By the law of total variance over equal-sized rows: the variance of the row means over the
+    variance of all ``(B, N)`` fears. Near 1, the fear says where the robot is in danger but
+    hardly which next goal is the dangerous one.
+    """
+    total = float(scores.var(unbiased=False))
+    return float(scores.mean(dim=1).var(unbiased=False)) / total if total > 0 else 0.0
+
+
+class Rescored(NamedTuple):
+    """One checkpoint's fear at other thresholds."""
+
+    fractions: dict[float, tuple[float, float, float]]
+    """``{τ: (pass, fallback, mixed)}`` (see :func:`fractions`)."""
+    state_share: float
+    """See :func:`state_share`."""
+
+
+def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: int = 0,
+            limit: int = 0) -> dict[int, Rescored]:
+    """:class:`Rescored` per iteration of each checkpoint with a warm fear network.
+
+    ``limit``: the first that many only (0: all). ``seed`` draws the candidates.
+
+    Raises:
+        ValueError: If the run's sampler has no threshold rule.
+
+    """
+    from deimos import make_sampler
+    from deimos.tasks.commands import TaskCommands
+    from deimos.tasks.config import EnvConfig
+    from deimos.train.checkpoints import list_checkpoints
+
+    run = Path(run)
+    cfg = json.loads((run / "config.json").read_text())
+    if cfg["sampler"] not in FEAR_SAMPLERS:
+        raise ValueError(f"{run} ran {cfg['sampler']!r}; only {FEAR_SAMPLERS} have a threshold")
+    space = TaskCommands(EnvConfig(task=cfg["task"]), cfg["task"] == "quad-arm",
+                         torch.device("cpu")).goal_space
+    gen = torch.Generator().manual_seed(seed)
+    out: dict[int, Rescored] = {}
+    for ckpt in list_checkpoints(run):
+        state = torch.load(ckpt, map_location="cpu", weights_only=False)
+        sd = state["infos"]["director"]["sampler"]
+        fifo = sd["buffer"]
+        if fifo["labels"].numel() == 0:
+            continue
+        sampler = make_sampler(cfg["sampler"], space, fifo["states"].shape[1], seed=0,
+                               **cfg["sampler_kwargs"])
+        sampler.load_state_dict(sd)
+        if not sampler.warm:
+            continue
+        states, goals = fifo["states"], fifo["goals"]
+        cands = space.sample_uniform((states.shape[0], sampler.num_candidates), generator=gen)
+        scores = sampler.scores(states, goals, cands)
+        out[int(state["iter"])] = Rescored(fractions(sampler, scores, thresholds),
+                                           state_share(scores))
+        if limit and len(out) >= limit:
+            break
+    return out
+
+
+_COLUMNS = ("iteration", "threshold", "pass", "fallback", "mixed", "state_share")
+
+
+def write_threshold_csv(table: dict[int, Rescored], path: str | Path) -> Path:
+    """Write :func:`rescore`'s table as CSV (one row per iteration and threshold), atomically."""
+    lines = [",".join(_COLUMNS)]
+    for it, r in table.items():
+        for t, (p, f, m) in r.fractions.items():
+            lines.append(",".join(repr(v) for v in (it, t, p, f, m, r.state_share)))
+    path = Path(path)
+    write_text_atomic(path, "\n".join(lines) + "\n")
+    return path
+
+
+def read_threshold_csv(path: str | Path) -> dict[int, Rescored]:
+    """Read :func:`write_threshold_csv`'s file back.
+
+    Raises:
+        ValueError: Naming the file, if its header is not the expected one or a value is bad.
+
+    """
+    path = Path(path)
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != _COLUMNS:
+            raise ValueError(f"{path}: header {reader.fieldnames} is not {list(_COLUMNS)}")
+        out: dict[int, Rescored] = {}
+        try:
+            for row in reader:
+                it = int(row["iteration"])
+                r = out.setdefault(it, Rescored({}, float(row["state_share"])))
+                r.fractions[float(row["threshold"])] = (
+                    float(row["pass"]), float(row["fallback"]), float(row["mixed"]))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{path}, line {reader.line_num}: {exc}") from exc
+    return out
+
+
+TAIL = 0.25
+"""The share of training (by iteration) whose checkpoints the report averages."""
+
+
+def tail_means(table: dict[int, Rescored], tail: float = TAIL,
+               ) -> tuple[dict[float, tuple[float, float, float]], float]:
+    """Mean fractions per τ and mean state share over the checkpoints of the last ``tail``."""
+    last = max(table)
+    rows = [r for it, r in table.items() if it >= last * (1 - tail)]
+    taus = rows[0].fractions
+    means = {t: tuple(float(np.mean([r.fractions[t][k] for r in rows])) for k in range(3))
+             for t in taus}
+    return means, float(np.mean([r.state_share for r in rows]))
+
+
+def report_section(study: str | Path) -> list[str]:
+    """The report's markdown section on the collected ``fear_thresholds.csv`` files, if any."""
+    from deimos.study.report import mean_se
+
+    study = Path(study)
+    lines = []
+    for variant in FEAR_SAMPLERS:
+        paths = sorted((study / variant).glob(f"seed*/{CSV_NAME}"))
+        tails = [tail_means(t) for t in map(read_threshold_csv, paths) if t]
+        if not tails:
+            continue
+        share = mean_se([s for _, s in tails])
+        lines += [f"`{variant}` ({len(tails)} seeds; state share of the fear's variance "
+                  f"{share[0]:.2f} ± {share[1]:.2f}):", "",
+                  "| τ | pass | fallback | mixed |", "|---|---|---|---|"]
+        for t in tails[0][0]:
+            cells = []
+            for k in range(3):
+                m, se = mean_se([f[t][k] for f, _ in tails if t in f])
+                cells.append(f"{m:.2f} ± {se:.2f}")
+            lines.append(f"| {t:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if not lines:
+        return []
+    return ["## The fear at other thresholds", "",
+            "Each run's fear networks, from its checkpoints, rescored at other thresholds "
+            "(`deimos.study.fear_thresholds`, kept by `deimos collect` as "
+            f"`{CSV_NAME}`): at the decision points of the FIFO, the share of "
+            "candidates passing τ, of decision points where none does (fallback: a uniform "
+            "goal) and of those where some do and some do not (mixed: the only ones where the "
+            "choice is not uniform); and the state share of the fear's variance (near 1: the "
+            "fear tells where the robot is in danger more than which next goal is). Each run's "
+            f"mean over the checkpoints of its last {TAIL:.0%} of iterations, then mean ± SE "
+            "over seeds.", "", *lines]

@@ -1,0 +1,32 @@
+"""bench/fear_thresholds.py prints a run's rescored fear per checkpoint."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+
+def test_prints_a_row_per_warm_checkpoint_and_refuses_other_samplers(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        tiny_fear_run: Callable[..., Path], capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tiny_fear_run(tmp_path / "run")
+    bench = load_bench("fear_thresholds")
+    monkeypatch.setattr(sys, "argv", ["fear_thresholds.py", str(out), "--thresholds", "0.2",
+                                      "0.5", "--quick"])
+    bench.main()
+    lines = capsys.readouterr().out.splitlines()
+    rows = [line.split() for line in lines[2:-1]]
+    assert rows and len(rows) <= 3                       # --quick: at most 3 checkpoints
+    saved = {int(p.stem.split("_")[1]) for p in (out / "checkpoints").glob("model_*.pt")}
+    for row in rows:
+        assert int(row[0]) in saved and len(row[1].split("/")) == 3
+    assert lines[-1].lstrip().startswith("last 25%")
+    (out / "config.json").write_text((out / "config.json").read_text().replace(
+        '"sampler": "deimos"', '"sampler": "uniform"'))
+    with pytest.raises(SystemExit, match="ran 'uniform'"):
+        bench.main()
