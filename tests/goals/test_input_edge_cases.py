@@ -78,7 +78,8 @@ def _float64_batch(n: int = 64) -> Interactions:
                         goal_reward=torch.zeros(n, 2, dtype=torch.float64))
 
 
-@pytest.mark.parametrize("name", ["rnd", "deimos", "deimos-canonical", "deimos-min-threshold"])
+@pytest.mark.parametrize("name", ["rnd", "deimos", "deimos-canonical", "deimos-min-threshold",
+                                  "deimos-minmax-threshold"])
 def test_float64_observations_are_stored_as_float32(name: str) -> None:
     sampler = make_sampler(name, SPACE, 3, min_samples=16)
     sampler.observe(_float64_batch())

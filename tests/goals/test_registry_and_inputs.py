@@ -15,9 +15,10 @@ from deimos import SAMPLERS, Director, GoalSampler, GoalSpace, Interactions, mak
 
 SPACE = GoalSpace([-1.0, 0.0, -2.0], [1.0, 4.0, 2.0], groups={"base": [0, 1], "arm": [2]})
 S = 4
-NAMES = ("uniform", "cl", "rnd", "deimos", "deimos-canonical", "deimos-min-threshold")
-LEARNED = ("rnd", "deimos", "deimos-canonical", "deimos-min-threshold")
-THRESHOLDED = ("deimos", "deimos-min-threshold")
+NAMES = ("uniform", "cl", "rnd", "deimos", "deimos-canonical", "deimos-min-threshold",
+         "deimos-minmax-threshold")
+LEARNED = ("rnd", "deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-threshold")
+THRESHOLDED = ("deimos", "deimos-min-threshold", "deimos-minmax-threshold")
 LEARNED_HP: dict[str, Any] = dict(min_samples=16, buffer_size=256, epochs=2, minibatch_size=64,
                                   num_candidates=32, hidden_dims=(16, 16))
 CL_HP: dict[str, Any] = dict(min_interactions=4, reward_threshold=0.3)

@@ -369,6 +369,26 @@ def test_choose_min_threshold_exact_boundary_and_flat_rows() -> None:
     assert set(uni.tolist()) == {0, 1, 2, 3}
 
 
+def test_choose_minmax_threshold_hand_made_scores() -> None:
+    # Rescaled by each row's minimum and maximum: [0.60, 0.62, 0.70] -> [0, 0.2, 1] and
+    # [0.1, 0.3, 0.5] -> [0, 0.5, 1]; at τ = 0.4 only candidate 2 of the first row passes,
+    # candidates 1 and 2 of the second. Plain deimos at 0.4 passes all of row 1, none of row 2's
+    # first.
+    rows = torch.tensor([[0.60, 0.62, 0.70], [0.1, 0.3, 0.5]])
+    mm = _fear_sampler("deimos-minmax-threshold", threshold=0.4)
+    torch.testing.assert_close(mm._thresholded(rows),
+                               torch.tensor([[0.0, 0.2, 1.0], [0.0, 0.5, 1.0]]))
+    idx = mm._choose(rows.repeat(2000, 1))
+    assert set(idx[0::2].tolist()) == {2}
+    assert set(idx[1::2].tolist()) == {1, 2}
+    # A flat row has nothing to rank: nothing passes a positive threshold, so the fallback
+    # draws uniformly; no NaN from the zero range.
+    flat = torch.full((4000, 4), 0.7)
+    assert not torch.isnan(mm._thresholded(flat)).any()
+    counts = torch.bincount(mm._choose(flat), minlength=4)
+    assert stats.chisquare(counts.numpy()).pvalue > 1e-3
+
+
 def test_choose_canonical_is_argmax() -> None:
     smp = _fear_sampler("deimos-canonical")
     scores = torch.tensor([[0.1, 0.6, 0.2, 0.9], [0.8, 0.1, 0.3, 0.2], [0.0, 0.0, 0.5, 0.4]])
@@ -376,7 +396,8 @@ def test_choose_canonical_is_argmax() -> None:
 
 
 # ---------------------------------------------------------------------------- warm-up
-@pytest.mark.parametrize("name", ["deimos", "deimos-canonical", "deimos-min-threshold", "rnd"])
+@pytest.mark.parametrize("name", ["deimos", "deimos-canonical", "deimos-min-threshold",
+                                  "deimos-minmax-threshold", "rnd"])
 def test_learned_samplers_are_uniform_before_warm(name: str) -> None:
     smp = make_sampler(name, SPACE, S, seed=1, hidden_dims=(8,), num_candidates=16)
     gen = torch.Generator().manual_seed(11)

@@ -29,6 +29,8 @@ SCORES = torch.tensor([[0.1, 0.4, 0.6, 0.9], [0.2, 0.2, 0.3, 0.3]])
     ("deimos", {0.25: (5 / 8, 0.0, 1.0), 0.55: (2 / 8, 1 / 2, 1 / 2)}),
     # fear - row minimum: [0, 0.3, 0.5, 0.8] and [0, 0, 0.1, 0.1].
     ("deimos-min-threshold", {0.25: (3 / 8, 1 / 2, 1 / 2), 0.55: (1 / 8, 1 / 2, 1 / 2)}),
+    # fear rescaled per row: [0, 0.375, 0.625, 1] and [0, 0, 1, 1].
+    ("deimos-minmax-threshold", {0.25: (5 / 8, 0.0, 1.0), 0.55: (4 / 8, 0.0, 1.0)}),
 ])
 def test_fractions_of_a_hand_made_score_table(sampler: str, want: dict) -> None:
     s = make_sampler(sampler, GoalSpace.symmetric(3), 4, seed=0)

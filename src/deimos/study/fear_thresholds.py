@@ -2,7 +2,8 @@
 
 ``deimos`` picks a random candidate whose fear is at least τ and falls back to a uniform one
 where none is; ``deimos-min-threshold`` applies that rule to the fear minus each decision's
-minimum. Where nearly every candidate passes, or almost none does, both choose like Uniform, and
+minimum (``deimos-minmax-threshold``: rescaled to [0, 1] by its minimum and maximum). Where
+nearly every candidate passes, or almost none does, both choose like Uniform, and
 the paper does not give τ. Each checkpoint's fear network scores ``N`` uniform candidates at
 the decision points ``(s_t, g_t)`` of the interactions in its FIFO, and the sampler's own rule
 gives, per τ, the share of candidates that pass, of decision points that fall back, and of
@@ -29,7 +30,7 @@ __all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "fractions", "
 
 THRESHOLDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 """The thresholds a collected run is rescored at."""
-FEAR_SAMPLERS = ("deimos", "deimos-min-threshold")
+FEAR_SAMPLERS = ("deimos", "deimos-min-threshold", "deimos-minmax-threshold")
 """The samplers with a threshold rule."""
 CSV_NAME = "fear_thresholds.csv"
 """A collected fear run's table, beside its progress.csv."""

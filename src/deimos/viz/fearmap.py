@@ -38,7 +38,7 @@ __all__ = ["CheckpointMaps", "FearMap", "FearMapConfig", "Probe", "buffer_auc",
            "checkpoint_maps", "draw_fear_maps", "fear_map", "representative_states",
            "write_fear_maps"]
 
-FEAR_SAMPLERS = ("deimos", "deimos-canonical", "deimos-min-threshold")
+FEAR_SAMPLERS = ("deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-threshold")
 _MIN_RISE = 0.03
 """Metres the ground must rise (or drop) ahead of the base for a stairs state; a medium-preset
 riser is 12-16 cm."""
@@ -125,10 +125,9 @@ def fear_map(sampler: Any, state: Tensor, goal: Tensor, dims: tuple[int, int] = 
     cands = space.sample_uniform((1, getattr(sampler, "num_candidates", 128)), generator=gen)
     scores = sampler.scores(s, g, cands)[0]
     threshold = getattr(sampler, "threshold", None)
-    if sampler.name == "deimos-min-threshold":
-        cut, passing = fear - fear.min(), scores - scores.min() >= threshold
-    elif threshold is not None:
-        cut, passing = fear, scores >= threshold
+    if threshold is not None:  # the sampler's own rule (fear, or fear shifted / rescaled)
+        cut = sampler._thresholded(fear.reshape(1, -1)).reshape(fear.shape)
+        passing = sampler._thresholded(scores[None])[0] >= threshold
     else:  # deimos-canonical: the most feared candidate
         cut, passing = None, scores == scores.max()
     return FearMap(title, xs.numpy(), ys.numpy(), fear.numpy(),

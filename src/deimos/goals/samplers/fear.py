@@ -14,7 +14,13 @@ from deimos.goals.samplers.base import is_real, require
 from deimos.goals.samplers.learned import LearnedSampler
 from deimos.goals.space import GoalSpace
 
-__all__ = ["DeimosCanonicalSampler", "DeimosMinThresholdSampler", "DeimosSampler", "FearSampler"]
+__all__ = [
+    "DeimosCanonicalSampler",
+    "DeimosMinMaxThresholdSampler",
+    "DeimosMinThresholdSampler",
+    "DeimosSampler",
+    "FearSampler",
+]
 
 
 class FearSampler(LearnedSampler):
@@ -166,3 +172,23 @@ class DeimosMinThresholdSampler(DeimosSampler):
 
     def _thresholded(self, scores: Tensor) -> Tensor:
         return scores - scores.min(dim=1, keepdim=True).values
+
+
+class DeimosMinMaxThresholdSampler(DeimosSampler):
+    """``deimos-minmax-threshold``: the threshold rule on fear rescaled over each decision.
+
+    Each env's candidate fears are mapped to ``[0, 1]`` by their minimum and maximum before the
+    threshold rule, so ``threshold`` is a position within that state's range of fears. Not a
+    method of the paper: where the fear mostly tells states apart and hardly the goals at one
+    state, a fixed threshold passes all or none of a decision's candidates and DEIMOS chooses
+    like Uniform; this rule acts on every decision whose candidates differ at all. A decision
+    whose fears are all equal has nothing to rank, so only a threshold of 0 passes them.
+    """
+
+    name = "deimos-minmax-threshold"
+
+    def _thresholded(self, scores: Tensor) -> Tensor:
+        low = scores.min(dim=1, keepdim=True).values
+        span = scores.max(dim=1, keepdim=True).values - low
+        return torch.where(span > 0, (scores - low) / span.clamp_min(1e-12),
+                           torch.zeros_like(scores))

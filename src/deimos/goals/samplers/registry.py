@@ -13,6 +13,7 @@ from deimos.goals.samplers.base import GoalSampler
 from deimos.goals.samplers.curriculum import CurriculumSampler
 from deimos.goals.samplers.fear import (
     DeimosCanonicalSampler,
+    DeimosMinMaxThresholdSampler,
     DeimosMinThresholdSampler,
     DeimosSampler,
 )
@@ -29,11 +30,13 @@ _CLASSES: tuple[type[GoalSampler], ...] = (
     DeimosSampler,
     DeimosCanonicalSampler,
     DeimosMinThresholdSampler,
+    DeimosMinMaxThresholdSampler,
 )
 
 SAMPLERS: Mapping[str, type[GoalSampler]] = MappingProxyType({c.name: c for c in _CLASSES})
 """Registered sampler names -> classes: ``uniform``, ``cl``, ``rnd``, ``deimos``,
-``deimos-canonical``, ``deimos-min-threshold``."""
+``deimos-canonical``, ``deimos-min-threshold`` (the paper's six) and
+``deimos-minmax-threshold`` (an extra variant)."""
 
 _COMMON = ("self", "space", "state_dim", "device", "seed")
 

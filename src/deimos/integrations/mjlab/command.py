@@ -80,7 +80,7 @@ class DeimosVelocityCommandCfg(CommandTermCfg):
     control steps."""
     sampler: str = "deimos"
     """A registered sampler: ``uniform``, ``cl``, ``rnd``, ``deimos``, ``deimos-canonical``,
-    ``deimos-min-threshold``."""
+    ``deimos-min-threshold``, ``deimos-minmax-threshold``."""
     sampler_args: dict[str, Any] = field(default_factory=dict)
     """The sampler's hyper-parameters (``deimos samplers`` lists them)."""
     seed: int | None = None
