@@ -182,7 +182,8 @@ def report_section(study: str | Path) -> list[str]:
         if not tails:
             continue
         share = mean_se([s for _, s in tails])
-        lines += [f"`{variant}` ({len(tails)} seeds; state share of the fear's variance "
+        seeds = f"{len(tails)} seed{'s' if len(tails) != 1 else ''}"
+        lines += [f"`{variant}` ({seeds}; state share of the fear's variance "
                   f"{share[0]:.2f} ± {share[1]:.2f}):", "",
                   "| τ | pass | fallback | mixed |", "|---|---|---|---|"]
         for t in tails[0][0]:
