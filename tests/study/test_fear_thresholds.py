@@ -111,9 +111,9 @@ def test_report_section_averages_each_runs_tail_then_seeds(tmp_path: Path) -> No
     assert report_section(tmp_path) == []
     # Seed 0: only iteration 100 is in the last 25 % (>= 75). Seed 1: 80 and 100 are, so its
     # tail mean at τ = 0.5 is (0.5, 0.3, 0.6) with state share 0.8.
-    def write(seed: int, table: dict) -> None:
-        (tmp_path / "deimos" / f"seed{seed}").mkdir(parents=True)
-        write_threshold_csv(table, tmp_path / "deimos" / f"seed{seed}" / CSV_NAME)
+    def write(seed: int, table: dict, method: str = "deimos") -> None:
+        (tmp_path / method / f"seed{seed}").mkdir(parents=True)
+        write_threshold_csv(table, tmp_path / method / f"seed{seed}" / CSV_NAME)
 
     write(0, {0: Rescored({0.5: (1.0, 0.0, 0.0)}, 0.1),
               100: Rescored({0.5: (0.2, 0.6, 0.3)}, 0.8)})
@@ -126,3 +126,8 @@ def test_report_section_averages_each_runs_tail_then_seeds(tmp_path: Path) -> No
     # (0.3 + 0.6) / 2 = 0.45; each SE = |a - b| / 2 = 0.15.
     assert "| 0.5 | 0.35 ± 0.15 | 0.45 ± 0.15 | 0.45 ± 0.15 |" in lines
     assert not any("deimos-min-threshold" in line for line in lines)
+    # A τ sweep's runs, collected as their own method, get their own table.
+    write(0, {100: Rescored({0.3: (0.5, 0.25, 0.5)}, 0.6)}, method="deimos-tau0.3")
+    lines = report_section(tmp_path)
+    assert "`deimos-tau0.3` (1 seed; state share of the fear's variance 0.60 ± 0.00):" in lines
+    assert "| 0.3 | 0.50 ± 0.00 | 0.25 ± 0.00 | 0.50 ± 0.00 |" in lines

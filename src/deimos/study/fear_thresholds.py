@@ -176,7 +176,8 @@ def report_section(study: str | Path) -> list[str]:
 
     study = Path(study)
     lines = []
-    for variant in FEAR_SAMPLERS:
+    # Any method directory whose runs carry the table (a τ sweep's ``deimos-tau0.3`` too).
+    for variant in sorted({p.parent.parent.name for p in study.glob(f"*/seed*/{CSV_NAME}")}):
         paths = sorted((study / variant).glob(f"seed*/{CSV_NAME}"))
         tails = [tail_means(t) for t in map(read_threshold_csv, paths) if t]
         if not tails:
