@@ -95,7 +95,9 @@ def selector_demo(args: SelectorDemoArgs, console: Console | None = None) -> Non
         "warm after: the update after which a learned sampler stopped sampling uniformly.\n"
         "Read it as: uniform is the reference; canonical (argmax fear) is purely adversarial and "
         "narrow; deimos picks feared goals at random above its threshold, so it stays diverse; "
-        "cl starts narrow and widens; rnd seeks novel interactions. fear AUC ranks the "
+        "min-threshold and minmax-threshold apply that threshold to each state's fears shifted "
+        "by their minimum (and rescaled by their range); cl starts narrow and widens; rnd seeks "
+        "novel interactions. fear AUC ranks the "
         "network's fear against true crashes on fresh goals (0.5 = chance).")
 
 
