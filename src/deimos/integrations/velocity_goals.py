@@ -135,8 +135,11 @@ class VelocityGoals:
         self.goal_period_steps = goal_period_steps(goal_period, step_dt)
         low, high = check_ranges(ranges)
         self.low, self.high = low.to(self.device), high.to(self.device)
-        self.space = GoalSpace.symmetric(3, names=GOAL_NAMES,
-                                         groups={k: list(v) for k, v in GOAL_GROUPS.items()})
+        groups = {k: list(v) for k, v in GOAL_GROUPS.items()}
+        self.space = GoalSpace.symmetric(3, names=GOAL_NAMES, groups=groups)
+        self.command_space = GoalSpace(low.tolist(), high.tolist(), names=GOAL_NAMES,
+                                       groups=groups)
+        """The same goals in physical units: ``to_command`` / ``to_goal`` map between them."""
         made = make_sampler(sampler, self.space, state_dim, device=self.device, seed=seed,
                             **dict(sampler_args or {}))
         zero = torch.zeros(1, 3, device=self.device)
@@ -169,12 +172,12 @@ class VelocityGoals:
         return self.director.sampler
 
     def to_command(self, goals: Tensor) -> Tensor:
-        """Physical commands ``(B, 3)`` of normalised goals ``(B, 3)`` in ``[-1, 1]^3``."""
-        return self.low + (goals.to(self.device) + 1.0) * 0.5 * (self.high - self.low)
+        """Physical commands ``(B, 3)`` of normalised goals ``(B, 3)`` in ``[-1, 1]^3`` (new)."""
+        return self.command_space.from_unit(self.space.to_unit(goals.to(self.device))).clone()
 
     def to_goal(self, commands: Tensor) -> Tensor:
-        """Normalised goals ``(B, 3)`` of physical commands ``(B, 3)`` (the inverse map)."""
-        return (commands.to(self.device) - self.low) / (self.high - self.low) * 2.0 - 1.0
+        """Normalised goals ``(B, 3)`` of physical commands ``(B, 3)`` (the inverse map, new)."""
+        return self.space.from_unit(self.command_space.to_unit(commands.to(self.device))).clone()
 
     @property
     def goals(self) -> Tensor:
