@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import statistics
 from pathlib import Path
 
@@ -26,6 +27,7 @@ import torch
 
 from deimos import GoalSpace, Interactions, make_sampler
 from deimos.cli_types import parse_setting_pairs
+from deimos.tasks.commands import task_goal_space
 from deimos.train.checkpoints import list_checkpoints
 
 RECIPES = {
@@ -60,12 +62,9 @@ def stream(run: Path) -> list[tuple[int, dict[str, torch.Tensor]]]:
     return out
 
 
-def replay(chunks: list[tuple[int, dict[str, torch.Tensor]]], state_dim: int,
-           **recipe: object) -> dict[int, float]:
-    """Held-out AUC per iteration of a fresh ``deimos`` sampler fed ``chunks``."""
-    dim = chunks[0][1]["goals"].shape[1]  # the tasks' boxes: quad 3, quad-arm 6
-    groups = {"base": [0, 1, 2], **({"arm": [3, 4, 5]} if dim == 6 else {})}
-    space = GoalSpace.symmetric(dim, groups=groups)
+def replay(chunks: list[tuple[int, dict[str, torch.Tensor]]], space: GoalSpace,
+           state_dim: int, **recipe: object) -> dict[int, float]:
+    """Held-out AUC per iteration of a fresh ``deimos`` sampler in ``space`` fed ``chunks``."""
     sampler = make_sampler("deimos", space, state_dim, seed=0, **recipe)
     aucs = {}
     for it, c in chunks:
@@ -114,11 +113,12 @@ def main() -> None:
         chunks, recipes = chunks[:40], {"default": {}}
     last = chunks[-1][0]
     state_dim = chunks[0][1]["states"].shape[1]
+    space = task_goal_space(json.loads((args.run / "config.json").read_text())["task"])
     print(f"{args.run}: {sum(c['labels'].numel() for _, c in chunks)} interactions over "
           f"{len(chunks)} of {last + 1} iterations rebuilt from its checkpoints")
     print(f"  {'logged (the run)':<24} {summary(logged(args.run), last)}")
     for name, recipe in recipes.items():
-        print(f"  {name:<24} {summary(replay(chunks, state_dim, **recipe), last)}")
+        print(f"  {name:<24} {summary(replay(chunks, space, state_dim, **recipe), last)}")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ from types import ModuleType
 
 import torch
 
+from deimos.tasks.commands import task_goal_space
+
 
 def test_stream_holds_each_iterations_new_interactions_and_replay_scores_them(
         tmp_path: Path, load_bench: Callable[[str], ModuleType],
@@ -29,6 +31,7 @@ def test_stream_holds_each_iterations_new_interactions_and_replay_scores_them(
                       weights_only=False)["infos"]["director"]["sampler"]["buffer"]
     n = chunks[-1][1]["labels"].numel()
     assert torch.equal(chunks[-1][1]["states"], last["states"][-n:])
-    aucs = bench.replay(chunks, chunks[0][1]["states"].shape[1], min_samples=4)
+    aucs = bench.replay(chunks, task_goal_space("quad"), chunks[0][1]["states"].shape[1],
+                        min_samples=4)
     assert all(0.0 <= v <= 1.0 for v in aucs.values())
     assert set(aucs) <= set(iterations)

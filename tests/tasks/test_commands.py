@@ -33,3 +33,13 @@ def test_arm_goals_span_the_end_effector_box() -> None:
     assert ee[1].tolist() == pytest.approx(high.tolist())
     assert ee[2].tolist() == pytest.approx(((low + high) / 2).tolist())
     torch.testing.assert_close(tc.block(goals)[:, 3:], ee)  # metres as they are
+
+
+@pytest.mark.parametrize("task", ["quad", "quad-arm"])
+def test_task_goal_space_is_the_envs(task: str) -> None:
+    from deimos.tasks import make_env
+    from deimos.tasks.commands import task_goal_space
+    space, env = task_goal_space(task), make_env(task, 1, terrain="flat")
+    assert (space.names, space.groups) == (env.goal_space.names, env.goal_space.groups)
+    assert torch.equal(space.low, env.goal_space.low)
+    assert torch.equal(space.high, env.goal_space.high)

@@ -84,16 +84,14 @@ def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: i
 
     """
     from deimos import make_sampler
-    from deimos.tasks.commands import TaskCommands
-    from deimos.tasks.config import EnvConfig
+    from deimos.tasks.commands import task_goal_space
     from deimos.train.checkpoints import list_checkpoints
 
     run = Path(run)
     cfg = json.loads((run / "config.json").read_text())
     if cfg["sampler"] not in FEAR_SAMPLERS:
         raise ValueError(f"{run} ran {cfg['sampler']!r}; only {FEAR_SAMPLERS} have a threshold")
-    space = TaskCommands(EnvConfig(task=cfg["task"]), cfg["task"] == "quad-arm",
-                         torch.device("cpu")).goal_space
+    space = task_goal_space(cfg["task"])
     gen = torch.Generator().manual_seed(seed)
     out: dict[int, Rescored] = {}
     for ckpt in list_checkpoints(run):

@@ -14,7 +14,7 @@ from torch import Tensor
 from deimos.goals.space import GoalSpace
 from deimos.tasks.config import EnvConfig
 
-__all__ = ["TaskCommands"]
+__all__ = ["TaskCommands", "task_goal_space"]
 
 
 class TaskCommands:
@@ -49,3 +49,11 @@ class TaskCommands:
     def block(self, goals: Tensor) -> Tensor:
         """The observation's command block for goals."""
         return self.to_commands(goals) * self.obs_scale
+
+
+def task_goal_space(task: str) -> GoalSpace:
+    """The goal space of ``task`` (``quad`` or ``quad-arm``), without building its env."""
+    from deimos.tasks.models import robot_spec
+
+    return TaskCommands(EnvConfig(task=task), robot_spec(task).has_arm,
+                        torch.device("cpu")).goal_space
