@@ -126,8 +126,8 @@ def test_report_cli_and_empty_study(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 
 FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
-FIGURES = ("crashes_boxplot.png", "training_curves.png", "terrain_levels.png",
-           "fear_diagnostics.png")
+FIGURES = ("crashes_boxplot.png", "crashes_vs_reward.png", "training_curves.png",
+           "terrain_levels.png", "fear_diagnostics.png")
 
 
 def _files(root: Path) -> dict[str, bytes]:
@@ -173,6 +173,7 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     headings = [line for line in text.splitlines() if line.startswith("## ")]
     assert headings == ["## terrain hard, T = 10.0 s", "## terrain medium, T = 2.0 s",
                         "## Robust statistics (crashes)",
+                        "## Per run: crashes against goal reward",
                         "## Final policy (5x env-steps per cell)", "## Training curves",
                         "## Training terrain level", "## Fear-network diagnostics"]
 
@@ -228,7 +229,12 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     for name in FIGURES:
         assert (study / name).stat().st_size > 0
         assert text.count(f"({name})") == 1
-    for heading, name in (("Training curves", "training_curves.png"),
+    # Per run: the tail constants x 10 (rewards alike in both cells).
+    per_run = _section(text, "Per run: crashes against goal reward")
+    assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 |" in per_run
+    assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 |" in per_run
+    for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
+                          ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),
                           ("Fear-network diagnostics", "fear_diagnostics.png")):
         assert f"![{name}]({name})" in _section(text, heading)

@@ -12,7 +12,8 @@ the probability of improvement P(X < Y) + ½ P(X = Y) that a DEIMOS run has fewe
 baseline run.
 
 From each run's ``final_eval.jsonl`` (the final policy, 5x each cell's env-steps), a table of
-crashes and goal rewards, mean ± SE over seeds. From each run's ``progress.csv``: training curves
+crashes and goal rewards, mean ± SE over seeds. Each run's crashes beside its goal reward
+(:mod:`deimos.study.per_run`). From each run's ``progress.csv``: training curves
 (crashes per 1 000 env-steps, goal reward per group), the training curriculum's terrain level,
 and the fear network's diagnostics for the DEIMOS variants, each per iteration as mean ± SE over
 seeds, with tables of each run's mean over its last 10 % of iterations (mean ± SE over seeds).
@@ -265,6 +266,8 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     _write_csv(study / "table_robust.csv", robust)
     lines += ["", "The paper aggregate of crashes over seeds, one box per method and cell:", "",
               _image(_crashes_boxplot(study, crashes, samplers)), ""]
+    from deimos.study.per_run import report_section as per_run_section
+    lines += per_run_section(study, crashes, rewards)
 
     curves = _training_curves(study)
     lines += _final_section(study)
