@@ -172,11 +172,11 @@ class VelocityGoals:
         return self.director.sampler
 
     def to_command(self, goals: Tensor) -> Tensor:
-        """Physical commands ``(B, 3)`` of normalised goals ``(B, 3)`` in ``[-1, 1]^3`` (new)."""
+        """Physical commands ``(B, 3)`` of goals ``(B, 3)`` in ``[-1, 1]^3`` (a new tensor)."""
         return self.command_space.from_unit(self.space.to_unit(goals.to(self.device))).clone()
 
     def to_goal(self, commands: Tensor) -> Tensor:
-        """Normalised goals ``(B, 3)`` of physical commands ``(B, 3)`` (the inverse map, new)."""
+        """Goals ``(B, 3)`` in ``[-1, 1]^3`` of physical commands ``(B, 3)`` (a new tensor)."""
         return self.space.from_unit(self.command_space.to_unit(commands.to(self.device))).clone()
 
     @property

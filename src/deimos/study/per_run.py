@@ -66,22 +66,22 @@ def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]
 def _figure(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
             rewards: Mapping[str, Mapping[Cell, Mapping[Run, float]]]) -> str:
     """One panel per goal group (rows) and cell (columns): crashes against reward per run."""
-    from deimos.study.report import _pyplot, _save
+    from deimos.study.report import _colours, _pyplot, _save
 
     plt = _pyplot()
     cells, groups = sorted(crashes), sorted(rewards)
-    methods = sorted({run[0] for cell in cells for run in crashes[cell]})
+    colour = _colours({run[0] for cell in cells for run in crashes[cell]})
     fig, axes = plt.subplots(len(groups), len(cells), figsize=(3.2 * len(cells),
                                                                3.0 * len(groups)),
                              squeeze=False)
     for row, g in zip(axes, groups, strict=True):
         for ax, cell in zip(row, cells, strict=True):
-            for i, m in enumerate(methods):
+            for m in sorted(colour):
                 points = [(rewards[g][cell][run], c) for run, c in crashes[cell].items()
                           if run[0] == m and run in rewards[g].get(cell, {})]
                 if points:
                     x, y = zip(*points, strict=True)
-                    ax.scatter(x, y, label=m, color=f"C{i % 10}", s=18)
+                    ax.scatter(x, y, label=m, color=colour[m], s=18)
             ax.set_title(f"{cell[0]}, T={cell[1]} s", fontsize=9)
             ax.set_xlabel(f"{g} goal reward (0–10)")
             ax.set_ylabel("crashes (paper aggregate)")

@@ -442,9 +442,9 @@ def _fear_map_section(study: Path) -> list[str]:
             *figures]
 
 
-def _colours(curves: dict[str, Runs]) -> dict[str, str]:
-    """One colour per method, the same in every figure."""
-    return {s: f"C{i % 10}" for i, s in enumerate(sorted(curves))}
+def _colours(methods: Iterable[str]) -> dict[str, str]:
+    """One colour per method (name, or a dict keyed by name), the same in every figure."""
+    return {s: f"C{i % 10}" for i, s in enumerate(sorted(methods))}
 
 
 def _training_figure(curves: dict[str, Runs]) -> Figure | None:
