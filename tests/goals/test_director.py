@@ -438,6 +438,56 @@ def test_update_statistics_hand_computed() -> None:
     assert again["sampler/observed"] == 0.0
 
 
+class _Scripted(GoalSampler):
+    """Hands out the rows of ``goals`` in turn, one per goal drawn."""
+
+    name = "scripted"
+
+    def __init__(self, goals: list[list[float]]) -> None:
+        super().__init__(SPACE, S)
+        self.queue = torch.tensor(goals)
+
+    def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, None]:
+        out, self.queue = self.queue[:states.shape[0]], self.queue[states.shape[0]:]
+        return out, None
+
+
+def test_goal_size_and_jump_hand_computed() -> None:
+    # In the unit box, group a is v itself and group b is (h - 2) / 2.
+    # Resets: (0.5, 0.5) and (-1, -1); renewals after T: (0, 1) and (0, 0.5).
+    sampler = _Scripted([[0.5, 3.0], [-1.0, 0.0], [0.0, 4.0], [0.0, 3.0]])
+    sim = Sim(e=2, t=3, sampler_obj=sampler)
+    sim.reset([0, 1])
+    for _ in range(3):
+        sim.step()
+    stats = sim.d.update()
+    assert stats["director/goal_changes"] == 4.0
+    assert stats["director/goal_size/a"] == pytest.approx((0.5 + 1 + 0 + 0) / 4)
+    assert stats["director/goal_size/b"] == pytest.approx((0.5 + 1 + 1 + 0.5) / 4)
+    # Jumps count renewals only (a reset's previous goal is the initial goal, not a choice).
+    assert stats["director/goal_jump/a"] == pytest.approx((0.5 + 1) / 2)
+    assert stats["director/goal_jump/b"] == pytest.approx((0.5 + 1.5) / 2)
+    again = sim.d.update()
+    assert not any(k.startswith(("director/goal_size/", "director/goal_jump/")) for k in again)
+
+
+def test_goal_size_and_jump_of_uniform_goals() -> None:
+    # Uniform goals in [-1, 1]: E|g| = 1/2 and E|g' - g| = 2/3 per dimension, so per group too.
+    space = GoalSpace.symmetric(3, groups={"base": [0, 1], "arm": [2]})
+    sampler = make_sampler("uniform", space, S, seed=3)
+    d = Director(sampler, 2000, 1)
+    d.reset(list(range(2000)), torch.zeros(2000, S))
+    none = torch.zeros(2000, dtype=torch.bool)
+    for _ in range(5):
+        d.step(torch.zeros(2000, S), none, none, torch.zeros(2000, 2))
+    stats = d.update()
+    for group in ("base", "arm"):
+        assert stats[f"director/goal_size/{group}"] == pytest.approx(0.5, abs=0.01)
+        assert stats[f"director/goal_jump/{group}"] == pytest.approx(2 / 3, abs=0.01)
+    assert {f"director/goal_{s}/{g}" for s in ("size", "jump") for g in ("base", "arm")} <= set(
+        d.statistic_names())
+
+
 def test_crash_fraction_ignores_censored_windows() -> None:
     sim = Sim(e=4, t=5)
     sim.reset([0, 1, 2, 3])
@@ -553,6 +603,19 @@ def test_director_load_rejects_other_shapes() -> None:
         Sim(e=4, t=3).d.load_state_dict(state)
     with pytest.raises(ValueError, match="goal_period_steps=3"):
         Sim(e=3, t=2).d.load_state_dict(state)
+
+
+def test_director_loads_state_saved_before_the_goal_size_statistics() -> None:
+    # Checkpoints from before the goal size/jump statistics (e.g. the study's 813c5b8) lack them.
+    a = _mid_episode("uniform")
+    state = a.d.state_dict()
+    for key in ("size_sum", "jump_sum", "renewals"):
+        del state["stats"][key]
+    b = Sim(e=3, t=3, seed=4)
+    b.d.load_state_dict(state)
+    for _ in range(3):
+        b.step()
+    assert 0.0 <= b.d.update()["director/goal_size/a"] <= 1.0
 
 
 def test_director_loads_state_saved_under_the_old_period_name() -> None:

@@ -18,6 +18,12 @@ from deimos.train import train
 
 FIXTURES = Path(__file__).parent / "fixtures"
 WALL_CLOCK = {"time"}
+GROUPS = {"quad": ("base",), "quad-arm": ("base", "arm")}
+
+
+def _added_since_813c5b8(task: str) -> set[str]:
+    """Columns later code logs that the fixture's code did not; every fixture column must match."""
+    return {f"director/goal_{stat}/{group}" for stat in ("size", "jump") for group in GROUPS[task]}
 
 
 def _make_golden():
@@ -45,7 +51,9 @@ def test_train_reproduces_the_golden_logs(task: str, tmp_path: Path) -> None:
 
     want_header, want_rows = _rows(want_dir / "progress.csv")
     got_header, got_rows = _rows(out / "progress.csv")
-    assert got_header == want_header
+    added = _added_since_813c5b8(task)
+    assert [c for c in got_header if c not in added] == want_header
+    assert set(got_header) - set(want_header) == added
     assert len(got_rows) == len(want_rows) == 6
     for want, got in zip(want_rows, got_rows, strict=True):
         # The CSV holds each float's repr, so equal strings are equal bits.

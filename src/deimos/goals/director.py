@@ -79,6 +79,10 @@ class Director:
         self._win_open = torch.zeros(e, dtype=torch.bool, device=self.device)
         self._win_steps = torch.zeros(e, dtype=torch.long, device=self.device)
         self._win_reward = torch.zeros((e, k), device=self.device)
+        # (G, k): column j averages the dimensions of group j (per-group goal statistics).
+        self._group_mean = torch.zeros((g, k), device=self.device)
+        for j, idx in enumerate(space.groups.values()):
+            self._group_mean[idx, j] = 1.0 / len(idx)
         self._reset_stats()
 
     # ------------------------------------------------------------------ properties
@@ -159,7 +163,7 @@ class Director:
                                                  device=self.device),
                         censored=torch.ones(cut.numel(), dtype=torch.bool, device=self.device))
         previous = self.initial_goal.expand(ids.numel(), -1)
-        return self._open(ids, states, previous)
+        return self._open(ids, states, previous, renewal=False)
 
     def step(self, states: Tensor, crashed: Tensor, timed_out: Tensor,
              goal_reward: Tensor, active: Tensor | None = None) -> tuple[Tensor, Tensor]:
@@ -230,21 +234,28 @@ class Director:
         renew = full & ~crashed & ~timed_out
         if bool(renew.any()):
             ids = renew.nonzero().flatten()
-            self._open(ids, states[ids], self._goals[ids])
+            self._open(ids, states[ids], self._goals[ids], renewal=True)
         return self._goals.clone(), renew
 
-    def _open(self, ids: Tensor, states: Tensor, previous: Tensor) -> Tensor:
+    def _open(self, ids: Tensor, states: Tensor, previous: Tensor, *, renewal: bool) -> Tensor:
         new, scores = self.sampler.sample_with_scores(states, previous)
+        unit = self.space.to_unit(new)
+        st = self._stats
+        st["size_sum"] += (unit.abs() @ self._group_mean).sum(dim=0)
+        if renewal:
+            jump = (unit - self.space.to_unit(previous)).abs() @ self._group_mean
+            st["jump_sum"] += jump.sum(dim=0)
+            st["renewals"] += ids.numel()
         self._win_states[ids] = states
         self._win_goals[ids] = previous
         self._goals[ids] = new
         self._win_open[ids] = True
         self._win_steps[ids] = 0
         self._win_reward[ids] = 0.0
-        self._stats["goal_changes"] += ids.numel()
+        st["goal_changes"] += ids.numel()
         if scores is not None:
-            self._stats["score_sum"] += float(scores.sum())
-            self._stats["score_count"] += scores.numel()
+            st["score_sum"] += float(scores.sum())
+            st["score_count"] += scores.numel()
         return new.clone()
 
     def _close(self, ids: Tensor, crashed: Tensor, censored: Tensor) -> None:
@@ -265,8 +276,10 @@ class Director:
     def _reset_stats(self) -> None:
         self._stats: dict[str, Any] = {
             "closed": 0, "crashed": 0, "censored": 0, "goal_changes": 0,
-            "score_sum": 0.0, "score_count": 0,
-            "reward_sum": torch.zeros(self.space.n_groups, device=self.device)}
+            "score_sum": 0.0, "score_count": 0, "renewals": 0,
+            "reward_sum": torch.zeros(self.space.n_groups, device=self.device),
+            "size_sum": torch.zeros(self.space.n_groups, device=self.device),
+            "jump_sum": torch.zeros(self.space.n_groups, device=self.device)}
 
     def update(self) -> dict[str, float]:
         """Once per PPO iteration: train the sampler and return statistics to log.
@@ -274,8 +287,13 @@ class Director:
         Keys: ``director/closed``, ``director/crash_fraction`` (crashed among labelled closed
         windows), ``director/censored``, ``director/goal_changes``,
         ``director/mean_chosen_score`` (mean fear — or novelty for rnd — of the goals chosen
-        since the last update, while the sampler is warm), ``director/goal_reward/<group>``, and
-        the sampler's own statistics as ``sampler/<key>``.
+        since the last update, while the sampler is warm), ``director/goal_reward/<group>``,
+        ``director/goal_size/<group>`` (mean ``|g|`` of the drawn goals over the group's
+        dimensions, in the unit box ``[-1, 1]``: 0.5 for uniform goals),
+        ``director/goal_jump/<group>`` (mean ``|g_{t+1} - g_t|`` likewise, over goal changes
+        within an episode: 2/3 for uniform goals), and the sampler's own statistics as
+        ``sampler/<key>``. The last two show whether a sampler prefers smaller or larger
+        goals and changes than Uniform does.
         """
         st = self._stats
         labelled = st["closed"] - st["censored"]
@@ -291,6 +309,13 @@ class Director:
             for name, value in zip(self.space.group_names,
                                    (st["reward_sum"] / st["closed"]).tolist(), strict=True):
                 out[f"director/goal_reward/{name}"] = value
+        names = self.space.group_names
+        if st["goal_changes"]:
+            sizes = (st["size_sum"] / st["goal_changes"]).tolist()
+            out.update({f"director/goal_size/{n}": v for n, v in zip(names, sizes, strict=True)})
+        if st["renewals"]:
+            jumps = (st["jump_sum"] / st["renewals"]).tolist()
+            out.update({f"director/goal_jump/{n}": v for n, v in zip(names, jumps, strict=True)})
         self._reset_stats()
         out.update({f"sampler/{k}": float(v) for k, v in self.sampler.update().items()})
         return out
@@ -299,7 +324,8 @@ class Director:
         """Every key :meth:`update` can return (for logs with a fixed set of columns)."""
         return ("director/closed", "director/crash_fraction", "director/censored",
                 "director/goal_changes", "director/mean_chosen_score",
-                *(f"director/goal_reward/{g}" for g in self.space.group_names),
+                *(f"director/goal_{stat}/{g}" for stat in ("reward", "size", "jump")
+                  for g in self.space.group_names),
                 *(f"sampler/{k}" for k in self.sampler.statistic_names()))
 
     # ------------------------------------------------------------------ persistence
@@ -330,6 +356,7 @@ class Director:
         for key in ("goals", "win_states", "win_goals", "win_open", "win_steps", "win_reward"):
             setattr(self, f"_{key}", state[key].to(self.device).clone())
         self.initial_goal = state["initial_goal"].to(self.device).clone()
-        self._stats = {k: (v.to(self.device).clone() if isinstance(v, Tensor) else v)
-                       for k, v in state["stats"].items()}
+        self._reset_stats()  # checkpoints from before the goal size/jump statistics lack them
+        self._stats.update({k: (v.to(self.device).clone() if isinstance(v, Tensor) else v)
+                            for k, v in state["stats"].items()})
         self.sampler.load_state_dict(state["sampler"])
