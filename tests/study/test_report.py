@@ -231,8 +231,10 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
         assert text.count(f"({name})") == 1
     # Per run: the tail constants x 10 (rewards alike in both cells).
     per_run = _section(text, "Per run: crashes against goal reward")
-    assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 |" in per_run
-    assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 |" in per_run
+    # Training terrain levels as in the terrain table: uniform seed 1 4.5, deimos seed 0 5.1.
+    assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 | 4.50 |" in per_run
+    assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 | 5.10 |" in per_run
+    assert "| deimos | base | 2 | - | - |" in per_run  # two seeds: no correlation
     for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
                           ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),

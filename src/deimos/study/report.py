@@ -578,18 +578,22 @@ def _stack(runs: Runs, key: str) -> np.ndarray:
     return arr
 
 
-def _tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
-    """Each run's mean of ``key`` over its last 10 % of iterations, then mean ± SE over runs.
+def _tail_mean(values: np.ndarray) -> float | None:
+    """A run's mean over the last ``ceil(n / 10)`` of its ``n`` values, ignoring NaN.
 
-    The last ``ceil(n / 10)`` of a run's ``n`` iterations, ignoring empty cells; runs with no
-    value there are left out. Returns (mean, SE, runs counted), or None if no run counts.
+    None where the tail holds no value.
     """
-    per_run = []
-    for run in runs:
-        if key in run:
-            tail = run[key][-math.ceil(run[key].size / 10):]
-            if not np.isnan(tail).all():
-                per_run.append(float(np.nanmean(tail)))
+    tail = values[-math.ceil(values.size / 10):]
+    return None if np.isnan(tail).all() else float(np.nanmean(tail))
+
+
+def _tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
+    """Each run's :func:`_tail_mean` of ``key``, then mean ± SE over runs.
+
+    Runs with no value there are left out. Returns (mean, SE, runs counted), or None if no run
+    counts.
+    """
+    per_run = [m for run in runs if key in run and (m := _tail_mean(run[key])) is not None]
     if not per_run:
         return None
     m, se = mean_se(per_run)
@@ -597,23 +601,29 @@ def _tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
 
 
 def _training_curves(study: Path) -> dict[str, Runs]:
-    """Sampler -> one ``{column: values by iteration}`` per run (NaN where a row is empty).
-
-    Rows repeated by a resume (same iteration) keep the last one.
-    """
+    """Sampler -> one :func:`_run_columns` per run that logged an iteration."""
     out: dict[str, Runs] = defaultdict(list)
     for path in sorted(study.glob("*/seed*/progress.csv")):
-        with path.open() as f:
-            by_it = {int(float(r["iteration"])): r for r in csv.DictReader(f)
-                     if r.get("iteration")}
-        if not by_it:
-            continue
-        n = max(by_it) + 1
-        cols: dict[str, np.ndarray] = {}
-        for it, r in by_it.items():
-            for k, v in r.items():
-                if k in ("iteration", "time") or v in (None, ""):
-                    continue
-                cols.setdefault(k, np.full(n, np.nan))[it] = float(v)
-        out[path.parent.parent.name].append(cols)
+        cols = _run_columns(path)
+        if cols:
+            out[path.parent.parent.name].append(cols)
     return out
+
+
+def _run_columns(path: Path) -> dict[str, np.ndarray]:
+    """One run's ``progress.csv`` as ``{column: values by iteration}`` (NaN where empty).
+
+    Rows repeated by a resume (same iteration) keep the last one; ``{}`` without rows.
+    """
+    with path.open() as f:
+        by_it = {int(float(r["iteration"])): r for r in csv.DictReader(f) if r.get("iteration")}
+    if not by_it:
+        return {}
+    n = max(by_it) + 1
+    cols: dict[str, np.ndarray] = {}
+    for it, r in by_it.items():
+        for k, v in r.items():
+            if k in ("iteration", "time") or v in (None, ""):
+                continue
+            cols.setdefault(k, np.full(n, np.nan))[it] = float(v)
+    return cols
