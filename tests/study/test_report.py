@@ -174,6 +174,7 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     assert headings == ["## terrain hard, T = 10.0 s", "## terrain medium, T = 2.0 s",
                         "## Robust statistics (crashes)",
                         "## Per run: crashes against goal reward",
+                        "## Crashes at equal tracking",
                         "## Final policy (5x env-steps per cell)", "## Training curves",
                         "## Training terrain level", "## Fear-network diagnostics"]
 
@@ -235,6 +236,10 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 | 4.50 |" in per_run
     assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 | 5.10 |" in per_run
     assert "| deimos | base | 2 | - | - |" in per_run  # two seeds: no correlation
+    # Uniform's points sit at 3 distinct (base, arm) rewards (the early one and two tails),
+    # which a plane fits exactly: residual 0.
+    equal = _section(text, "Crashes at equal tracking")
+    assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | 1.00 |" in equal
     for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
                           ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),

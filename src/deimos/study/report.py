@@ -13,7 +13,8 @@ baseline run.
 
 From each run's ``final_eval.jsonl`` (the final policy, 5x each cell's env-steps), a table of
 crashes and goal rewards, mean ± SE over seeds. Each run's crashes beside its goal reward
-(:mod:`deimos.study.per_run`). From each run's ``progress.csv``: training curves
+(:mod:`deimos.study.per_run`), and its crashes against Uniform's at equal goal reward
+(:mod:`deimos.study.equal_tracking`). From each run's ``progress.csv``: training curves
 (crashes per 1 000 env-steps, goal reward per group), the training curriculum's terrain level,
 and the fear network's diagnostics for the DEIMOS variants, each per iteration as mean ± SE over
 seeds, with tables of each run's mean over its last 10 % of iterations (mean ± SE over seeds).
@@ -268,6 +269,8 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
               _image(_crashes_boxplot(study, crashes, samplers)), ""]
     from deimos.study.per_run import report_section as per_run_section
     lines += per_run_section(study, crashes, rewards)
+    from deimos.study.equal_tracking import report_section as equal_tracking_section
+    lines += equal_tracking_section(study, rows, groups)
 
     curves = _training_curves(study)
     lines += _final_section(study)

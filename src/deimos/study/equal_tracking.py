@@ -1,0 +1,141 @@
+"""The report's crashes-at-equal-tracking section: fewer crashes, or only less tracking.
+
+A policy that tracks its goals less moves less and crashes less, and a policy early in training
+crashes less than the same policy later. A method can thus lead the paper's crash table only
+because its runs learned more slowly. This section fits, per cell, a linear model of crashes on
+the goal rewards (one term per goal group) to every evaluation point of the baseline's runs,
+and gives each run's mean residual: how many crashes per evaluation it has above (+) or below
+(−) what the baseline's runs have at the same goal rewards. Every point of a run's evaluation
+series counts (a repeated iteration once, the later record), so the early, slower policies of
+every run also place the line. The fit is linear: where a method's points lie outside the
+baseline's range of rewards it extrapolates, so the table gives the share of points inside it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["fit_line", "report_section"]
+
+Cell = tuple[str, float]
+Run = tuple[str, int]
+Points = dict[Cell, dict[Run, list[tuple[list[float], float]]]]
+"""Cell -> run -> (goal reward per group, crashes) per evaluation point."""
+
+
+def fit_line(rewards: Sequence[Sequence[float]], crashes: Sequence[float]) -> np.ndarray | None:
+    """Least squares ``crashes ≈ c0 + Σ c_g reward_g``; ``(1 + groups,)`` or None if singular.
+
+    None where the points do not determine the coefficients (fewer points than coefficients, or
+    a reward column that is constant or a combination of the others).
+    """
+    x = np.column_stack([np.ones(len(rewards)), np.asarray(rewards, dtype=float)])
+    y = np.asarray(crashes, dtype=float)
+    if x.shape[0] != y.shape[0]:
+        raise ValueError(f"fit_line: {x.shape[0]} reward rows but {y.shape[0]} crash counts")
+    if x.shape[0] < x.shape[1] or np.linalg.matrix_rank(x) < x.shape[1]:
+        return None
+    return np.linalg.lstsq(x, y, rcond=None)[0]
+
+
+def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str],
+                   baseline: str = "uniform") -> list[str]:
+    """Markdown lines of the section, and ``table_equal_tracking.csv``.
+
+    ``rows``: the evaluation records (:func:`deimos.study.report.load_evals`). No lines without
+    goal groups or without at least two runs of ``baseline``; a cell whose baseline points do
+    not determine the line is listed as such.
+    """
+    from deimos.study.report import _write_csv, mean_se
+
+    points = _points(rows, groups)
+    if not groups or not any(sum(run[0] == baseline for run in runs) >= 2
+                             for runs in points.values()):
+        return []
+    lines = ["## Crashes at equal tracking", "",
+             f"Per cell, a straight line of crashes on the goal rewards ({', '.join(groups)}) "
+             f"fitted to every evaluation point of `{baseline}`'s runs; per run, the mean "
+             "residual of its points: crashes per evaluation above (+) or below (−) what "
+             f"`{baseline}`'s runs have at the same goal rewards; then mean ± SE over runs. "
+             f"Difference: against `{baseline}`'s own mean residual, SEs combined; raw "
+             f"difference: the same for crashes per evaluation, over the same points, without "
+             "the line. A method that leads the crash table only because its runs track less "
+             "(e.g. learned later) has a raw difference but none at equal tracking. Inside "
+             f"range: the share of its points within `{baseline}`'s range of every reward, "
+             "where the line does not extrapolate.", "",
+             "| terrain | T | method | runs | residual per evaluation ± SE | difference ± SE | "
+             "raw difference ± SE | inside range |", "|---|---|---|---|---|---|---|---|"]
+    table = []
+    for cell in sorted(points):
+        runs = points[cell]
+        base = [p for run, pts in runs.items() if run[0] == baseline for p in pts]
+        if sum(run[0] == baseline for run in runs) < 2:
+            continue
+        coef = fit_line([r for r, _ in base], [c for _, c in base])
+        if coef is None:
+            lines.append(f"| {cell[0]} | {cell[1]} | - | - | {baseline}'s points do not "
+                         "determine the line | - | - |")
+            continue
+        low, high = np.min([r for r, _ in base], axis=0), np.max([r for r, _ in base], axis=0)
+        resid: dict[str, list[float]] = defaultdict(list)
+        raw: dict[str, list[float]] = defaultdict(list)
+        inside: dict[str, list[bool]] = defaultdict(list)
+        for run, pts in sorted(runs.items()):
+            r = np.asarray([p[0] for p in pts], dtype=float)
+            c = np.asarray([p[1] for p in pts], dtype=float)
+            resid[run[0]].append(float(np.mean(c - coef[0] - r @ coef[1:])))
+            raw[run[0]].append(float(np.mean(c)))
+            inside[run[0]] += np.all((r >= low) & (r <= high), axis=1).tolist()
+        for method in sorted(resid):
+            m, se = mean_se(resid[method])
+            if method == baseline:
+                diff = diff_se = raw_diff = raw_se = math.nan
+            else:
+                diff, diff_se = _difference(resid[method], resid[baseline])
+                raw_diff, raw_se = _difference(raw[method], raw[baseline])
+            share = sum(inside[method]) / len(inside[method])
+            table.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
+                          "runs": len(resid[method]), "residual_mean": m, "residual_se": se,
+                          "difference": diff, "difference_se": diff_se,
+                          "raw_difference": raw_diff, "raw_difference_se": raw_se,
+                          "inside_range": share,
+                          **{f"coef_{name}": v for name, v in
+                             zip(["intercept", *groups], coef.tolist(), strict=True)}})
+            shown = ["-", "-"] if method == baseline else [
+                f"{_signed(diff)} ± {diff_se:.2f}", f"{_signed(raw_diff)} ± {raw_se:.2f}"]
+            lines.append(f"| {cell[0]} | {cell[1]} | {method} | {len(resid[method])} | "
+                         f"{_signed(m)} ± {se:.2f} | " + " | ".join(shown)
+                         + f" | {share:.2f} |")
+    _write_csv(Path(study) / "table_equal_tracking.csv", table)
+    return [*lines, ""]
+
+
+def _difference(values: Sequence[float], reference: Sequence[float]) -> tuple[float, float]:
+    """Mean of ``values`` minus mean of ``reference``, and the two SEs combined."""
+    from deimos.study.report import mean_se
+
+    (m, se), (m_ref, se_ref) = mean_se(values), mean_se(reference)
+    return m - m_ref, math.hypot(se, se_ref)
+
+
+def _signed(value: float) -> str:
+    """``value`` with a sign and 2 decimals; a rounding -0.00 shows as +0.00."""
+    return f"{round(value, 2) + 0.0:+.2f}"
+
+
+def _points(rows: Iterable[dict], groups: Sequence[str]) -> Points:
+    """Each run's evaluation points per cell, one per iteration (the later record wins)."""
+    by_it: dict[Cell, dict[Run, dict[int, tuple[list[float], float]]]] = defaultdict(
+        lambda: defaultdict(dict))
+    for r in rows:
+        if "crashes" in r and all(f"goal_reward/{g}" in r for g in groups):
+            by_it[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])][
+                int(r["iteration"])] = ([float(r[f"goal_reward/{g}"]) for g in groups],
+                                        float(r["crashes"]))
+    return {cell: {run: [pts[i] for i in sorted(pts)] for run, pts in runs.items()}
+            for cell, runs in by_it.items()}

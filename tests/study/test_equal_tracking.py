@@ -1,0 +1,71 @@
+"""The report's crashes-at-equal-tracking section, on hand-made evaluation points."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from deimos.study.equal_tracking import fit_line, report_section
+
+
+def _row(sampler: str, seed: int, iteration: int, base: float, crashes: float,
+         terrain: str = "medium") -> dict:
+    return {"sampler": sampler, "seed": seed, "iteration": iteration, "terrain": terrain,
+            "goal_period": 2.0, "crashes": crashes, "goal_reward/base": base}
+
+
+# uniform's points lie on crashes = 10 + 100 base; deimos's run 0 sits 5 below the line, run 1
+# 3 below (its point at base 0.5 lies outside uniform's range 0.1-0.4).
+ROWS = [_row("uniform", 0, 1, 0.1, 20.0), _row("uniform", 0, 2, 0.3, 40.0),
+        _row("uniform", 1, 1, 0.2, 30.0), _row("uniform", 1, 2, 0.4, 50.0),
+        _row("deimos", 0, 1, 0.1, 15.0), _row("deimos", 0, 2, 0.2, 25.0),
+        _row("deimos", 1, 1, 0.3, 37.0), _row("deimos", 1, 2, 0.5, 57.0)]
+
+
+def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
+    lines = report_section(tmp_path, ROWS, ["base"])
+    assert lines[0] == "## Crashes at equal tracking"
+    # deimos residuals -5, -3 -> -4 ± 1 (std sqrt(2) / sqrt(2)); uniform's are 0 ± 0.
+    # Raw: deimos mean crashes 20, 47 -> 33.5 ± 13.5; uniform 30, 40 -> 35 ± 5, so -1.5 ±
+    # hypot(13.5, 5). Inside range: 3 of deimos's 4 points.
+    raw_se = float(np.hypot(13.5, 5.0))
+    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | -1.50 ± {raw_se:.2f} " \
+        "| 0.75 |" in lines
+    assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | 1.00 |" in lines
+    with (tmp_path / "table_equal_tracking.csv").open() as f:
+        table = {r["method"]: r for r in csv.DictReader(f)}
+    assert float(table["deimos"]["difference"]) == pytest.approx(-4.0)
+    assert float(table["deimos"]["raw_difference_se"]) == pytest.approx(raw_se)
+    assert [float(table["uniform"][k]) for k in ("coef_intercept", "coef_base")] == \
+        pytest.approx([10.0, 100.0])
+    assert table["uniform"]["difference"] == "nan"
+
+
+def test_a_repeated_iteration_counts_once_with_its_later_record(tmp_path: Path) -> None:
+    # A resumed run repeats an evaluation: the later record replaces the earlier one, so
+    # deimos run 0's first point is 5 below the line (not the stale 100 crashes).
+    rows = [_row("deimos", 0, 1, 0.1, 100.0), *ROWS]
+    assert "| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 |" in " ".join(
+        report_section(tmp_path, rows, ["base"]))
+
+
+def test_cells_and_studies_the_line_cannot_be_fitted_for(tmp_path: Path) -> None:
+    # One uniform run: no section at all; two, but every point at one reward: named as such.
+    one = [r for r in ROWS if not (r["sampler"] == "uniform" and r["seed"] == 1)]
+    assert report_section(tmp_path, one, ["base"]) == []
+    assert report_section(tmp_path, ROWS, []) == []
+    flat = [_row("uniform", k, i, 0.2, 10.0 + i, terrain="hard") for k in (0, 1) for i in (1, 2)]
+    lines = report_section(tmp_path, [*ROWS, *flat], ["base"])
+    assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - |" in lines
+    assert any(line.startswith("| medium | 2.0 | deimos |") for line in lines)
+
+
+def test_fit_line_recovers_a_plane_and_refuses_bad_input() -> None:
+    rewards = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 0.2]]
+    crashes = [3.0 + 2.0 * a - 4.0 * b for a, b in rewards]
+    assert fit_line(rewards, crashes) == pytest.approx([3.0, 2.0, -4.0])
+    assert fit_line([[0.1], [0.1], [0.1]], [1.0, 2.0, 3.0]) is None  # constant reward
+    assert fit_line([[0.1, 0.2]], [1.0]) is None  # fewer points than coefficients
+    with pytest.raises(ValueError, match="3 reward rows but 2 crash counts"):
+        fit_line([[0.1], [0.2], [0.3]], [1.0, 2.0])
