@@ -16,15 +16,15 @@ def test_per_run_table_lists_each_run_with_its_mean_reward_over_cells(tmp_path: 
     lines = report_section(tmp_path, crashes, rewards)
     assert lines[0] == "## Per run: crashes against goal reward"
     assert "| method | seed | crashes hard, T = 2.0 s | crashes medium, T = 2.0 s | " \
-        "base reward (0–10) | terrain level (train) |" in lines
+        "base reward (0–10) | terrain level (train) | lowest level at |" in lines
     # Rows sorted by method and seed; the reward is the mean over the run's cells:
     # deimos 0 (4 + 3) / 2 = 3.5, uniform 0 (6 + 5) / 2 = 5.5; deimos 1 has medium only.
     rows = [line for line in lines if line.startswith(("| deimos | 0", "| deimos | 1",
                                                        "| uniform | 0"))]
     # No progress.csv: no terrain level.
-    assert rows == ["| deimos | 0 | 40.0 | 10.0 | 3.50 | - |",
-                    "| deimos | 1 | - | 25.0 | 7.00 | - |",
-                    "| uniform | 0 | 80.0 | 30.0 | 5.50 | - |"]
+    assert rows == ["| deimos | 0 | 40.0 | 10.0 | 3.50 | - | - |",
+                    "| deimos | 1 | - | 25.0 | 7.00 | - | - |",
+                    "| uniform | 0 | 80.0 | 30.0 | 5.50 | - | - |"]
     assert "![crashes_vs_reward.png](crashes_vs_reward.png)" in lines
     assert (tmp_path / "crashes_vs_reward.png").stat().st_size > 0
     with (tmp_path / "table_runs.csv").open() as f:
@@ -48,19 +48,20 @@ def _progress(path: Path, levels: list[float | None]) -> None:
 
 
 def test_terrain_level_is_the_runs_mean_over_its_last_tenth(tmp_path: Path) -> None:
-    # 20 iterations: the last 10 % are iterations 18 and 19 -> (2 + 3) / 2; 11 iterations:
-    # the last 2 are 9, 10, and an empty cell is skipped -> 4.
+    # 20 iterations: the last 10 % are iterations 18 and 19 -> (2 + 3) / 2, lowest at 18;
+    # 11 iterations: the last 2 are 9, 10, and an empty cell is skipped -> 4, lowest at 10.
     _progress(tmp_path / "deimos" / "seed0", [9.0] * 18 + [2.0, 3.0])
     _progress(tmp_path / "deimos" / "seed1", [9.0] * 9 + [None, 4.0])
     crashes = {MEDIUM: {("deimos", 0): 10.0, ("deimos", 1): 20.0, ("uniform", 0): 30.0}}
     rewards = {"base": {MEDIUM: {("deimos", 0): 4.0, ("deimos", 1): 5.0, ("uniform", 0): 6.0}}}
     lines = report_section(tmp_path, crashes, rewards)
-    assert "| deimos | 0 | 10.0 | 4.00 | 2.50 |" in lines
-    assert "| deimos | 1 | 20.0 | 5.00 | 4.00 |" in lines
-    assert "| uniform | 0 | 30.0 | 6.00 | - |" in lines
+    assert "| deimos | 0 | 10.0 | 4.00 | 2.50 | 18 |" in lines
+    assert "| deimos | 1 | 20.0 | 5.00 | 4.00 | 10 |" in lines
+    assert "| uniform | 0 | 30.0 | 6.00 | - | - |" in lines
     with (tmp_path / "table_runs.csv").open() as f:
         table = list(csv.DictReader(f))
     assert [float(r["train_terrain_level"]) for r in table[:2]] == [2.5, 4.0]
+    assert [r["train_lowest_level_iteration"] for r in table] == ["18", "10", ""]
 
 
 def test_pearson_hand_computed() -> None:

@@ -208,8 +208,9 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     # Terrain level over the last 10 % (iterations 18, 19) of 20:
     # uniform (4.0 + 4.2) / 2 = 4.1 and 4.5 -> 4.30 ± 0.20; deimos 5.1 and 5.6 -> 5.35 ± 0.25.
     terrain = _section(text, "Training terrain level")
-    assert "| uniform | 2 | 4.30 ± 0.20 |" in terrain
-    assert "| deimos | 2 | 5.35 ± 0.25 |" in terrain
+    # Every fixture run's level ramps up from iteration 0, its lowest.
+    assert "| uniform | 2 | 4.30 ± 0.20 | 0.0 ± 0.0 |" in terrain
+    assert "| deimos | 2 | 5.35 ± 0.25 | 0.0 ± 0.0 |" in terrain
     assert "`medium` preset uses curriculum levels 4–6 (of 0–9)" in terrain
 
     # Fear diagnostics over iterations 18, 19 per seed, then mean ± SE over the two seeds:
@@ -233,8 +234,8 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     # Per run: the tail constants x 10 (rewards alike in both cells).
     per_run = _section(text, "Per run: crashes against goal reward")
     # Training terrain levels as in the terrain table: uniform seed 1 4.5, deimos seed 0 5.1.
-    assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 | 4.50 |" in per_run
-    assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 | 5.10 |" in per_run
+    assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 | 4.50 | 0 |" in per_run
+    assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 | 5.10 | 0 |" in per_run
     assert "| deimos | base | 2 | - | - |" in per_run  # two seeds: no correlation
     # Uniform's points sit at 3 distinct (base, arm) rewards (the early one and two tails),
     # which a plane fits exactly: residual 0.

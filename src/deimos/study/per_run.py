@@ -41,24 +41,28 @@ def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]
     if not runs:
         return []
     groups = sorted(rewards)
-    level = {run: _terrain_level(study, run) for run in runs}
+    level: dict[Run, float] = {}
+    turn: dict[Run, int | None] = {}
+    for run in runs:
+        level[run], turn[run] = _terrain_level(study, run)
     _write_csv(study / "table_runs.csv", [
         {"terrain": cell[0], "goal_period": cell[1], "method": run[0], "seed": run[1],
          "crashes": crashes[cell][run],
          **{f"reward_{g}": rewards[g].get(cell, {}).get(run, float("nan")) for g in groups},
-         "train_terrain_level": level[run]}
+         "train_terrain_level": level[run], "train_lowest_level_iteration": turn[run]}
         for cell in cells for run in runs if run in crashes[cell]])
     lines = ["## Per run: crashes against goal reward", "",
              "Each run's paper aggregate of crashes per cell, and of each group's goal reward "
              "(0 to 10) as the run's mean over the cells (all rows: `table_runs.csv`). A method "
              "whose runs crash less only where they also track less is slower, not safer; the "
              "figure plots crashes against goal reward per cell, one point per run. The last "
-             "column: the run's training terrain level (0 to 9), its mean over the last 10 % "
-             "of iterations.", "",
+             "columns: the run's training terrain level (0 to 9), its mean over the last 10 % "
+             "of iterations, and the iteration of its lowest level (when the run started to "
+             "walk its goals: see the terrain section).", "",
              "| method | seed | " + " | ".join(f"crashes {c[0]}, T = {c[1]} s" for c in cells)
              + " | " + " | ".join(f"{g} reward (0–10)" for g in groups)
-             + " | terrain level (train) |",
-             "|---|---|" + "---|" * (len(cells) + len(groups) + 1)]
+             + " | terrain level (train) | lowest level at |",
+             "|---|---|" + "---|" * (len(cells) + len(groups) + 2)]
     for run in runs:
         counts = [f"{crashes[c][run]:.1f}" if run in crashes[c] else "-" for c in cells]
         means = []
@@ -66,7 +70,9 @@ def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]
             vals = [rewards[g][c][run] for c in cells if run in rewards[g].get(c, {})]
             means.append(f"{sum(vals) / len(vals):.2f}" if vals else "-")
         terrain = "-" if math.isnan(level[run]) else f"{level[run]:.2f}"
-        lines.append(f"| {run[0]} | {run[1]} | " + " | ".join([*counts, *means, terrain]) + " |")
+        lowest = "-" if turn[run] is None else str(turn[run])
+        lines.append(f"| {run[0]} | {run[1]} | " + " | ".join([*counts, *means, terrain, lowest])
+                     + " |")
     if groups:
         name = _figure(study, crashes, rewards)
         lines += ["", f"![{name}]({name})"]
@@ -119,14 +125,17 @@ def _correlation_lines(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
     return lines
 
 
-def _terrain_level(study: Path, run: Run) -> float:
-    """The run's training terrain level over its last 10 % of iterations (NaN if not logged)."""
-    from deimos.study.report import _run_columns, _tail_mean
+def _terrain_level(study: Path, run: Run) -> tuple[float, int | None]:
+    """The run's training terrain level over its last 10 % of iterations, and where it was lowest.
+
+    NaN and None where the run did not log the level.
+    """
+    from deimos.study.report import _lowest_level_iteration, _run_columns, _tail_mean
 
     path = study / run[0] / f"seed{run[1]}" / "progress.csv"
     cols = _run_columns(path) if path.exists() else {}
     level = _tail_mean(cols["train/terrain_level"]) if "train/terrain_level" in cols else None
-    return float("nan") if level is None else level
+    return float("nan") if level is None else level, _lowest_level_iteration(cols)
 
 
 def _figure(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],

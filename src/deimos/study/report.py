@@ -369,13 +369,27 @@ def _terrain_section(study: Path, curves: dict[str, Runs]) -> list[str]:
              "mean ± SE over seeds. The evaluation's `medium` preset uses curriculum levels "
              f"{levels['medium']} (of 0–9), `easy` lower ones ({levels['easy']}) and `hard` "
              f"higher ones ({levels['hard']}): compare them with the levels reached to see "
-             "whether a method trained on the terrain it is judged on.", "",
-             "| method | seeds | terrain level, last 10 % ± SE |", "|---|---|---|"]
+             "whether a method trained on the terrain it is judged on. The level falls while "
+             "the robots cannot yet walk their goals (every level starts above 0) and rises "
+             "once they can: the iteration of its lowest value says when a run started to "
+             "walk.", "",
+             "| method | seeds | terrain level, last 10 % ± SE | iteration of the lowest level "
+             "± SE |", "|---|---|---|---|"]
     for s in sorted(curves):
         tail = _tail_mean_se(curves[s], "train/terrain_level")
+        turns = [t for run in curves[s] if (t := _lowest_level_iteration(run)) is not None]
         if tail is not None:
-            lines.append(f"| {s} | {tail[2]} | {_pm(tail[0], tail[1], 2)} |")
+            turn = _pm(*mean_se(turns), 1) if turns else "-"
+            lines.append(f"| {s} | {tail[2]} | {_pm(tail[0], tail[1], 2)} | {turn} |")
     return [*lines, "", _image(_save(fig, study / "terrain_levels.png")), ""]
+
+
+def _lowest_level_iteration(run: dict[str, np.ndarray]) -> int | None:
+    """The iteration of the run's lowest training terrain level (the first, if tied)."""
+    level = run.get("train/terrain_level")
+    if level is None or np.isnan(level).all():
+        return None
+    return int(np.nanargmin(level))
 
 
 def _fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
