@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -25,8 +26,9 @@ import torch
 
 from deimos.atomic import write_text_atomic
 
-__all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "fractions", "read_threshold_csv",
-           "report_section", "rescore", "state_share", "tail_means", "write_threshold_csv"]
+__all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "WarmCheckpoint", "fractions",
+           "read_threshold_csv", "report_section", "rescore", "state_share", "tail_means",
+           "warm_checkpoints", "write_threshold_csv"]
 
 THRESHOLDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 """The thresholds a collected run is rescored at."""
@@ -73,6 +75,48 @@ class Rescored(NamedTuple):
     """See :func:`state_share`."""
 
 
+class WarmCheckpoint(NamedTuple):
+    """One checkpoint's warm learned sampler and the decision points of its FIFO."""
+
+    iteration: int
+    sampler: Any
+    """The run's sampler, restored from the checkpoint."""
+    states: torch.Tensor
+    """``(B, S)``: ``s_t`` of the FIFO's interactions."""
+    goals: torch.Tensor
+    """``(B, G)``: their ``g_t``."""
+
+
+def warm_checkpoints(run: str | Path, samplers: tuple[str, ...] = FEAR_SAMPLERS,
+                     ) -> Iterator[WarmCheckpoint]:
+    """Each checkpoint of ``run`` whose sampler is warm, in iteration order.
+
+    Raises:
+        ValueError: If the run's sampler is not one of ``samplers``.
+
+    """
+    from deimos import make_sampler
+    from deimos.tasks.commands import task_goal_space
+    from deimos.train.checkpoints import list_checkpoints
+
+    run = Path(run)
+    cfg = json.loads((run / "config.json").read_text())
+    if cfg["sampler"] not in samplers:
+        raise ValueError(f"{run} ran {cfg['sampler']!r}; only {samplers} apply")
+    space = task_goal_space(cfg["task"])
+    for ckpt in list_checkpoints(run):
+        state = torch.load(ckpt, map_location="cpu", weights_only=False)
+        sd = state["infos"]["director"]["sampler"]
+        fifo = sd["buffer"]
+        if fifo["labels"].numel() == 0:
+            continue
+        sampler = make_sampler(cfg["sampler"], space, fifo["states"].shape[1], seed=0,
+                               **cfg["sampler_kwargs"])
+        sampler.load_state_dict(sd)
+        if sampler.warm:
+            yield WarmCheckpoint(int(state["iter"]), sampler, fifo["states"], fifo["goals"])
+
+
 def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: int = 0,
             limit: int = 0) -> dict[int, Rescored]:
     """:class:`Rescored` per iteration of each checkpoint with a warm fear network.
@@ -83,33 +127,15 @@ def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: i
         ValueError: If the run's sampler has no threshold rule.
 
     """
-    from deimos import make_sampler
-    from deimos.tasks.commands import task_goal_space
-    from deimos.train.checkpoints import list_checkpoints
-
-    run = Path(run)
-    cfg = json.loads((run / "config.json").read_text())
-    if cfg["sampler"] not in FEAR_SAMPLERS:
-        raise ValueError(f"{run} ran {cfg['sampler']!r}; only {FEAR_SAMPLERS} have a threshold")
-    space = task_goal_space(cfg["task"])
     gen = torch.Generator().manual_seed(seed)
     out: dict[int, Rescored] = {}
-    for ckpt in list_checkpoints(run):
-        state = torch.load(ckpt, map_location="cpu", weights_only=False)
-        sd = state["infos"]["director"]["sampler"]
-        fifo = sd["buffer"]
-        if fifo["labels"].numel() == 0:
-            continue
-        sampler = make_sampler(cfg["sampler"], space, fifo["states"].shape[1], seed=0,
-                               **cfg["sampler_kwargs"])
-        sampler.load_state_dict(sd)
-        if not sampler.warm:
-            continue
-        states, goals = fifo["states"], fifo["goals"]
-        cands = space.sample_uniform((states.shape[0], sampler.num_candidates), generator=gen)
-        scores = sampler.scores(states, goals, cands)
-        out[int(state["iter"])] = Rescored(fractions(sampler, scores, thresholds),
-                                           state_share(scores))
+    for point in warm_checkpoints(run):
+        sampler = point.sampler
+        cands = sampler.space.sample_uniform((point.states.shape[0], sampler.num_candidates),
+                                             generator=gen)
+        scores = sampler.scores(point.states, point.goals, cands)
+        out[point.iteration] = Rescored(fractions(sampler, scores, thresholds),
+                                        state_share(scores))
         if limit and len(out) >= limit:
             break
     return out
