@@ -6,11 +6,13 @@ At the decision points ``(s_t, g_t)`` of each checkpoint's FIFO, the run's resto
 scores ``num_candidates`` uniform candidates and picks one with its own rule (``deimos``: a
 random candidate at or above τ, else a uniform one). Per goal dimension, in the unit box
 ``[-1, 1]``: the mean ``|g|`` of the chosen goals against all candidates' (0.5 for uniform
-goals), and the mean jump ``|g_{t+1} - g_t|`` likewise; then the mean planar speed of the base
-goal (dimensions 0 and 1). Where the chosen column equals the candidates', the rule chose goals
-of the same size as Uniform would. Needs a run directory with its checkpoints; runs since
-769b4e4 also log ``director/goal_size/<group>`` and ``director/goal_jump/<group>`` per
-iteration.
+goals), and the mean jump ``|g_{t+1} - g_t|`` likewise; then the mean norm of goal dimensions 0
+and 1 (the tasks' planar base velocity), also in unit-box units. Where the chosen column equals
+the candidates', the rule chose goals of the same size as Uniform would. The FIFO's ``g_t``
+include episodes' first windows, whose ``g_t`` is the initial goal (the box's centre), so these
+jumps are not quite the director's ``director/goal_jump/<group>``, which counts goal changes
+within episodes only. Needs a run directory with its checkpoints; runs since 769b4e4 also log
+``director/goal_size/<group>`` and ``director/goal_jump/<group>`` per iteration.
 """
 
 from __future__ import annotations
@@ -29,7 +31,11 @@ LEARNED = ("deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-
 
 def choices(sampler: object, states: torch.Tensor, goals: torch.Tensor,
             generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """``(chosen (B, G), candidates (B, N, G))`` under the sampler's own rule."""
+    """``(chosen (B, G), candidates (B, N, G))`` under the sampler's own rule.
+
+    The rule is the sampler's private ``_choose``; for ``deimos`` it also adds to the counts
+    behind its pass and fallback fractions, which this restored copy never logs.
+    """
     b = states.shape[0]
     cands = sampler.space.sample_uniform((b, sampler.num_candidates), generator=generator)
     pick = sampler._choose(sampler.scores(states, goals, cands))

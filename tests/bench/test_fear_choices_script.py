@@ -37,12 +37,11 @@ def test_prints_chosen_against_candidates_per_warm_checkpoint(
         bench.main()
 
 
-def test_canonical_chooses_the_argmax() -> None:
+def test_canonical_chooses_the_argmax(load_bench: Callable[[str], ModuleType]) -> None:
     # The rule is the sampler's own: deimos-canonical's choice is each row's most feared one.
     from deimos import GoalSpace, make_sampler
-    from tests.bench.conftest import _load_bench
 
-    bench = _load_bench("fear_choices")
+    bench = load_bench("fear_choices")
     sampler = make_sampler("deimos-canonical", GoalSpace.symmetric(2), 3, seed=0,
                            num_candidates=8)
     sampler.warm = True

@@ -609,13 +609,20 @@ def test_director_loads_state_saved_before_the_goal_size_statistics() -> None:
     # Checkpoints from before the goal size/jump statistics (e.g. the study's 813c5b8) lack them.
     a = _mid_episode("uniform")
     state = a.d.state_dict()
-    for key in ("size_sum", "jump_sum", "renewals"):
+    for key in ("size_sum", "sized", "jump_sum", "renewals"):
         del state["stats"][key]
     b = Sim(e=3, t=3, seed=4)
     b.d.load_state_dict(state)
+    drawn = []
     for _ in range(3):
-        b.step()
-    assert 0.0 <= b.d.update()["director/goal_size/a"] <= 1.0
+        goals, changed = b.step()
+        drawn.append(goals[changed])
+    drawn = torch.cat(drawn)
+    stats = b.d.update()
+    assert 0 < drawn.shape[0] < stats["director/goal_changes"]  # the old counts came back
+    # The sizes cover only the goals drawn since the load (group a is v itself in the unit box),
+    # not the old goal changes, whose sizes the state lacks.
+    assert stats["director/goal_size/a"] == pytest.approx(float(drawn[:, 0].abs().mean()))
 
 
 def test_director_loads_state_saved_under_the_old_period_name() -> None:

@@ -18,7 +18,9 @@ def _row(sampler: str, seed: int, iteration: int, base: float, crashes: float,
 # uniform's points lie on crashes = 10 + 100 base; deimos's run 0 sits 5 below the line, run 1
 # 3 below (its point at base 0.5 lies outside uniform's range 0.1-0.4).
 ROWS = [_row("uniform", 0, 1, 0.1, 20.0), _row("uniform", 0, 2, 0.3, 40.0),
+        _row("uniform", 0, 3, 0.35, 45.0),
         _row("uniform", 1, 1, 0.2, 30.0), _row("uniform", 1, 2, 0.4, 50.0),
+        _row("uniform", 1, 3, 0.25, 35.0),
         _row("deimos", 0, 1, 0.1, 15.0), _row("deimos", 0, 2, 0.2, 25.0),
         _row("deimos", 1, 1, 0.3, 37.0), _row("deimos", 1, 2, 0.5, 57.0)]
 
@@ -26,11 +28,12 @@ ROWS = [_row("uniform", 0, 1, 0.1, 20.0), _row("uniform", 0, 2, 0.3, 40.0),
 def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     lines = report_section(tmp_path, ROWS, ["base"])
     assert lines[0] == "## Crashes at equal tracking"
-    # deimos residuals -5, -3 -> -4 ± 1 (std sqrt(2) / sqrt(2)); uniform's are 0 ± 0.
-    # Raw: deimos mean crashes 20, 47 -> 33.5 ± 13.5; uniform 30, 40 -> 35 ± 5, so -1.5 ±
-    # hypot(13.5, 5). Inside range: 3 of deimos's 4 points.
-    raw_se = float(np.hypot(13.5, 5.0))
-    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | -1.50 ± {raw_se:.2f} " \
+    # deimos residuals -5, -3 -> -4 ± 1 (std sqrt(2) / sqrt(2)); uniform's are 0 ± 0 (each
+    # run on the other's line, the same line). Raw: deimos mean crashes 20, 47 -> 33.5 ± 13.5;
+    # uniform 35, 115 / 3 -> 110 / 3 ± 5 / 3, so -19 / 6 ± hypot(13.5, 5 / 3). Inside range:
+    # 3 of deimos's 4 points.
+    raw_se = float(np.hypot(13.5, 5 / 3))
+    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | -3.17 ± {raw_se:.2f} " \
         "| 0.75 |" in lines
     assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | 1.00 |" in lines
     with (tmp_path / "table_equal_tracking.csv").open() as f:
@@ -40,6 +43,17 @@ def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     assert [float(table["uniform"][k]) for k in ("coef_intercept", "coef_base")] == \
         pytest.approx([10.0, 100.0])
     assert table["uniform"]["difference"] == "nan"
+
+
+def test_each_baseline_run_is_measured_against_the_others_line(tmp_path: Path) -> None:
+    # Three uniform runs at rewards 0.1, 0.2, 0.3, offset +2, -2 and 0 from 10 + 100 base. The
+    # line of two runs with the same rewards is the base line plus their mean offset, so the
+    # left-out residuals are 2 - (-1) = 3, -2 - 1 = -3 and 0: 0 ± std(3, -3, 0) / sqrt(3) =
+    # 0 ± 1.73 (in sample they would be 2, -2, 0: ± 1.15).
+    rows = [_row("uniform", k, i, 0.1 * i, 10.0 + 10.0 * i + offset)
+            for k, offset in enumerate((2.0, -2.0, 0.0)) for i in (1, 2, 3)]
+    lines = report_section(tmp_path, rows, ["base"])
+    assert "| medium | 2.0 | uniform | 3 | +0.00 ± 1.73 | - | - | 1.00 |" in lines
 
 
 def test_a_repeated_iteration_counts_once_with_its_later_record(tmp_path: Path) -> None:
@@ -57,7 +71,8 @@ def test_cells_and_studies_the_line_cannot_be_fitted_for(tmp_path: Path) -> None
     assert report_section(tmp_path, ROWS, []) == []
     flat = [_row("uniform", k, i, 0.2, 10.0 + i, terrain="hard") for k in (0, 1) for i in (1, 2)]
     lines = report_section(tmp_path, [*ROWS, *flat], ["base"])
-    assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - |" in lines
+    assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - | - |" \
+        in lines
     assert any(line.startswith("| medium | 2.0 | deimos |") for line in lines)
 
 
@@ -67,5 +82,6 @@ def test_fit_line_recovers_a_plane_and_refuses_bad_input() -> None:
     assert fit_line(rewards, crashes) == pytest.approx([3.0, 2.0, -4.0])
     assert fit_line([[0.1], [0.1], [0.1]], [1.0, 2.0, 3.0]) is None  # constant reward
     assert fit_line([[0.1, 0.2]], [1.0]) is None  # fewer points than coefficients
+    assert fit_line([[0.1], [0.2]], [1.0, 2.0]) is None  # as many: nothing left to judge by
     with pytest.raises(ValueError, match="3 reward rows but 2 crash counts"):
         fit_line([[0.1], [0.2], [0.3]], [1.0, 2.0])

@@ -49,19 +49,19 @@ def _progress(path: Path, levels: list[float | None]) -> None:
 
 def test_terrain_level_is_the_runs_mean_over_its_last_tenth(tmp_path: Path) -> None:
     # 20 iterations: the last 10 % are iterations 18 and 19 -> (2 + 3) / 2, lowest at 18;
-    # 11 iterations: the last 2 are 9, 10, and an empty cell is skipped -> 4, lowest at 10.
+    # 11 iterations: the last 2 are 9, 10, and an empty cell is skipped -> 5, lowest at 8.
     _progress(tmp_path / "deimos" / "seed0", [9.0] * 18 + [2.0, 3.0])
-    _progress(tmp_path / "deimos" / "seed1", [9.0] * 9 + [None, 4.0])
+    _progress(tmp_path / "deimos" / "seed1", [9.0] * 8 + [4.0, None, 5.0])
     crashes = {MEDIUM: {("deimos", 0): 10.0, ("deimos", 1): 20.0, ("uniform", 0): 30.0}}
     rewards = {"base": {MEDIUM: {("deimos", 0): 4.0, ("deimos", 1): 5.0, ("uniform", 0): 6.0}}}
     lines = report_section(tmp_path, crashes, rewards)
     assert "| deimos | 0 | 10.0 | 4.00 | 2.50 | 18 |" in lines
-    assert "| deimos | 1 | 20.0 | 5.00 | 4.00 | 10 |" in lines
+    assert "| deimos | 1 | 20.0 | 5.00 | 5.00 | 8 |" in lines
     assert "| uniform | 0 | 30.0 | 6.00 | - | - |" in lines
     with (tmp_path / "table_runs.csv").open() as f:
         table = list(csv.DictReader(f))
-    assert [float(r["train_terrain_level"]) for r in table[:2]] == [2.5, 4.0]
-    assert [r["train_lowest_level_iteration"] for r in table] == ["18", "10", ""]
+    assert [float(r["train_terrain_level"]) for r in table[:2]] == [2.5, 5.0]
+    assert [r["train_lowest_level_iteration"] for r in table] == ["18", "8", ""]
 
 
 def test_pearson_hand_computed() -> None:
@@ -70,6 +70,7 @@ def test_pearson_hand_computed() -> None:
     assert pearson([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
     assert pearson([1, 2], [1, 2]) is None  # fewer than 3 pairs
     assert pearson([1, 2, 3], [5, 5, 5]) is None  # constant
+    assert pearson([0.1] * 3, [1, 2, 3]) is None  # constant, where float sums leave a residue
     with pytest.raises(ValueError, match="3 x values but 2 y values"):
         pearson([1, 2, 3], [1, 2])
 
@@ -81,7 +82,8 @@ def test_correlation_table_per_method_group_and_cell(tmp_path: Path) -> None:
     rewards = {"base": {MEDIUM: dict(zip(runs, [2.0, 4.0, 7.0, 1.0, 2.0], strict=True)),
                         HARD: dict(zip(runs, [3.0, 2.0, 1.0, 1.0, 2.0], strict=True))}}
     lines = report_section(tmp_path, crashes, rewards)
-    assert "| method | group | runs | hard, T = 2.0 s | medium, T = 2.0 s |" in lines
+    assert "| method | group | runs (most in a cell) | hard, T = 2.0 s | medium, T = 2.0 s |" \
+        in lines
     assert "| deimos | base | 3 | -1.00 | 0.99 |" in lines
     assert "| uniform | base | 2 | - | - |" in lines  # two runs: no r
     with (tmp_path / "table_correlations.csv").open() as f:
@@ -90,3 +92,13 @@ def test_correlation_table_per_method_group_and_cell(tmp_path: Path) -> None:
         5 / (228 / 9) ** 0.5)
     assert table[("uniform", "hard")]["runs"] == "2"
     assert table[("uniform", "hard")]["pearson_r"] == "nan"
+
+
+def test_a_run_still_falling_at_its_end_has_no_lowest_level_iteration(tmp_path: Path) -> None:
+    _progress(tmp_path / "deimos" / "seed0", [3.0, 2.0, 1.0, 1.5])  # turned at iteration 2
+    _progress(tmp_path / "deimos" / "seed1", [3.0, 2.0, 1.5, 1.0])  # lowest at its last row
+    crashes = {MEDIUM: {("deimos", 0): 10.0, ("deimos", 1): 20.0}}
+    rewards = {"base": {MEDIUM: {("deimos", 0): 4.0, ("deimos", 1): 5.0}}}
+    lines = report_section(tmp_path, crashes, rewards)
+    assert "| deimos | 0 | 10.0 | 4.00 | 1.50 | 2 |" in lines
+    assert "| deimos | 1 | 20.0 | 5.00 | 1.00 | - |" in lines

@@ -237,10 +237,11 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     assert "| uniform | 1 | 100.0 | 50.0 | 5.00 | 7.00 | 4.50 | 0 |" in per_run
     assert "| deimos | 0 | 40.0 | 10.0 | 5.00 | 8.00 | 5.10 | 0 |" in per_run
     assert "| deimos | base | 2 | - | - |" in per_run  # two seeds: no correlation
-    # Uniform's points sit at 3 distinct (base, arm) rewards (the early one and two tails),
-    # which a plane fits exactly: residual 0.
+    # Each uniform run's points sit at 2 distinct (arm, base) rewards (early, tail): left out,
+    # the other run's cannot place a plane in 3 coefficients.
     equal = _section(text, "Crashes at equal tracking")
-    assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | 1.00 |" in equal
+    assert "| medium | 2.0 | - | - | uniform's points do not determine the line | - | - | - |" \
+        in equal
     for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
                           ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),

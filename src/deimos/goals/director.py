@@ -242,6 +242,7 @@ class Director:
         unit = self.space.to_unit(new)
         st = self._stats
         st["size_sum"] += (unit.abs() @ self._group_mean).sum(dim=0)
+        st["sized"] += ids.numel()
         if renewal:
             jump = (unit - self.space.to_unit(previous)).abs() @ self._group_mean
             st["jump_sum"] += jump.sum(dim=0)
@@ -276,7 +277,7 @@ class Director:
     def _reset_stats(self) -> None:
         self._stats: dict[str, Any] = {
             "closed": 0, "crashed": 0, "censored": 0, "goal_changes": 0,
-            "score_sum": 0.0, "score_count": 0, "renewals": 0,
+            "score_sum": 0.0, "score_count": 0, "sized": 0, "renewals": 0,
             "reward_sum": torch.zeros(self.space.n_groups, device=self.device),
             "size_sum": torch.zeros(self.space.n_groups, device=self.device),
             "jump_sum": torch.zeros(self.space.n_groups, device=self.device)}
@@ -310,8 +311,8 @@ class Director:
                                    (st["reward_sum"] / st["closed"]).tolist(), strict=True):
                 out[f"director/goal_reward/{name}"] = value
         names = self.space.group_names
-        if st["goal_changes"]:
-            sizes = (st["size_sum"] / st["goal_changes"]).tolist()
+        if st["sized"]:
+            sizes = (st["size_sum"] / st["sized"]).tolist()
             out.update({f"director/goal_size/{n}": v for n, v in zip(names, sizes, strict=True)})
         if st["renewals"]:
             jumps = (st["jump_sum"] / st["renewals"]).tolist()

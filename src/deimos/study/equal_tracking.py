@@ -5,10 +5,13 @@ crashes less than the same policy later. A method can thus lead the paper's cras
 because its runs learned more slowly. This section fits, per cell, a linear model of crashes on
 the goal rewards (one term per goal group) to every evaluation point of the baseline's runs,
 and gives each run's mean residual: how many crashes per evaluation it has above (+) or below
-(−) what the baseline's runs have at the same goal rewards. Every point of a run's evaluation
-series counts (a repeated iteration once, the later record), so the early, slower policies of
-every run also place the line. The fit is linear: where a method's points lie outside the
-baseline's range of rewards it extrapolates, so the table gives the share of points inside it.
+(−) what the baseline's runs have at the same goal rewards. A baseline run is measured against
+the line of the other baseline runs (leave one run out), so that its residual is out of sample
+like every other method's, and the baseline's spread is not shrunk by its own fit. Every point
+of a run's evaluation series counts (a repeated iteration once, the later record), so the
+early, slower policies of every run also place the line. The fit is linear: where a method's
+points lie outside the baseline's range of rewards it extrapolates, so the table gives the
+share of points inside it.
 """
 
 from __future__ import annotations
@@ -31,14 +34,15 @@ Points = dict[Cell, dict[Run, list[tuple[list[float], float]]]]
 def fit_line(rewards: Sequence[Sequence[float]], crashes: Sequence[float]) -> np.ndarray | None:
     """Least squares ``crashes ≈ c0 + Σ c_g reward_g``; ``(1 + groups,)`` or None if singular.
 
-    None where the points do not determine the coefficients (fewer points than coefficients, or
-    a reward column that is constant or a combination of the others).
+    None where the points do not determine the coefficients with a residual left over (no more
+    points than coefficients, or a reward column that is constant or a combination of the
+    others).
     """
     x = np.column_stack([np.ones(len(rewards)), np.asarray(rewards, dtype=float)])
     y = np.asarray(crashes, dtype=float)
     if x.shape[0] != y.shape[0]:
         raise ValueError(f"fit_line: {x.shape[0]} reward rows but {y.shape[0]} crash counts")
-    if x.shape[0] < x.shape[1] or np.linalg.matrix_rank(x) < x.shape[1]:
+    if x.shape[0] <= x.shape[1] or np.linalg.matrix_rank(x) < x.shape[1]:
         return None
     return np.linalg.lstsq(x, y, rcond=None)[0]
 
@@ -62,33 +66,42 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              f"fitted to every evaluation point of `{baseline}`'s runs; per run, the mean "
              "residual of its points: crashes per evaluation above (+) or below (−) what "
              f"`{baseline}`'s runs have at the same goal rewards; then mean ± SE over runs. "
-             f"Difference: against `{baseline}`'s own mean residual, SEs combined; raw "
-             f"difference: the same for crashes per evaluation, over the same points, without "
-             "the line. A method that leads the crash table only because its runs track less "
-             "(e.g. learned later) has a raw difference but none at equal tracking. Inside "
-             f"range: the share of its points within `{baseline}`'s range of every reward, "
-             "where the line does not extrapolate.", "",
+             f"Each `{baseline}` run is measured against the line of the other "
+             f"`{baseline}` runs, so that its residual is out of sample like every other "
+             f"method's. Difference: against `{baseline}`'s mean residual, SEs combined (the "
+             "line's own uncertainty is not in it); raw difference: the same for crashes per "
+             "evaluation without the line, over all of each run's evaluation points (not only "
+             "the last 14 of the paper's aggregate). A method that crashes less only because "
+             "its runs track less (e.g. learned later) has a raw difference but none at equal "
+             "tracking. The line is straight: where the early, standing policies (few "
+             "crashes, low reward) bend the true relation, it misfits them. Inside range: the "
+             f"share of a method's points within `{baseline}`'s range of every reward, where "
+             "the line does not extrapolate.", "",
              "| terrain | T | method | runs | residual per evaluation ± SE | difference ± SE | "
              "raw difference ± SE | inside range |", "|---|---|---|---|---|---|---|---|"]
     table = []
     for cell in sorted(points):
         runs = points[cell]
-        base = [p for run, pts in runs.items() if run[0] == baseline for p in pts]
-        if sum(run[0] == baseline for run in runs) < 2:
+        base_runs = [run for run in runs if run[0] == baseline]
+        if len(base_runs) < 2:
             continue
-        coef = fit_line([r for r, _ in base], [c for _, c in base])
-        if coef is None:
+        fits = {None: _fit(runs, base_runs)}  # None: every baseline run; else all but one
+        fits.update({run: _fit(runs, [b for b in base_runs if b != run]) for run in base_runs})
+        if any(coef is None for coef in fits.values()):
             lines.append(f"| {cell[0]} | {cell[1]} | - | - | {baseline}'s points do not "
-                         "determine the line | - | - |")
+                         "determine the line | - | - | - |")
             continue
-        low, high = np.min([r for r, _ in base], axis=0), np.max([r for r, _ in base], axis=0)
+        coef = fits[None]
+        base = np.asarray([p[0] for run in base_runs for p in runs[run]], dtype=float)
+        low, high = base.min(axis=0), base.max(axis=0)
         resid: dict[str, list[float]] = defaultdict(list)
         raw: dict[str, list[float]] = defaultdict(list)
         inside: dict[str, list[bool]] = defaultdict(list)
         for run, pts in sorted(runs.items()):
             r = np.asarray([p[0] for p in pts], dtype=float)
             c = np.asarray([p[1] for p in pts], dtype=float)
-            resid[run[0]].append(float(np.mean(c - coef[0] - r @ coef[1:])))
+            own = fits[run] if run[0] == baseline else coef
+            resid[run[0]].append(float(np.mean(c - own[0] - r @ own[1:])))
             raw[run[0]].append(float(np.mean(c)))
             inside[run[0]] += np.all((r >= low) & (r <= high), axis=1).tolist()
         for method in sorted(resid):
@@ -113,6 +126,13 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
                          + f" | {share:.2f} |")
     _write_csv(Path(study) / "table_equal_tracking.csv", table)
     return [*lines, ""]
+
+
+def _fit(runs: dict[Run, list[tuple[list[float], float]]], fitted: list[Run],
+         ) -> np.ndarray | None:
+    """:func:`fit_line` over the points of the runs ``fitted``."""
+    pts = [p for run in fitted for p in runs[run]]
+    return fit_line([r for r, _ in pts], [c for _, c in pts])
 
 
 def _difference(values: Sequence[float], reference: Sequence[float]) -> tuple[float, float]:

@@ -85,13 +85,11 @@ def pearson(x: Sequence[float], y: Sequence[float]) -> float | None:
     if len(x) != len(y):
         raise ValueError(f"pearson: {len(x)} x values but {len(y)} y values")
     n = len(x)
-    if n < 3:
+    if n < 3 or max(x) == min(x) or max(y) == min(y):
         return None
     mx, my = sum(x) / n, sum(y) / n
     sxy = sum((a - mx) * (b - my) for a, b in zip(x, y, strict=True))
     sxx, syy = sum((a - mx) ** 2 for a in x), sum((b - my) ** 2 for b in y)
-    if sxx == 0 or syy == 0:
-        return None
     return sxy / math.sqrt(sxx * syy)
 
 
@@ -105,7 +103,7 @@ def _correlation_lines(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
     rows, lines = [], ["", "Pearson r of crashes with goal reward over each method's runs, per "
                        "cell (`table_correlations.csv`; needs 3 runs). Near +1: the method's "
                        "runs that track more crash more.", "",
-                       "| method | group | runs | " + " | ".join(
+                       "| method | group | runs (most in a cell) | " + " | ".join(
                            f"{c[0]}, T = {c[1]} s" for c in cells) + " |",
                        "|---|---|---|" + "---|" * len(cells)]
     for m in methods:

@@ -385,11 +385,16 @@ def _terrain_section(study: Path, curves: dict[str, Runs]) -> list[str]:
 
 
 def _lowest_level_iteration(run: dict[str, np.ndarray]) -> int | None:
-    """The iteration of the run's lowest training terrain level (the first, if tied)."""
+    """The iteration of the run's lowest training terrain level (the first, if tied).
+
+    None where the run did not log the level, or where the level is lowest at the run's last
+    logged iteration (still falling: the run has not turned).
+    """
     level = run.get("train/terrain_level")
     if level is None or np.isnan(level).all():
         return None
-    return int(np.nanargmin(level))
+    lowest = int(np.nanargmin(level))
+    return None if lowest == int(np.flatnonzero(~np.isnan(level))[-1]) else lowest
 
 
 def _fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
