@@ -11,12 +11,6 @@ from scipy import stats
 
 from deimos.cli import main
 from deimos.study.report import (
-    _PRESET_LEVELS,
-    _fear_figure,
-    _stack,
-    _tail_mean_se,
-    _training_curves,
-    _training_figure,
     bootstrap_ci,
     iqm,
     load_evals,
@@ -25,6 +19,8 @@ from deimos.study.report import (
     probability_of_improvement,
     write_report,
 )
+from deimos.study.training_logs import stack, tail_mean_se, training_curves
+from deimos.study.training_sections import PRESET_LEVELS, fear_figure, training_figure
 
 
 def test_paper_aggregate_is_rolling_5_then_sum_of_last_10() -> None:
@@ -111,7 +107,7 @@ def test_training_curves_align_by_iteration(tmp_path: Path) -> None:
     (run / "progress.csv").write_text(
         "iteration,time,director/crash_fraction,director/goal_reward/base\n"
         "0,1.0,,0.1\n1,2.0,0.9,0.2\n1,3.0,0.8,0.25\n2,4.0,0.7,0.3\n")
-    (curves,) = _training_curves(tmp_path)["deimos"]
+    (curves,) = training_curves(tmp_path)["deimos"]
     np.testing.assert_array_equal(curves["director/crash_fraction"], [np.nan, 0.8, 0.7])
     np.testing.assert_array_equal(curves["director/goal_reward/base"], [0.1, 0.25, 0.3])
     assert "time" not in curves
@@ -259,8 +255,8 @@ def test_final_table_counts_only_runs_with_final_eval(tmp_path: Path) -> None:
 
 
 def test_figures_plot_mean_and_se_over_seeds_per_iteration() -> None:
-    curves = _training_curves(FIXTURE)
-    fig = _training_figure(curves)
+    curves = training_curves(FIXTURE)
+    fig = training_figure(curves)
     assert fig is not None
     titles = [ax.get_title() for ax in fig.axes]
     assert titles == ["training crashes", "training goal reward: arm", "training goal reward: base"]
@@ -273,7 +269,7 @@ def test_figures_plot_mean_and_se_over_seeds_per_iteration() -> None:
     at_0 = band[np.isclose(band[:, 0], 0.0), 1]
     assert at_0.min() == pytest.approx(20.0) and at_0.max() == pytest.approx(21.0)
 
-    fig = _fear_figure(curves)
+    fig = fear_figure(curves)
     assert fig is not None
     assert [ax.get_title()[:3] for ax in fig.axes] == ["(a)", "(b)", "(c)", "(d)"]
     auc = {line.get_label(): line.get_ydata() for line in fig.axes[0].lines}
@@ -288,23 +284,23 @@ def test_figures_plot_mean_and_se_over_seeds_per_iteration() -> None:
 
 def test_fear_figure_leaves_out_panels_without_data() -> None:
     run = {"sampler/buffer_auc": np.array([0.5, 0.6]), "director/crash_fraction": np.ones(2)}
-    fig = _fear_figure({"deimos-canonical": [run], "uniform": [{"director/crash_fraction":
+    fig = fear_figure({"deimos-canonical": [run], "uniform": [{"director/crash_fraction":
                                                                  np.ones(2)}]})
     assert fig is not None
     assert [ax.get_title()[:3] for ax in fig.axes] == ["(a)", "(d)"]
     assert [line.get_label() for line in fig.axes[0].lines] == ["deimos-canonical buffer"]
-    assert _fear_figure({"uniform": [run]}) is None  # no DEIMOS variant
+    assert fear_figure({"uniform": [run]}) is None  # no DEIMOS variant
 
 
 def test_tail_mean_is_last_tenth_of_each_run_then_mean_se_over_runs() -> None:
     a = {"x": np.array([100.0] * 27 + [1.0, 2.0, 3.0])}  # 30 iterations: the last 3 -> 2
     b = {"x": np.array([100.0] * 22 + [4.0, np.nan, 8.0])}  # 25: ceil(2.5) = 3 -> 6
     c = {"x": np.array([1.0, np.nan])}  # 2: the last one, empty -> left out
-    m, se, n = _tail_mean_se([a, b, c, {"y": np.ones(3)}], "x")  # type: ignore[misc]
+    m, se, n = tail_mean_se([a, b, c, {"y": np.ones(3)}], "x")  # type: ignore[misc]
     assert (m, se, n) == (pytest.approx(4.0), pytest.approx(2.0), 2)
-    assert _tail_mean_se([c], "x") is None and _tail_mean_se([a], "z") is None
+    assert tail_mean_se([c], "x") is None and tail_mean_se([a], "z") is None
     # _stack pads the shorter run with NaN instead of cutting the longer one.
-    arr = _stack([c, {"x": np.array([1.0, 2.0, 3.0])}], "x")
+    arr = stack([c, {"x": np.array([1.0, 2.0, 3.0])}], "x")
     np.testing.assert_array_equal(arr, [[1.0, np.nan, np.nan], [1.0, 2.0, 3.0]])
 
 
@@ -331,7 +327,7 @@ def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) 
     assert "| method | seeds | buffer AUC | fear of chosen goals | crash fraction of chosen |" \
         in fear
     assert "| deimos | 2 | 0.750 ± 0.100 | 0.650 ± 0.050 | 0.450 ± 0.050 |" in fear
-    fig = _training_figure(_training_curves(study))
+    fig = training_figure(training_curves(study))
     assert fig is not None and "training crashes" not in [ax.get_title() for ax in fig.axes]
     for name in ("crashes_boxplot.png", "training_curves.png", "fear_diagnostics.png"):
         assert text.count(f"({name})") == 1 and (study / name).exists()
@@ -340,5 +336,5 @@ def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) 
 def test_preset_levels_in_the_report_match_the_terrain_presets() -> None:
     from deimos.tasks.terrain import PRESETS
 
-    assert _PRESET_LEVELS == {p: f"{min(PRESETS[p])}–{max(PRESETS[p])}"
+    assert PRESET_LEVELS == {p: f"{min(PRESETS[p])}–{max(PRESETS[p])}"
                               for p in ("easy", "medium", "hard")}

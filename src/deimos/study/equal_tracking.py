@@ -23,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from deimos.study.evaluations import Cell, Run, by_iteration
+from deimos.study.stats import mean_se
+from deimos.study.tables import write_csv
+
 __all__ = ["fit_line", "report_section"]
 
-Cell = tuple[str, float]
-Run = tuple[str, int]
 Points = dict[Cell, dict[Run, list[tuple[list[float], float]]]]
 """Cell -> run -> (goal reward per group, crashes) per evaluation point."""
 
@@ -55,8 +57,6 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
     goal groups or without at least two runs of ``baseline``; a cell whose baseline points do
     not determine the line is listed as such.
     """
-    from deimos.study.report import _write_csv, mean_se
-
     points = _points(rows, groups)
     if not groups or not any(sum(run[0] == baseline for run in runs) >= 2
                              for runs in points.values()):
@@ -124,7 +124,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
             lines.append(f"| {cell[0]} | {cell[1]} | {method} | {len(resid[method])} | "
                          f"{_signed(m)} ± {se:.2f} | " + " | ".join(shown)
                          + f" | {share:.2f} |")
-    _write_csv(Path(study) / "table_equal_tracking.csv", table)
+    write_csv(Path(study) / "table_equal_tracking.csv", table)
     return [*lines, ""]
 
 
@@ -137,8 +137,6 @@ def _fit(runs: dict[Run, list[tuple[list[float], float]]], fitted: list[Run],
 
 def _difference(values: Sequence[float], reference: Sequence[float]) -> tuple[float, float]:
     """Mean of ``values`` minus mean of ``reference``, and the two SEs combined."""
-    from deimos.study.report import mean_se
-
     (m, se), (m_ref, se_ref) = mean_se(values), mean_se(reference)
     return m - m_ref, math.hypot(se, se_ref)
 
@@ -150,12 +148,6 @@ def _signed(value: float) -> str:
 
 def _points(rows: Iterable[dict], groups: Sequence[str]) -> Points:
     """Each run's evaluation points per cell, one per iteration (the later record wins)."""
-    by_it: dict[Cell, dict[Run, dict[int, tuple[list[float], float]]]] = defaultdict(
-        lambda: defaultdict(dict))
-    for r in rows:
-        if "crashes" in r and all(f"goal_reward/{g}" in r for g in groups):
-            by_it[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])][
-                int(r["iteration"])] = ([float(r[f"goal_reward/{g}"]) for g in groups],
-                                        float(r["crashes"]))
-    return {cell: {run: [pts[i] for i in sorted(pts)] for run, pts in runs.items()}
-            for cell, runs in by_it.items()}
+    return by_iteration(rows, lambda r: (
+        ([float(r[f"goal_reward/{g}"]) for g in groups], float(r["crashes"]))
+        if "crashes" in r and all(f"goal_reward/{g}" in r for g in groups) else None))

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from deimos.atomic import write_text_atomic
+from deimos.study.stats import mean_se
 
 __all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "WarmCheckpoint", "fractions",
            "read_threshold_csv", "report_section", "rescore", "state_share", "tail_means",
@@ -196,8 +197,6 @@ def tail_means(table: dict[int, Rescored], tail: float = TAIL,
 
 def report_section(study: str | Path) -> list[str]:
     """The report's markdown section on the collected ``fear_thresholds.csv`` files, if any."""
-    from deimos.study.report import mean_se
-
     study = Path(study)
     lines = []
     # Any method directory whose runs carry the table (a τ sweep's ``deimos-tau0.3`` too).

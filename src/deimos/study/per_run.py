@@ -16,14 +16,12 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from deimos.study.evaluations import Cell, Run
+from deimos.study.figures import colours, pyplot, save
+from deimos.study.tables import write_csv
+from deimos.study.training_logs import terrain_level
+
 __all__ = ["pearson", "report_section"]
-
-Cell = tuple[str, float]
-"""(terrain, goal period in s)."""
-
-Run = tuple[str, int]
-"""(method, seed)."""
-
 
 def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]],
                    rewards: Mapping[str, Mapping[Cell, Mapping[Run, float]]]) -> list[str]:
@@ -33,8 +31,6 @@ def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]
     :mod:`deimos.study.report` computes them. The table shows crashes per cell and each
     group's reward as the run's mean over the cells it has; no lines without runs.
     """
-    from deimos.study.report import _write_csv
-
     study = Path(study)
     cells = sorted(crashes)
     runs = sorted({run for cell in cells for run in crashes[cell]})
@@ -44,8 +40,8 @@ def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]
     level: dict[Run, float] = {}
     turn: dict[Run, int | None] = {}
     for run in runs:
-        level[run], turn[run] = _terrain_level(study, run)
-    _write_csv(study / "table_runs.csv", [
+        level[run], turn[run] = terrain_level(study / run[0] / f"seed{run[1]}")
+    write_csv(study / "table_runs.csv", [
         {"terrain": cell[0], "goal_period": cell[1], "method": run[0], "seed": run[1],
          "crashes": crashes[cell][run],
          **{f"reward_{g}": rewards[g].get(cell, {}).get(run, float("nan")) for g in groups},
@@ -96,8 +92,6 @@ def pearson(x: Sequence[float], y: Sequence[float]) -> float | None:
 def _correlation_lines(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
                        rewards: Mapping[str, Mapping[Cell, Mapping[Run, float]]]) -> list[str]:
     """Per method, group and cell: Pearson r of crashes with goal reward over the runs."""
-    from deimos.study.report import _write_csv
-
     cells = sorted(crashes)
     methods = sorted({run[0] for cell in cells for run in crashes[cell]})
     rows, lines = [], ["", "Pearson r of crashes with goal reward over each method's runs, per "
@@ -119,31 +113,16 @@ def _correlation_lines(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
                              "pearson_r": float("nan") if r is None else r})
                 values.append("-" if r is None else f"{r:.2f}")
             lines.append(f"| {m} | {g} | {n_runs} | " + " | ".join(values) + " |")
-    _write_csv(study / "table_correlations.csv", rows)
+    write_csv(study / "table_correlations.csv", rows)
     return lines
-
-
-def _terrain_level(study: Path, run: Run) -> tuple[float, int | None]:
-    """The run's training terrain level over its last 10 % of iterations, and where it was lowest.
-
-    NaN and None where the run did not log the level.
-    """
-    from deimos.study.report import _lowest_level_iteration, _run_columns, _tail_mean
-
-    path = study / run[0] / f"seed{run[1]}" / "progress.csv"
-    cols = _run_columns(path) if path.exists() else {}
-    level = _tail_mean(cols["train/terrain_level"]) if "train/terrain_level" in cols else None
-    return float("nan") if level is None else level, _lowest_level_iteration(cols)
 
 
 def _figure(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
             rewards: Mapping[str, Mapping[Cell, Mapping[Run, float]]]) -> str:
     """One panel per goal group (rows) and cell (columns): crashes against reward per run."""
-    from deimos.study.report import _colours, _pyplot, _save
-
-    plt = _pyplot()
+    plt = pyplot()
     cells, groups = sorted(crashes), sorted(rewards)
-    colour = _colours({run[0] for cell in cells for run in crashes[cell]})
+    colour = colours({run[0] for cell in cells for run in crashes[cell]})
     fig, axes = plt.subplots(len(groups), len(cells), figsize=(3.2 * len(cells),
                                                                3.0 * len(groups)),
                              squeeze=False)
@@ -160,4 +139,4 @@ def _figure(study: Path, crashes: Mapping[Cell, Mapping[Run, float]],
             ax.set_ylabel("crashes (paper aggregate)")
             ax.legend(fontsize=7)
     fig.tight_layout()
-    return _save(fig, study / "crashes_vs_reward.png")
+    return save(fig, study / "crashes_vs_reward.png")

@@ -1,0 +1,89 @@
+"""Statistics over seeds: the paper's aggregate of an evaluation series and robust measures.
+
+Paper (appendix 7.2.3): per run and cell (terrain, T), the evaluation series of crashes (and of
+goal reward) gets a rolling average of window 5, and the last 10 values of that are summed;
+then mean ± standard error over seeds (SE = sample std / sqrt(n)).
+
+Beyond the paper, with rliable's definitions (Agarwal et al., 2021) computed with numpy (rliable
+itself pins old numpy/arch versions): the interquartile mean (IQM), its percentile-bootstrap
+confidence interval over seeds, and the probability of improvement between two methods' runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+__all__ = [
+    "PAPER_POINTS",
+    "bootstrap_ci",
+    "iqm",
+    "mean_se",
+    "nan_mean_se",
+    "paper_aggregate",
+    "probability_of_improvement",
+]
+
+PAPER_POINTS = 14
+"""Evaluation points the paper's aggregation reads (rolling window 5, then the last 10)."""
+
+
+def paper_aggregate(series: Sequence[float], window: int = 5, last: int = 10) -> float:
+    """Rolling mean of ``window`` (shorter at the start), then the sum of the last ``last``."""
+    x = np.asarray(series, dtype=float)
+    if x.size == 0:
+        raise ValueError("paper_aggregate: empty evaluation series")
+    csum = np.concatenate([[0.0], np.cumsum(x)])
+    idx = np.arange(1, x.size + 1)
+    start = np.maximum(0, idx - window)
+    rolling = (csum[idx] - csum[start]) / (idx - start)
+    return float(rolling[-last:].sum())
+
+
+def mean_se(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error (sample std / sqrt(n); 0 for a single value)."""
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        raise ValueError("mean_se: no values")
+    se = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else 0.0
+    return float(x.mean()), se
+
+
+def nan_mean_se(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard error over axis 0, ignoring NaN (NaN where no run has a value)."""
+    count = np.sum(~np.isnan(arr), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nansum(arr, axis=0) / np.where(count > 0, count, np.nan)
+        dev = np.nansum((arr - mean) ** 2, axis=0)
+        se = np.where(count > 1, np.sqrt(dev / np.maximum(count - 1, 1)) / np.sqrt(count), 0.0)
+    return mean, se
+
+
+def iqm(values: Sequence[float]) -> float:
+    """Interquartile mean: drop ``int(0.25 n)`` values from each end, average the rest."""
+    x = np.sort(np.asarray(values, dtype=float))
+    k = int(0.25 * x.size)
+    return float(x[k:x.size - k].mean())
+
+
+def bootstrap_ci(values: Sequence[float], stat: Callable[[np.ndarray], float] = iqm,
+                 reps: int = 2000, alpha: float = 0.05, seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap ``1 - alpha`` interval of ``stat`` over resampled values.
+
+    Resamples the values (seeds) with replacement: rliable's stratified bootstrap with one
+    stratum, as each cell is bootstrapped on its own.
+    """
+    x = np.asarray(values, dtype=float)
+    rng = np.random.default_rng(seed)
+    samples = x[rng.integers(0, x.size, size=(reps, x.size))]
+    stats = np.array([stat(s) for s in samples])
+    return float(np.quantile(stats, alpha / 2)), float(np.quantile(stats, 1 - alpha / 2))
+
+
+def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
+    """P(X < Y) + ½ P(X = Y) over all pairs (lower is better, e.g. crashes)."""
+    a = np.asarray(x, dtype=float)[:, None]
+    b = np.asarray(y, dtype=float)[None, :]
+    return float(((a < b) + 0.5 * (a == b)).mean())
