@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deimos.study.equal_tracking import fit_line, report_section
+from deimos.study.equal_tracking import _points, difference_interval, fit_line, report_section
 
 
 def _row(sampler: str, seed: int, iteration: int, base: float, crashes: float,
@@ -33,9 +33,12 @@ def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     # uniform 35, 115 / 3 -> 110 / 3 ± 5 / 3, so -19 / 6 ± hypot(13.5, 5 / 3). Inside range:
     # 3 of deimos's 4 points.
     raw_se = float(np.hypot(13.5, 5 / 3))
-    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | -3.17 ± {raw_se:.2f} " \
-        "| 0.75 |" in lines
-    assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | 1.00 |" in lines
+    # Bootstrap: a resample drawing one uniform run twice has no line to measure it against and
+    # is drawn again; with both drawn the line is exact, so the difference is deimos's drawn
+    # mean: -5, -4 or -3 (P = 1/4, 1/2, 1/4), whose 2.5 % and 97.5 % quantiles are -5 and -3.
+    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | [-5.00, -3.00] | " \
+        f"-3.17 ± {raw_se:.2f} | 0.75 |" in lines
+    assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | - | 1.00 |" in lines
     with (tmp_path / "table_equal_tracking.csv").open() as f:
         table = {r["method"]: r for r in csv.DictReader(f)}
     assert float(table["deimos"]["difference"]) == pytest.approx(-4.0)
@@ -43,6 +46,41 @@ def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     assert [float(table["uniform"][k]) for k in ("coef_intercept", "coef_base")] == \
         pytest.approx([10.0, 100.0])
     assert table["uniform"]["difference"] == "nan"
+    assert [float(table["deimos"][k]) for k in ("difference_ci_low", "difference_ci_high")] == \
+        pytest.approx([-5.0, -3.0])
+
+
+def test_the_bootstrap_refits_the_line_with_each_resample_of_runs(tmp_path: Path) -> None:
+    # Noisy runs: the interval must match a brute-force bootstrap that refits fit_line on the
+    # drawn runs' points (duplicates included) with the same draws, and hold the estimate.
+    rng = np.random.default_rng(3)
+    rows = [_row(s, k, i, b, 10 + 100 * b + off + rng.normal(0, 4))
+            for s, off in (("uniform", 0.0), ("deimos", -6.0)) for k in range(4)
+            for i, b in enumerate(rng.uniform(0.1, 0.5, 6))]
+    runs = _points(rows, ["base"])[("medium", 2.0)]
+    base = [r for r in runs if r[0] == "uniform"]
+    own = [r for r in runs if r[0] == "deimos"]
+    low, high = difference_interval(runs, base, own, reps=300, seed=5)
+
+    def resid(run: tuple[str, int], fitted: list[tuple[str, int]]) -> float:
+        pts = [p for f in fitted for p in runs[f]]
+        coef = fit_line([p[0] for p in pts], [p[1] for p in pts])
+        return float(np.mean([c - coef[0] - coef[1] * r[0] for r, c in runs[run]]))
+
+    draws, brute = np.random.default_rng(5), []
+    while len(brute) < 300:
+        drawn = [base[i] for i in draws.integers(0, 4, 4)]
+        mine = [own[i] for i in draws.integers(0, 4, 4)]
+        if len(set(drawn)) < 2:
+            continue
+        ref = np.mean([resid(r, [o for o in drawn if o != r]) for r in drawn])
+        brute.append(np.mean([resid(r, drawn) for r in mine]) - ref)
+    assert (low, high) == pytest.approx(tuple(np.quantile(brute, [0.025, 0.975])))
+    report_section(tmp_path, rows, ["base"])
+    with (tmp_path / "table_equal_tracking.csv").open() as f:
+        (row,) = [r for r in csv.DictReader(f) if r["method"] == "deimos"]
+    assert low < float(row["difference"]) < high
+    assert float(row["difference_ci_low"]) < float(row["difference"])
 
 
 def test_each_baseline_run_is_measured_against_the_others_line(tmp_path: Path) -> None:
@@ -53,7 +91,7 @@ def test_each_baseline_run_is_measured_against_the_others_line(tmp_path: Path) -
     rows = [_row("uniform", k, i, 0.1 * i, 10.0 + 10.0 * i + offset)
             for k, offset in enumerate((2.0, -2.0, 0.0)) for i in (1, 2, 3)]
     lines = report_section(tmp_path, rows, ["base"])
-    assert "| medium | 2.0 | uniform | 3 | +0.00 ± 1.73 | - | - | 1.00 |" in lines
+    assert "| medium | 2.0 | uniform | 3 | +0.00 ± 1.73 | - | - | - | 1.00 |" in lines
 
 
 def test_a_repeated_iteration_counts_once_with_its_later_record(tmp_path: Path) -> None:
@@ -71,7 +109,7 @@ def test_cells_and_studies_the_line_cannot_be_fitted_for(tmp_path: Path) -> None
     assert report_section(tmp_path, ROWS, []) == []
     flat = [_row("uniform", k, i, 0.2, 10.0 + i, terrain="hard") for k in (0, 1) for i in (1, 2)]
     lines = report_section(tmp_path, [*ROWS, *flat], ["base"])
-    assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - | - |" \
+    assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - | - | - |" \
         in lines
     assert any(line.startswith("| medium | 2.0 | deimos |") for line in lines)
 

@@ -11,7 +11,9 @@ like every other method's, and the baseline's spread is not shrunk by its own fi
 of a run's evaluation series counts (a repeated iteration once, the later record), so the
 early, slower policies of every run also place the line. The fit is linear: where a method's
 points lie outside the baseline's range of rewards it extrapolates, so the table gives the
-share of points inside it.
+share of points inside it. The difference's SE leaves out the line's own uncertainty; a
+bootstrap over runs (both methods' runs resampled, the line refitted each time) gives an
+interval that holds it (:func:`difference_interval`).
 """
 
 from __future__ import annotations
@@ -27,7 +29,10 @@ from deimos.study.evaluations import Cell, Run, by_iteration
 from deimos.study.stats import mean_se
 from deimos.study.tables import write_csv
 
-__all__ = ["fit_line", "report_section"]
+__all__ = ["BOOTSTRAP_REPS", "difference_interval", "fit_line", "report_section"]
+
+BOOTSTRAP_REPS = 2000
+"""Resamples of the bootstrap interval of each difference at equal tracking."""
 
 Points = dict[Cell, dict[Run, list[tuple[list[float], float]]]]
 """Cell -> run -> (goal reward per group, crashes) per evaluation point."""
@@ -69,7 +74,11 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              f"Each `{baseline}` run is measured against the line of the other "
              f"`{baseline}` runs, so that its residual is out of sample like every other "
              f"method's. Difference: against `{baseline}`'s mean residual, SEs combined (the "
-             "line's own uncertainty is not in it); raw difference: the same for crashes per "
+             "line's own uncertainty is not in it); 95 % interval: percentile bootstrap of "
+             f"the difference, resampling the method's and `{baseline}`'s runs with "
+             f"replacement and refitting the line each time ({BOOTSTRAP_REPS} resamples; only "
+             "for methods with two runs or more), so the line's uncertainty is in it; raw "
+             "difference: the same for crashes per "
              "evaluation without the line, over all of each run's evaluation points (not only "
              "the last 14 of the paper's aggregate). A method that crashes less only because "
              "its runs track less (e.g. learned later) has a raw difference but none at equal "
@@ -78,7 +87,8 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              f"share of a method's points within `{baseline}`'s range of every reward, where "
              "the line does not extrapolate.", "",
              "| terrain | T | method | runs | residual per evaluation ± SE | difference ± SE | "
-             "raw difference ± SE | inside range |", "|---|---|---|---|---|---|---|---|"]
+             "95 % interval | raw difference ± SE | inside range |",
+             "|---|---|---|---|---|---|---|---|---|"]
     table = []
     for cell in sorted(points):
         runs = points[cell]
@@ -89,7 +99,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
         fits.update({run: _fit(runs, [b for b in base_runs if b != run]) for run in base_runs})
         if any(coef is None for coef in fits.values()):
             lines.append(f"| {cell[0]} | {cell[1]} | - | - | {baseline}'s points do not "
-                         "determine the line | - | - | - |")
+                         "determine the line | - | - | - | - |")
             continue
         coef = fits[None]
         base = np.asarray([p[0] for run in base_runs for p in runs[run]], dtype=float)
@@ -106,26 +116,88 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
             inside[run[0]] += np.all((r >= low) & (r <= high), axis=1).tolist()
         for method in sorted(resid):
             m, se = mean_se(resid[method])
+            low_ci = high_ci = math.nan
             if method == baseline:
                 diff = diff_se = raw_diff = raw_se = math.nan
             else:
                 diff, diff_se = _difference(resid[method], resid[baseline])
                 raw_diff, raw_se = _difference(raw[method], raw[baseline])
+                own = [run for run in runs if run[0] == method]
+                if len(own) >= 2:
+                    low_ci, high_ci = difference_interval(runs, base_runs, own)
             share = sum(inside[method]) / len(inside[method])
             table.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
                           "runs": len(resid[method]), "residual_mean": m, "residual_se": se,
                           "difference": diff, "difference_se": diff_se,
+                          "difference_ci_low": low_ci, "difference_ci_high": high_ci,
                           "raw_difference": raw_diff, "raw_difference_se": raw_se,
                           "inside_range": share,
                           **{f"coef_{name}": v for name, v in
                              zip(["intercept", *groups], coef.tolist(), strict=True)}})
-            shown = ["-", "-"] if method == baseline else [
-                f"{_signed(diff)} ± {diff_se:.2f}", f"{_signed(raw_diff)} ± {raw_se:.2f}"]
+            shown = ["-", "-", "-"] if method == baseline else [
+                f"{_signed(diff)} ± {diff_se:.2f}",
+                "-" if math.isnan(low_ci) else f"[{_signed(low_ci)}, {_signed(high_ci)}]",
+                f"{_signed(raw_diff)} ± {raw_se:.2f}"]
             lines.append(f"| {cell[0]} | {cell[1]} | {method} | {len(resid[method])} | "
                          f"{_signed(m)} ± {se:.2f} | " + " | ".join(shown)
                          + f" | {share:.2f} |")
     write_csv(Path(study) / "table_equal_tracking.csv", table)
     return [*lines, ""]
+
+
+def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_runs: list[Run],
+                        method_runs: list[Run], reps: int = BOOTSTRAP_REPS, alpha: float = 0.05,
+                        seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap ``1 - alpha`` interval of a method's difference at equal tracking.
+
+    Each resample draws the baseline's runs and the method's runs with replacement (each run
+    with all its points), refits the line to the drawn baseline runs (a run drawn twice counts
+    twice), and takes the method's mean residual minus the baseline's; a drawn baseline run is
+    measured against the line of the drawn runs other than itself, as in the table. Resamples
+    whose line the points do not determine are drawn again, up to ``reps`` more; NaN, NaN if
+    none is left.
+    """
+    moments = {run: _Moments(runs[run]) for run in {*base_runs, *method_runs}}
+    rng = np.random.default_rng(seed)
+    diffs: list[float] = []
+    for _ in range(2 * reps):
+        if len(diffs) == reps:
+            break
+        drawn = [base_runs[i] for i in rng.integers(0, len(base_runs), len(base_runs))]
+        own = [method_runs[i] for i in rng.integers(0, len(method_runs), len(method_runs))]
+        coef = _Moments.fit([moments[r] for r in drawn])
+        left_out = {r: _Moments.fit([moments[o] for o in drawn if o != r]) for r in set(drawn)}
+        if coef is None or any(c is None for c in left_out.values()):
+            continue
+        base = np.mean([moments[r].residual(left_out[r]) for r in drawn])  # type: ignore[arg-type]
+        diffs.append(float(np.mean([moments[r].residual(coef) for r in own]) - base))
+    if not diffs:
+        return math.nan, math.nan
+    return float(np.quantile(diffs, alpha / 2)), float(np.quantile(diffs, 1 - alpha / 2))
+
+
+class _Moments:
+    """One run's points reduced to what a least-squares fit and its mean residual need."""
+
+    def __init__(self, points: list[tuple[list[float], float]]) -> None:
+        x = np.column_stack([np.ones(len(points)), np.asarray([p[0] for p in points], float)])
+        y = np.asarray([p[1] for p in points], dtype=float)
+        self.n, self.xtx, self.xty = len(points), x.T @ x, x.T @ y
+        self.x_mean, self.y_mean = x.mean(axis=0), float(y.mean())
+
+    def residual(self, coef: np.ndarray) -> float:
+        """The run's mean residual against the line ``coef``."""
+        return self.y_mean - float(self.x_mean @ coef)
+
+    @staticmethod
+    def fit(drawn: list[_Moments]) -> np.ndarray | None:
+        """The least-squares line over the drawn runs' points; None as :func:`fit_line` gives."""
+        if not drawn:
+            return None
+        xtx = sum(m.xtx for m in drawn)
+        if sum(m.n for m in drawn) <= xtx.shape[0] or np.linalg.matrix_rank(xtx) < xtx.shape[0]:
+            return None
+        return np.linalg.solve(xtx, sum(m.xty for m in drawn))
 
 
 def _fit(runs: dict[Run, list[tuple[list[float], float]]], fitted: list[Run],
