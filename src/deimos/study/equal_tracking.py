@@ -55,12 +55,12 @@ def fit_line(rewards: Sequence[Sequence[float]], crashes: Sequence[float]) -> np
 
 
 def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str],
-                   baseline: str = "uniform") -> list[str]:
+                   baseline: str = "uniform", reps: int = BOOTSTRAP_REPS) -> list[str]:
     """Markdown lines of the section, and ``table_equal_tracking.csv``.
 
     ``rows``: the evaluation records (:func:`deimos.study.report.load_evals`). No lines without
     goal groups or without at least two runs of ``baseline``; a cell whose baseline points do
-    not determine the line is listed as such.
+    not determine the line is listed as such. ``reps``: resamples per bootstrap interval.
     """
     points = _points(rows, groups)
     if not groups or not any(sum(run[0] == baseline for run in runs) >= 2
@@ -76,7 +76,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              f"method's. Difference: against `{baseline}`'s mean residual, SEs combined (the "
              "line's own uncertainty is not in it); 95 % interval: percentile bootstrap of "
              f"the difference, resampling the method's and `{baseline}`'s runs with "
-             f"replacement and refitting the line each time ({BOOTSTRAP_REPS} resamples; only "
+             f"replacement and refitting the line each time ({reps} resamples; only "
              "for methods with two runs or more), so the line's uncertainty is in it; raw "
              "difference: the same for crashes per "
              "evaluation without the line, over all of each run's evaluation points (not only "
@@ -124,7 +124,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
                 raw_diff, raw_se = _difference(raw[method], raw[baseline])
                 own = [run for run in runs if run[0] == method]
                 if len(own) >= 2:
-                    low_ci, high_ci = difference_interval(runs, base_runs, own)
+                    low_ci, high_ci = difference_interval(runs, base_runs, own, reps)
             share = sum(inside[method]) / len(inside[method])
             table.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
                           "runs": len(resid[method]), "residual_mean": m, "residual_se": se,
