@@ -19,7 +19,7 @@ from deimos.study.report import (
     probability_of_improvement,
     write_report,
 )
-from deimos.study.training_logs import stack, tail_mean_se, training_curves
+from deimos.study.training_logs import fear_methods, stack, tail_mean_se, training_curves
 from deimos.study.training_sections import PRESET_LEVELS, fear_figure, training_figure
 
 
@@ -338,3 +338,17 @@ def test_preset_levels_in_the_report_match_the_terrain_presets() -> None:
 
     assert PRESET_LEVELS == {p: f"{min(PRESETS[p])}–{max(PRESETS[p])}"
                               for p in ("easy", "medium", "hard")}
+
+
+def test_a_labelled_deimos_variant_gets_the_fear_sections(tmp_path: Path) -> None:
+    # A sweep's variant lives in a directory named by its label; its runs' config.json says
+    # it trains deimos, so the fear diagnostics list it although its name is not deimos*.
+    study = tmp_path / "study"
+    shutil.copytree(FIXTURE, study)
+    (study / "deimos").rename(study / "tau-low")
+    assert fear_methods(study) == ["tau-low"]
+    text = write_report(study).read_text()
+    fear = text.split("## Fear-network diagnostics")[1].split("\n## ")[0]
+    assert "| tau-low | 2 | 0.750 ± 0.100 |" in fear and "| uniform | 2 | - |" in fear
+    (study / "tau-low" / "seed0" / "config.json").write_text("{not json")  # seed1's decides
+    assert fear_methods(study) == ["tau-low"]

@@ -93,7 +93,10 @@ def test_failing_run_is_retried_once_and_recorded(tmp_path: Path, monkeypatch) -
 def test_study_cli_validates_input(tmp_path: Path, cli_error: Callable[[], str]) -> None:
     for words, named in ((["--samplers", "uniform,bogus"], "unknown sampler(s) ['bogus']"),
                          (["--seeds", "x"], "seeds 'x': 'x' is not an int"),
-                         (["--backend", "slurm"], "backend='slurm'")):
+                         (["--backend", "slurm"], "backend='slurm'"),
+                         (["--samplers", "uniform,d2=deimos", "--sampler-args",
+                           "deimos:threshold=0.3"], "'deimos', which is not in the study's "
+                                                    "methods ['uniform', 'd2']")):
         with pytest.raises(SystemExit) as info:
             main(["study", *words, "--out", str(tmp_path)])
         assert named in f"{info.value} {cli_error()}"
@@ -138,6 +141,39 @@ def test_sampler_args_are_checked_before_any_run(tmp_path: Path) -> None:
     assert not any(tmp_path.iterdir())
 
 
+def test_a_sweep_labels_variants_of_one_sampler_as_their_own_methods(tmp_path: Path) -> None:
+    # Two thresholds of deimos in one study: each label is a directory, each run trains deimos
+    # with its own hyper-parameters, and the variant's seed matches the paper method's seed.
+    out = tmp_path / "sweep"
+    cfg = study(out, samplers=("deimos", "deimos-tau0.3=deimos"), seeds=(0,),
+                sampler_args={"deimos-tau0.3": {"threshold": 0.3}})
+    assert cfg.methods == [("deimos", "deimos"), ("deimos-tau0.3", "deimos")]
+    messages: list[str] = []
+    result = run_study(cfg, report=messages.append)
+    assert sorted(result["done"]) == [("deimos", 0), ("deimos-tau0.3", 0)]
+    assert any("deimos-tau0.3 seed 0 -> " in m for m in messages)
+    for method, kwargs in (("deimos", {}), ("deimos-tau0.3", {"threshold": 0.3})):
+        config = json.loads((out / method / "seed0" / "config.json").read_text())
+        assert (config["sampler"], config["seed"], config["sampler_kwargs"]) == (
+            "deimos", 0, kwargs)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["deimos", "deimos-tau0.3"]
+
+
+def test_method_labels_are_checked_before_any_run(tmp_path: Path) -> None:
+    for samplers, args, named in (
+            (("uniform", "cl=deimos"), {}, "'cl' is the name of another sampler"),
+            (("uniform", "../up=deimos"), {}, "its label '../up' must be a directory name"),
+            (("deimos", "deimos=deimos"), {}, r"method\(s\) \['deimos'\] named twice"),
+            (("uniform", "d2=nope"), {}, r"unknown sampler\(s\) \['nope'\]"),
+            (("uniform", "d2=deimos"), {"deimos": {"threshold": 0.3}},
+             "'deimos', which is not in the study's methods"),
+            (("uniform", "d2=deimos"), {"d2": {"step": 0.3}},
+             r"\['step'\] for sampler 'deimos' \(method 'd2'\)")):
+        with pytest.raises(ValueError, match=named):
+            study(tmp_path, samplers=samplers, sampler_args=args)
+    assert not any(tmp_path.iterdir())
+
+
 def _files_without_time_and_out(run: Path) -> dict[str, object]:
     lines = (run / "progress.csv").read_text().splitlines()
     col = lines[0].split(",").index("time")
@@ -163,7 +199,8 @@ def test_two_workers_write_the_same_runs_as_one(tmp_path: Path) -> None:
 
 def test_study_cli_takes_what_train_takes(tmp_path: Path) -> None:
     out = tmp_path / "cli"
-    main(["study", "--train.task", "quad", "--samplers", "uniform,deimos", "--seeds", "0",
+    main(["study", "--train.task", "quad", "--samplers", "deimos,deimos-tau0.5=deimos",
+          "--seeds", "0",
           "--train.num-envs", "8", "--train.steps", "64", "--train.eval-every", "0",
           "--train.eval-tail", "0", "--train.final-eval-factor", "0",
           "--train.ppo.num-steps-per-env", "8", "--train.ppo.actor-hidden-dims", "16",
@@ -172,6 +209,8 @@ def test_study_cli_takes_what_train_takes(tmp_path: Path) -> None:
           "--out", str(out)])
     config = json.loads((out / "deimos" / "seed0" / "config.json").read_text())
     assert config["sampler_kwargs"] == {"threshold": 0.3}
+    variant = json.loads((out / "deimos-tau0.5" / "seed0" / "config.json").read_text())
+    assert (variant["sampler"], variant["sampler_kwargs"]) == ("deimos", {})  # its default τ
     assert config["ppo"]["actor_hidden_dims"] == [16]
     assert config["reward_scales"] == {"orientation": -2.5}
     with pytest.raises(SystemExit, match="sampler:k=v"):

@@ -1,35 +1,50 @@
-"""The configuration of a study: a grid of samplers x seeds from one training run's config.
+"""The configuration of a study: a grid of methods x seeds from one training run's config.
 
-Importable without the tasks extra; ``deimos study`` is :class:`StudyConfig` on the command
-line, its runs' settings under ``--train.*`` (e.g. ``--train.steps 13e6``).
+A method is a sampler with its hyper-parameters, and one directory of the study. Most methods
+are a registered sampler under its own name; a sweep names variants ``label=sampler`` (e.g.
+``deimos-tau0.3=deimos`` with ``--sampler-args deimos-tau0.3:threshold=0.3``), so that one
+study holds every threshold beside the paper's methods. Importable without the tasks extra;
+``deimos study`` is :class:`StudyConfig` on the command line, its runs' settings under
+``--train.*`` (e.g. ``--train.steps 13e6``).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 from deimos.cli_types import Names, SamplerArgs, Seeds
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.train.config import TrainConfig
 
-__all__ = ["StudyConfig"]
+__all__ = ["StudyConfig", "split_method"]
+
+_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""A method label: a directory name without separators, spaces or a leading dot."""
+
+
+def split_method(entry: str) -> tuple[str, str]:
+    """A method entry's ``(label, sampler)``: ``"deimos-tau0.3=deimos"``, or ``"cl"`` for both."""
+    label, sep, sampler = entry.partition("=")
+    return (label.strip(), sampler.strip()) if sep else (entry.strip(), entry.strip())
 
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """A grid of training runs: every sampler x every seed, from one run configuration."""
+    """A grid of training runs: every method x every seed, from one run configuration."""
 
     samplers: Names = ("uniform", "deimos")
-    """Sampler names (see ``deimos samplers``), e.g. ``uniform,deimos``."""
+    """The methods: sampler names (see ``deimos samplers``), e.g. ``uniform,deimos``, or
+    ``label=sampler`` for a variant in its own directory, e.g. ``deimos-tau0.3=deimos``."""
     seeds: Seeds = (0, 1)
     """Seeds: a range ``0-29``, a list ``0,3,7`` or both."""
     out: str = "runs/study"
-    """The study's directory, one run directory per ``<sampler>/seed<k>``."""
+    """The study's directory, one run directory per ``<method>/seed<k>``."""
     train: TrainConfig = field(default_factory=lambda: TrainConfig(progress=False))
     """Every run's configuration (task, steps, PPO, reward scales, evaluation, ...); each run
     replaces its ``sampler``, ``seed``, ``out``, ``sampler_kwargs`` and sets ``resume``."""
     sampler_args: SamplerArgs = field(default_factory=dict)
-    """Hyper-parameters per sampler, e.g. ``{"deimos": {"threshold": 0.6}}``
+    """Hyper-parameters per method (its label), e.g. ``{"deimos": {"threshold": 0.6}}``
     (``deimos:threshold=0.6`` on the command line)."""
     backend: str = "local"
     """``local`` (processes on this machine) or ``ray``."""
@@ -40,21 +55,40 @@ class StudyConfig:
     """Ray cluster address (ray backend); None starts a local Ray."""
 
     def __post_init__(self) -> None:
-        unknown = [s for s in self.samplers if s not in SAMPLERS]
-        if unknown or not self.samplers:
+        if not self.samplers:
+            raise ValueError(f"no samplers; known: {', '.join(SAMPLERS)}")
+        methods = [split_method(entry) for entry in self.samplers]
+        unknown = [sampler for _, sampler in methods if sampler not in SAMPLERS]
+        if unknown:
             raise ValueError(f"unknown sampler(s) {unknown}; known: {', '.join(SAMPLERS)}")
-        repeated = sorted({s for s in self.samplers if self.samplers.count(s) > 1})
+        for entry, (label, sampler) in zip(self.samplers, methods, strict=True):
+            if not _LABEL.fullmatch(label):
+                raise ValueError(f"method {entry!r}: its label {label!r} must be a directory "
+                                 "name of letters, digits, '.', '_' and '-'")
+            if label in SAMPLERS and label != sampler:
+                raise ValueError(f"method {entry!r}: {label!r} is the name of another sampler; "
+                                 "label the variant otherwise, e.g. "
+                                 f"{sampler}-variant={sampler}")
+        labels = [label for label, _ in methods]
+        repeated = sorted({s for s in labels if labels.count(s) > 1})
         if repeated:
-            raise ValueError(f"sampler(s) {repeated} named twice: each method is one directory")
+            raise ValueError(f"method(s) {repeated} named twice: each method is one directory")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend={self.backend!r}: use 'local' or 'ray'")
         if not (isinstance(self.workers, int) and self.workers >= 1):
             raise ValueError(f"workers={self.workers!r} must be an int >= 1")
         for name, kwargs in self.sampler_args.items():
-            if name not in self.samplers:
+            if name not in labels:
                 raise ValueError(f"sampler arguments for {name!r}, which is not in the study's "
-                                 f"samplers {list(self.samplers)}")
-            bad = sorted(set(kwargs) - set(hyperparameters(name)))
+                                 f"methods {labels}")
+            sampler = dict(methods)[name]
+            bad = sorted(set(kwargs) - set(hyperparameters(sampler)))
             if bad:
-                raise ValueError(f"unknown hyper-parameter(s) {bad} for sampler {name!r}; it "
-                                 f"takes: {', '.join(hyperparameters(name)) or 'none'}")
+                raise ValueError(f"unknown hyper-parameter(s) {bad} for sampler {sampler!r} "
+                                 f"(method {name!r}); it takes: "
+                                 f"{', '.join(hyperparameters(sampler)) or 'none'}")
+
+    @property
+    def methods(self) -> list[tuple[str, str]]:
+        """``(label, sampler)`` per method, in order; the label names its directory."""
+        return [split_method(entry) for entry in self.samplers]

@@ -35,6 +35,6 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
             results[i] = ray.get(ready[0])
         except Exception as exc:  # the worker process itself died
             results[i] = f"ray task failed: {exc!r}"
-        report(f"{specs[i].sampler} seed {specs[i].seed}: "
+        report(f"{specs[i].method} seed {specs[i].seed}: "
                f"{'done' if results[i] is None else 'FAILED'}")
     return results

@@ -30,7 +30,7 @@ from deimos.study.stats import (
     probability_of_improvement,
 )
 from deimos.study.tables import pm, write_csv
-from deimos.study.training_logs import training_curves
+from deimos.study.training_logs import fear_methods, training_curves
 from deimos.study.training_sections import fear_section, terrain_section, training_section
 
 __all__ = [
@@ -183,7 +183,7 @@ def _fear_map_section(study: Path) -> list[str]:
     checkpoints evenly spread, a coarse grid and short rollouts to keep the cost small.
     """
     figures = []
-    for variant in sorted(p for p in study.glob("deimos*") if p.is_dir()):
+    for variant in (study / m for m in fear_methods(study)):
         runs = sorted((int(p.name[4:]), p) for p in variant.glob("seed*")
                       if p.name[4:].isdigit() and any((p / "checkpoints").glob("model_*.pt")))
         if not runs:

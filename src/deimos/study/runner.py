@@ -1,12 +1,12 @@
-"""``deimos study``: a grid of samplers x seeds, one run directory each, resumable.
+"""``deimos study``: a grid of methods x seeds, one run directory each, resumable.
 
 Every run's configuration is the study's one :class:`~deimos.train.TrainConfig` with the run's
 sampler, seed, directory and sampler hyper-parameters replaced. Layout:
-``<out>/<sampler>/seed<k>/`` holds a run (config.json, progress.csv, eval.jsonl,
-checkpoints/, tb/) and, once it finished, ``done.json``. Re-running the same study skips runs
-with ``done.json`` and resumes the others from their newest checkpoint. A failing run is
-reported, retried once, and then recorded in ``<out>/failures.jsonl``; it never stops the
-study.
+``<out>/<method>/seed<k>/`` (a method is a sampler, or a labelled variant of one) holds a run
+(config.json, progress.csv, eval.jsonl, checkpoints/, tb/) and, once it finished,
+``done.json``. Re-running the same study skips runs with ``done.json`` and resumes the others
+from their newest checkpoint. A failing run is reported, retried once, and then recorded in
+``<out>/failures.jsonl``; it never stops the study.
 """
 
 from __future__ import annotations
@@ -33,11 +33,16 @@ __all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study", "study_runs"]
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One cell of the grid."""
+    """One cell of the grid: a method (its directory's name) and a seed."""
 
-    sampler: str
+    method: str
     seed: int
     train: TrainConfig
+
+    @property
+    def sampler(self) -> str:
+        """The registered sampler the run trains with (the method's, without its label)."""
+        return self.train.sampler
 
     @property
     def out(self) -> Path:
@@ -56,12 +61,12 @@ def study_runs(cfg: StudyConfig) -> list[RunSpec]:
     threads = _threads(cfg)
     runs = []
     for k in cfg.seeds:
-        for s in cfg.samplers:
-            out = Path(cfg.out) / s / f"seed{k}"
-            runs.append(RunSpec(s, k, replace(
-                cfg.train, sampler=s, seed=k, out=str(out), progress=False, threads=threads,
-                resume=(out / "config.json").exists(),  # a run started before: continue it
-                sampler_kwargs=dict(cfg.sampler_args.get(s, {})))))
+        for method, sampler in cfg.methods:
+            out = Path(cfg.out) / method / f"seed{k}"
+            runs.append(RunSpec(method, k, replace(
+                cfg.train, sampler=sampler, seed=k, out=str(out), progress=False,
+                threads=threads, resume=(out / "config.json").exists(),  # continue a started run
+                sampler_kwargs=dict(cfg.sampler_args.get(method, {})))))
     return runs
 
 
@@ -80,7 +85,7 @@ def _attempt(spec: RunSpec, report: Callable[[str], None]) -> str | None:
             return None
         except Exception:  # a failing run must not take the study down
             error = traceback.format_exc()
-            report(f"{spec.sampler} seed {spec.seed}: attempt {attempt} failed: "
+            report(f"{spec.method} seed {spec.seed}: attempt {attempt} failed: "
                    f"{error.strip().splitlines()[-1]}")
     return error
 
@@ -100,7 +105,7 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
                 errors[i] = future.result()
             except Exception as exc:  # the worker process itself died
                 errors[i] = f"worker process failed: {exc!r}"
-            report(f"[{n}/{len(specs)}] {specs[i].sampler} seed {specs[i].seed}: "
+            report(f"[{n}/{len(specs)}] {specs[i].method} seed {specs[i].seed}: "
                    f"{'done' if errors[i] is None else 'FAILED'}")
     return errors
 
@@ -120,7 +125,7 @@ def _run_study_locked(cfg: StudyConfig, out: Path,
                       report: Callable[[str], None]) -> dict[str, list]:
     specs = study_runs(cfg)
     todo = [s for s in specs if not (s.out / "done.json").exists()]
-    result: dict[str, list] = {"done": [], "skipped": [(s.sampler, s.seed) for s in specs
+    result: dict[str, list] = {"done": [], "skipped": [(s.method, s.seed) for s in specs
                                                         if s not in todo], "failed": []}
     report(f"study {out}: {len(specs)} runs, {len(result['skipped'])} finished before, "
            f"{len(todo)} to run on the {cfg.backend} backend")
@@ -131,18 +136,19 @@ def _run_study_locked(cfg: StudyConfig, out: Path,
     elif cfg.workers == 1:
         errors = []
         for i, spec in enumerate(todo, 1):
-            report(f"[{i}/{len(todo)}] {spec.sampler} seed {spec.seed} -> {spec.out}")
+            report(f"[{i}/{len(todo)}] {spec.method} seed {spec.seed} -> {spec.out}")
             errors.append(_attempt(spec, report))
     else:
         errors = _run_in_processes(todo, cfg.workers, report)
     for spec, err in zip(todo, errors, strict=True):
         if err is None:
-            result["done"].append((spec.sampler, spec.seed))
+            result["done"].append((spec.method, spec.seed))
         else:
-            result["failed"].append((spec.sampler, spec.seed))
+            result["failed"].append((spec.method, spec.seed))
             with (out / "failures.jsonl").open("a") as f:
-                f.write(json.dumps({"sampler": spec.sampler, "seed": spec.seed,
-                                    "time": time.time(), "error": err}) + "\n")
+                f.write(json.dumps({"method": spec.method, "sampler": spec.sampler,
+                                    "seed": spec.seed, "time": time.time(),
+                                    "error": err}) + "\n")
     report(f"study {out}: {len(result['done'])} done, {len(result['skipped'])} skipped, "
            f"{len(result['failed'])} failed")
     return result

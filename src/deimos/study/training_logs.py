@@ -9,6 +9,7 @@ runs is a mean over the runs that reached each iteration.
 from __future__ import annotations
 
 import csv
+import json
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 
 from deimos.study.stats import mean_se
 
-__all__ = ["Runs", "lowest_level_iteration", "run_columns", "stack", "tail_mean",
+__all__ = ["Runs", "fear_methods", "lowest_level_iteration", "run_columns", "stack", "tail_mean",
            "tail_mean_se", "terrain_level", "training_curves"]
 
 Runs = list[dict[str, np.ndarray]]
@@ -110,3 +111,24 @@ def terrain_level(run_dir: Path) -> tuple[float, int | None]:
     cols = run_columns(path) if path.exists() else {}
     level = tail_mean(cols["train/terrain_level"]) if "train/terrain_level" in cols else None
     return float("nan") if level is None else level, lowest_level_iteration(cols)
+
+
+def fear_methods(study: Path) -> list[str]:
+    """The study's methods whose runs train a DEIMOS variant (a sampler named ``deimos*``).
+
+    A method is its directory; its sampler is the one its runs' ``config.json`` names, so a
+    labelled variant (``tau0.3=deimos``) counts too. A method without a readable config counts
+    by its directory's name.
+    """
+    methods = []
+    for method in sorted(p for p in study.iterdir() if p.is_dir()):
+        sampler = method.name
+        for config in sorted(method.glob("seed*/config.json")):
+            try:
+                sampler = json.loads(config.read_text()).get("sampler", sampler)
+                break
+            except (OSError, ValueError, AttributeError):
+                continue
+        if isinstance(sampler, str) and sampler.startswith("deimos"):
+            methods.append(method.name)
+    return methods

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from deimos.study.figures import Curve, colours, image, panel_figure, save
 from deimos.study.stats import mean_se
 from deimos.study.tables import pm
-from deimos.study.training_logs import Runs, lowest_level_iteration, tail_mean_se
+from deimos.study.training_logs import Runs, fear_methods, lowest_level_iteration, tail_mean_se
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -77,10 +77,11 @@ def terrain_section(study: Path, curves: dict[str, Runs]) -> list[str]:
 
 def fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
     """Fear-network diagnostics of the DEIMOS variants (``fear_diagnostics.png``) and a table."""
-    fig = fear_figure(curves)
+    variants = [m for m in fear_methods(study) if m in curves]
+    fig = fear_figure(curves, variants)
     if fig is None:
         return []
-    methods = [s for s in sorted(curves) if s.startswith("deimos")]
+    methods = list(variants)
     methods += ["uniform"] if "uniform" in curves else []
     tails = {s: {key: tail_mean_se(curves[s], key) for key, _ in FEAR_QUANTITIES}
              for s in methods}
@@ -126,9 +127,13 @@ def terrain_figure(curves: dict[str, Runs]) -> Figure | None:
                             for s, runs in sorted(curves.items())])])
 
 
-def fear_figure(curves: dict[str, Runs]) -> Figure | None:
-    """Panels (a)-(d) of the fear diagnostics for the methods named ``deimos*``."""
-    variants = [s for s in sorted(curves) if s.startswith("deimos")]
+def fear_figure(curves: dict[str, Runs], variants: list[str] | None = None) -> Figure | None:
+    """Panels (a)-(d) of the fear diagnostics for the DEIMOS ``variants`` (methods).
+
+    ``variants`` None: the methods named ``deimos*``.
+    """
+    if variants is None:
+        variants = [s for s in sorted(curves) if s.startswith("deimos")]
     if not variants:
         return None
     colour = colours(curves)
