@@ -67,7 +67,8 @@ def main() -> None:
     forms = expand(rows, groups)
     tables = {form: differences(rows, forms[form], args.baseline, args.reps) for form in FORMS}
     if not tables["linear"]:
-        raise SystemExit(f"{args.study}: fewer than two '{args.baseline}' runs in every cell")
+        raise SystemExit(f"{args.study}: no cell has a line to judge by (it needs goal rewards "
+                         f"and two '{args.baseline}' runs whose points determine it)")
     print(f"difference at equal tracking against {args.baseline} (crashes per evaluation): "
           "mean ± SE [bootstrap 95 %]; goal groups: " + ", ".join(groups))
     print("| terrain | T | method | runs | " + " | ".join(FORMS) + " |")

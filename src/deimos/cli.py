@@ -349,7 +349,7 @@ class CollectArgs:
     study_dir: tyro.conf.Positional[str]
     """The study's directory (as given to `deimos study --out`)."""
     out: str = "results/quad-arm"
-    """Where the runs go, as <out>/<sampler>/seed<k>/."""
+    """Where the runs go, as <out>/<method>/seed<k>/."""
 
 
 def run_collect(args: CollectArgs) -> None:

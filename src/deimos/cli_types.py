@@ -91,12 +91,16 @@ def parse_setting_pairs(words: Sequence[str], what: str = "setting") -> dict[str
 
 
 def parse_sampler_args(words: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``["deimos:threshold=0.6,num_candidates=64", "cl:step=0.2"]`` -> per-sampler dicts."""
+    """``["deimos:threshold=0.6,num_candidates=64", "cl:step=0.2"]`` -> per-method dicts.
+
+    A name is a sampler's, or a study's label of a variant (``deimos-tau0.3:threshold=0.3``).
+    """
     out: dict[str, dict[str, Any]] = {}
     for word in words:
         name, sep, pairs = word.partition(":")
         if not sep or not name.strip():
-            _fail(f"sampler argument {word!r}: use sampler:k=v,..., e.g. deimos:threshold=0.6")
+            _fail(f"sampler argument {word!r}: use sampler:k=v,... (or label:k=v,... for a "
+                  "study's variant), e.g. deimos:threshold=0.6")
         out.setdefault(name.strip(), {}).update(parse_setting_pairs([pairs],
                                                                     "sampler argument"))
     return out
@@ -149,10 +153,11 @@ ScalePairs = Annotated[dict[str, float],
 """Named numbers, ``orientation=-2.5`` on the command line (checked where they are used)."""
 
 SamplerArgs = Annotated[dict[str, dict[str, Any]],
-                        _spec("*", "SAMPLER:K=V,...", parse_sampler_args, dict,
+                        _spec("*", "METHOD:K=V,...", parse_sampler_args, dict,
                               lambda x: [f"{n}:" + ",".join(f"{k}={v!r}" for k, v in kw.items())
                                          for n, kw in x.items()])]
-"""Hyper-parameters per sampler, ``deimos:threshold=0.6 cl:step=0.2`` on the command line."""
+"""Hyper-parameters per sampler (or a study's labelled variant), ``deimos:threshold=0.6
+cl:step=0.2`` on the command line."""
 
 Names = Annotated[tuple[str, ...], _spec("+", "NAME[,NAME...]", parse_names, tuple,
                                           lambda x: [",".join(x)])]

@@ -54,5 +54,5 @@ def test_a_study_without_two_baseline_runs_is_refused(
     with pytest.raises(SystemExit, match="no evaluation records"):
         bench.main()
     _write(tmp_path, "uniform", 0, [(0.1, 0.2, 5.0), (0.3, 0.2, 8.0), (0.5, 0.6, 9.0)])
-    with pytest.raises(SystemExit, match="fewer than two 'uniform' runs"):
+    with pytest.raises(SystemExit, match="two 'uniform' runs whose points determine it"):
         bench.main()

@@ -33,10 +33,8 @@ def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     # uniform 35, 115 / 3 -> 110 / 3 ± 5 / 3, so -19 / 6 ± hypot(13.5, 5 / 3). Inside range:
     # 3 of deimos's 4 points.
     raw_se = float(np.hypot(13.5, 5 / 3))
-    # Bootstrap: a resample drawing one uniform run twice has no line to measure it against and
-    # is drawn again; with both drawn the line is exact, so the difference is deimos's drawn
-    # mean: -5, -4 or -3 (P = 1/4, 1/2, 1/4), whose 2.5 % and 97.5 % quantiles are -5 and -3.
-    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | [-5.00, -3.00] | " \
+    # No bootstrap interval with two uniform runs: every usable resample would hold both.
+    assert f"| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | - | " \
         f"-3.17 ± {raw_se:.2f} | 0.75 |" in lines
     assert "| medium | 2.0 | uniform | 2 | +0.00 ± 0.00 | - | - | - | 1.00 |" in lines
     with (tmp_path / "table_equal_tracking.csv").open() as f:
@@ -46,8 +44,24 @@ def test_residuals_differences_and_range_hand_computed(tmp_path: Path) -> None:
     assert [float(table["uniform"][k]) for k in ("coef_intercept", "coef_base")] == \
         pytest.approx([10.0, 100.0])
     assert table["uniform"]["difference"] == "nan"
-    assert [float(table["deimos"][k]) for k in ("difference_ci_low", "difference_ci_high")] == \
+    assert table["deimos"]["difference_ci_low"] == "nan"
+    assert table["deimos"]["difference_ci_resamples"] == "0"
+
+
+def test_the_bootstrap_interval_with_an_exact_line(tmp_path: Path) -> None:
+    # A third uniform run on the same line: every resample with two distinct uniform runs has
+    # the exact line (one with a single run is drawn again), so the difference is deimos's
+    # drawn mean: -5, -4 or -3 (P = 1/4, 1/2, 1/4), whose 2.5 % and 97.5 % quantiles are -5
+    # and -3.
+    rows = [*ROWS, _row("uniform", 2, 1, 0.15, 25.0), _row("uniform", 2, 2, 0.3, 40.0)]
+    lines = report_section(tmp_path, rows, ["base"], reps=400)
+    assert any(line.startswith("| medium | 2.0 | deimos | 2 | -4.00 ± 1.00 | -4.00 ± 1.00 | "
+                               "[-5.00, -3.00] |") for line in lines)
+    with (tmp_path / "table_equal_tracking.csv").open() as f:
+        (row,) = [r for r in csv.DictReader(f) if r["method"] == "deimos"]
+    assert [float(row[k]) for k in ("difference_ci_low", "difference_ci_high")] == \
         pytest.approx([-5.0, -3.0])
+    assert row["difference_ci_resamples"] == "400"
 
 
 def test_the_bootstrap_refits_the_line_with_each_resample_of_runs(tmp_path: Path) -> None:
@@ -60,7 +74,8 @@ def test_the_bootstrap_refits_the_line_with_each_resample_of_runs(tmp_path: Path
     runs = _points(rows, ["base"])[("medium", 2.0)]
     base = [r for r in runs if r[0] == "uniform"]
     own = [r for r in runs if r[0] == "deimos"]
-    low, high = difference_interval(runs, base, own, reps=300, seed=5)
+    low, high, kept = difference_interval(runs, base, own, reps=300, seed=5)
+    assert kept == 300
 
     def resid(run: tuple[str, int], fitted: list[tuple[str, int]]) -> float:
         pts = [p for f in fitted for p in runs[f]]

@@ -299,7 +299,7 @@ def test_tail_mean_is_last_tenth_of_each_run_then_mean_se_over_runs() -> None:
     m, se, n = tail_mean_se([a, b, c, {"y": np.ones(3)}], "x")  # type: ignore[misc]
     assert (m, se, n) == (pytest.approx(4.0), pytest.approx(2.0), 2)
     assert tail_mean_se([c], "x") is None and tail_mean_se([a], "z") is None
-    # _stack pads the shorter run with NaN instead of cutting the longer one.
+    # stack pads the shorter run with NaN instead of cutting the longer one.
     arr = stack([c, {"x": np.array([1.0, 2.0, 3.0])}], "x")
     np.testing.assert_array_equal(arr, [[1.0, np.nan, np.nan], [1.0, 2.0, 3.0]])
 

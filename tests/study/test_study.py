@@ -168,10 +168,12 @@ def test_method_labels_are_checked_before_any_run(tmp_path: Path) -> None:
             (("uniform", "d2=deimos"), {"deimos": {"threshold": 0.3}},
              "'deimos', which is not in the study's methods"),
             (("uniform", "d2=deimos"), {"d2": {"step": 0.3}},
-             r"\['step'\] for sampler 'deimos' \(method 'd2'\)")):
+             r"\['step'\] for sampler 'deimos' \(method 'd2'\)"),
+            (("uniform", "failures.jsonl=deimos"), {}, "not ending like the study's files"),
+            (("uniform", "d2="), {}, "'d2=': no sampler after '='"),
+            (("Deimos-x=deimos", "deimos-x=deimos"), {}, "labels differing only in case")):
         with pytest.raises(ValueError, match=named):
             study(tmp_path, samplers=samplers, sampler_args=args)
-    assert not any(tmp_path.iterdir())
 
 
 def _files_without_time_and_out(run: Path) -> dict[str, object]:

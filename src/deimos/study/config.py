@@ -21,6 +21,8 @@ __all__ = ["StudyConfig", "split_method"]
 
 _LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 """A method label: a directory name without separators, spaces or a leading dot."""
+_FILE_SUFFIXES = (".json", ".jsonl", ".csv", ".md", ".png", ".lock", ".log")
+"""What the study's and the report's own files end in; a method's directory may not."""
 
 
 def split_method(entry: str) -> tuple[str, str]:
@@ -58,21 +60,28 @@ class StudyConfig:
         if not self.samplers:
             raise ValueError(f"no samplers; known: {', '.join(SAMPLERS)}")
         methods = [split_method(entry) for entry in self.samplers]
+        for entry, (_, sampler) in zip(self.samplers, methods, strict=True):
+            if not sampler:
+                raise ValueError(f"method {entry!r}: no sampler after '='; use label=sampler, "
+                                 "e.g. deimos-tau0.3=deimos")
         unknown = [sampler for _, sampler in methods if sampler not in SAMPLERS]
         if unknown:
             raise ValueError(f"unknown sampler(s) {unknown}; known: {', '.join(SAMPLERS)}")
         for entry, (label, sampler) in zip(self.samplers, methods, strict=True):
-            if not _LABEL.fullmatch(label):
+            if not _LABEL.fullmatch(label) or label.lower().endswith(_FILE_SUFFIXES):
                 raise ValueError(f"method {entry!r}: its label {label!r} must be a directory "
-                                 "name of letters, digits, '.', '_' and '-'")
+                                 "name of letters, digits, '.', '_' and '-', not ending like "
+                                 f"the study's files ({', '.join(_FILE_SUFFIXES)})")
             if label in SAMPLERS and label != sampler:
                 raise ValueError(f"method {entry!r}: {label!r} is the name of another sampler; "
                                  "label the variant otherwise, e.g. "
                                  f"{sampler}-variant={sampler}")
         labels = [label for label, _ in methods]
-        repeated = sorted({s for s in labels if labels.count(s) > 1})
+        folded = [label.lower() for label in labels]  # one directory on a case-blind disk
+        repeated = sorted({s for s in labels if folded.count(s.lower()) > 1})
         if repeated:
-            raise ValueError(f"method(s) {repeated} named twice: each method is one directory")
+            raise ValueError(f"method(s) {repeated} named twice: each method is one directory "
+                             "(labels differing only in case count as one)")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend={self.backend!r}: use 'local' or 'ray'")
         if not (isinstance(self.workers, int) and self.workers >= 1):

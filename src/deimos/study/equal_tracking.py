@@ -25,14 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
-from deimos.study.evaluations import Cell, Run, by_iteration
+from deimos.study.evaluations import Cell, Run, by_iteration, number
 from deimos.study.stats import mean_se
 from deimos.study.tables import write_csv
 
-__all__ = ["BOOTSTRAP_REPS", "difference_interval", "fit_line", "report_section"]
+__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "difference_interval", "fit_line",
+           "report_section"]
 
 BOOTSTRAP_REPS = 2000
 """Resamples of the bootstrap interval of each difference at equal tracking."""
+MIN_BOOTSTRAP_BASELINE = 3
+"""Baseline runs the interval needs: with two, every usable resample holds both (a left-out
+line needs another run), so the line would never be refitted."""
 
 Points = dict[Cell, dict[Run, list[tuple[list[float], float]]]]
 """Cell -> run -> (goal reward per group, crashes) per evaluation point."""
@@ -58,7 +62,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
                    baseline: str = "uniform", reps: int = BOOTSTRAP_REPS) -> list[str]:
     """Markdown lines of the section, and ``table_equal_tracking.csv``.
 
-    ``rows``: the evaluation records (:func:`deimos.study.report.load_evals`). No lines without
+    ``rows``: the evaluation records (:func:`deimos.study.evaluations.load_evals`). No lines without
     goal groups or without at least two runs of ``baseline``; a cell whose baseline points do
     not determine the line is listed as such. ``reps``: resamples per bootstrap interval.
     """
@@ -76,8 +80,9 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              f"method's. Difference: against `{baseline}`'s mean residual, SEs combined (the "
              "line's own uncertainty is not in it); 95 % interval: percentile bootstrap of "
              f"the difference, resampling the method's and `{baseline}`'s runs with "
-             f"replacement and refitting the line each time ({reps} resamples; only "
-             "for methods with two runs or more), so the line's uncertainty is in it; raw "
+             f"replacement and refitting the line each time ({reps} resamples; only for "
+             f"methods with two runs or more, and {MIN_BOOTSTRAP_BASELINE} `{baseline}` runs "
+             "or more), so the line's uncertainty is in it; raw "
              "difference: the same for crashes per "
              "evaluation without the line, over all of each run's evaluation points (not only "
              "the last 14 of the paper's aggregate). A method that crashes less only because "
@@ -110,26 +115,28 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
         for run, pts in sorted(runs.items()):
             r = np.asarray([p[0] for p in pts], dtype=float)
             c = np.asarray([p[1] for p in pts], dtype=float)
-            own = fits[run] if run[0] == baseline else coef
-            resid[run[0]].append(float(np.mean(c - own[0] - r @ own[1:])))
+            line = fits[run] if run[0] == baseline else coef
+            resid[run[0]].append(float(np.mean(c - line[0] - r @ line[1:])))
             raw[run[0]].append(float(np.mean(c)))
             inside[run[0]] += np.all((r >= low) & (r <= high), axis=1).tolist()
         for method in sorted(resid):
             m, se = mean_se(resid[method])
             low_ci = high_ci = math.nan
+            kept = 0
             if method == baseline:
                 diff = diff_se = raw_diff = raw_se = math.nan
             else:
                 diff, diff_se = _difference(resid[method], resid[baseline])
                 raw_diff, raw_se = _difference(raw[method], raw[baseline])
                 own = [run for run in runs if run[0] == method]
-                if len(own) >= 2:
-                    low_ci, high_ci = difference_interval(runs, base_runs, own, reps)
+                if len(own) >= 2 and len(base_runs) >= MIN_BOOTSTRAP_BASELINE:
+                    low_ci, high_ci, kept = difference_interval(runs, base_runs, own, reps)
             share = sum(inside[method]) / len(inside[method])
             table.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
                           "runs": len(resid[method]), "residual_mean": m, "residual_se": se,
                           "difference": diff, "difference_se": diff_se,
                           "difference_ci_low": low_ci, "difference_ci_high": high_ci,
+                          "difference_ci_resamples": kept,
                           "raw_difference": raw_diff, "raw_difference_se": raw_se,
                           "inside_range": share,
                           **{f"coef_{name}": v for name, v in
@@ -147,15 +154,16 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
 
 def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_runs: list[Run],
                         method_runs: list[Run], reps: int = BOOTSTRAP_REPS, alpha: float = 0.05,
-                        seed: int = 0) -> tuple[float, float]:
+                        seed: int = 0) -> tuple[float, float, int]:
     """Percentile-bootstrap ``1 - alpha`` interval of a method's difference at equal tracking.
 
     Each resample draws the baseline's runs and the method's runs with replacement (each run
     with all its points), refits the line to the drawn baseline runs (a run drawn twice counts
     twice), and takes the method's mean residual minus the baseline's; a drawn baseline run is
-    measured against the line of the drawn runs other than itself, as in the table. Resamples
-    whose line the points do not determine are drawn again, up to ``reps`` more; NaN, NaN if
-    none is left.
+    measured against the line of the drawn runs other than itself (every copy of it left
+    out), as in the table. Resamples whose lines the points do not determine (e.g. one
+    baseline run drawn every time) are drawn again, up to ``reps`` more. Returns the interval
+    and the resamples it rests on; NaN, NaN, 0 if none is left.
     """
     moments = {run: _Moments(runs[run]) for run in {*base_runs, *method_runs}}
     rng = np.random.default_rng(seed)
@@ -172,8 +180,9 @@ def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_r
         base = np.mean([moments[r].residual(left_out[r]) for r in drawn])  # type: ignore[arg-type]
         diffs.append(float(np.mean([moments[r].residual(coef) for r in own]) - base))
     if not diffs:
-        return math.nan, math.nan
-    return float(np.quantile(diffs, alpha / 2)), float(np.quantile(diffs, 1 - alpha / 2))
+        return math.nan, math.nan, 0
+    return (float(np.quantile(diffs, alpha / 2)), float(np.quantile(diffs, 1 - alpha / 2)),
+            len(diffs))
 
 
 class _Moments:
@@ -220,6 +229,6 @@ def _signed(value: float) -> str:
 
 def _points(rows: Iterable[dict], groups: Sequence[str]) -> Points:
     """Each run's evaluation points per cell, one per iteration (the later record wins)."""
-    return by_iteration(rows, lambda r: (
-        ([float(r[f"goal_reward/{g}"]) for g in groups], float(r["crashes"]))
-        if "crashes" in r and all(f"goal_reward/{g}" in r for g in groups) else None))
+    keys = [f"goal_reward/{g}" for g in groups]
+    return by_iteration(rows, ["crashes", *keys], lambda r: (
+        [number(r[k]) for k in keys], number(r["crashes"])))

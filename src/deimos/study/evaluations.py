@@ -1,6 +1,6 @@
 """A study's evaluation records: reading them and ordering each run's series by iteration.
 
-Every run of a study writes ``<sampler>/seed<k>/eval.jsonl`` (the evaluations during training)
+Every run of a study writes ``<method>/seed<k>/eval.jsonl`` (the evaluations during training)
 and ``final_eval.jsonl`` (the final policy). A run killed between an evaluation and its next
 checkpoint repeats that evaluation after ``--resume``: everywhere, the later record of an
 iteration replaces the earlier one (:func:`by_iteration`).
@@ -9,15 +9,16 @@ iteration replaces the earlier one (:func:`by_iteration`).
 from __future__ import annotations
 
 import json
+import math
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import TypeVar
 
 from deimos.study.stats import PAPER_POINTS, paper_aggregate
 
-__all__ = ["Cell", "Run", "aggregates", "by_iteration", "goal_groups", "load_evals", "series",
-           "short_series"]
+__all__ = ["Cell", "Run", "aggregates", "by_iteration", "goal_groups", "load_evals", "number",
+           "series", "short_series"]
 
 Cell = tuple[str, float]
 """(terrain, goal period in s)."""
@@ -30,7 +31,7 @@ V = TypeVar("V")
 
 def load_evals(study: str | Path, name: str = "eval.jsonl",
                warnings: list[str] | None = None) -> list[dict]:
-    """Every record of every run's ``name`` under ``study`` (``<sampler>/seed<k>/<name>``).
+    """Every record of every run's ``name`` under ``study`` (``<method>/seed<k>/<name>``).
 
     ``name`` is ``eval.jsonl`` (the evaluations during training) or ``final_eval.jsonl``. A line
     that is not a JSON record (e.g. cut mid-write) is skipped; ``file:line`` and why are
@@ -60,25 +61,29 @@ def goal_groups(records: Iterable[dict]) -> list[str]:
                    if k.startswith("goal_reward/")})
 
 
-def by_iteration(rows: Iterable[dict], value: Callable[[dict], V | None],
+def by_iteration(rows: Iterable[dict], keys: Sequence[str], value: Callable[[dict], V],
                  ) -> dict[Cell, dict[Run, list[V]]]:
     """Cell -> run -> ``value(record)`` by iteration, one per iteration (the later record wins).
 
-    Records for which ``value`` gives None are left out.
+    Only the records that have every one of ``keys`` count.
     """
     points: dict[Cell, dict[Run, dict[int, V]]] = defaultdict(lambda: defaultdict(dict))
     for r in rows:
-        v = value(r)
-        if v is not None:
+        if all(k in r for k in keys):
             points[(r["terrain"], r["goal_period"])][(r["sampler"], r["seed"])][
-                int(r["iteration"])] = v
+                int(r["iteration"])] = value(r)
     return {cell: {run: [pts[i] for i in sorted(pts)] for run, pts in runs.items()}
             for cell, runs in points.items()}
 
 
+def number(value: float | None) -> float:
+    """A record's value as a float; a JSON null (a value the writer could not give) is NaN."""
+    return math.nan if value is None else float(value)
+
+
 def series(rows: Iterable[dict], metric: str) -> dict[Cell, dict[Run, list[float]]]:
     """Cell -> run -> ``metric`` by iteration, from the records that have it."""
-    return by_iteration(rows, lambda r: r.get(metric))
+    return by_iteration(rows, [metric], lambda r: number(r[metric]))
 
 
 def aggregates(rows: Iterable[dict], metric: str) -> dict[Cell, dict[Run, float]]:

@@ -23,6 +23,7 @@ from deimos.study.training_logs import terrain_level
 
 __all__ = ["pearson", "report_section"]
 
+
 def report_section(study: str | Path, crashes: Mapping[Cell, Mapping[Run, float]],
                    rewards: Mapping[str, Mapping[Cell, Mapping[Run, float]]]) -> list[str]:
     """Markdown lines of the per-run table and figure; writes ``table_runs.csv`` and the PNG.

@@ -55,7 +55,7 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     warnings: list[str] = []
     rows = load_evals(study, warnings=warnings)
     if not rows:
-        raise ValueError(f"no evaluation records under {study} (<sampler>/seed<k>/eval.jsonl)")
+        raise ValueError(f"no evaluation records under {study} (<method>/seed<k>/eval.jsonl)")
     excluded = short_series(rows, min_points, warnings)
     rows = [r for r in rows if ((r["terrain"], r["goal_period"]), (r["sampler"], r["seed"]))
             not in excluded]

@@ -125,10 +125,12 @@ def fear_methods(study: Path) -> list[str]:
         sampler = method.name
         for config in sorted(method.glob("seed*/config.json")):
             try:
-                sampler = json.loads(config.read_text()).get("sampler", sampler)
-                break
+                named = json.loads(config.read_text()).get("sampler")
             except (OSError, ValueError, AttributeError):
                 continue
-        if isinstance(sampler, str) and sampler.startswith("deimos"):
+            if isinstance(named, str):
+                sampler = named
+                break
+        if sampler.startswith("deimos"):
             methods.append(method.name)
     return methods
