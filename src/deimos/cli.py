@@ -364,6 +364,62 @@ def run_collect(args: CollectArgs) -> None:
 
 
 @dataclass(frozen=True)
+class StatusArgs:
+    """Show where each run of a study stands: finished, running or stopped, and time left."""
+
+    study_dir: tyro.conf.Positional[str]
+    """The study's directory (as given to `deimos study --out`)."""
+    recent: int = 10
+    """Logged iterations the pace (and so the time left) is measured over."""
+
+
+def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
+    """Print the study's runs as a table, then a count per state."""
+    from deimos.study.status import study_status
+
+    if args.recent < 2:
+        raise SystemExit(f"error: --recent {args.recent}: the pace needs 2 iterations or more")
+    try:
+        runs = study_status(args.study_dir, args.recent)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if console is None:
+        console = Console()
+        if not console.is_terminal:  # a log file or a pipe: no need to squeeze into 80 columns
+            console = Console(width=110)
+    if not runs:
+        console.print(f"no runs under {args.study_dir} (<method>/seed<k>/config.json)")
+        return
+    from rich import box
+
+    table = Table(title=f"Study {args.study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
+                  padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
+                  f"was; it/min: over the last {args.recent} logged iterations; min left: at that "
+                  "pace (evaluations still ahead add to it)")
+    for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
+        table.add_column(name, no_wrap=True)
+    for r in runs:
+        moving = r.state != "done" and r.iterations_per_min is not None
+        table.add_row(r.method, str(r.seed), r.state, f"{r.iterations_done}/{r.iterations_total}",
+                      "-" if r.checkpoint is None else str(r.checkpoint),
+                      "-" if r.last_write_s is None else _ago(r.last_write_s),
+                      f"{r.iterations_per_min:.2f}" if moving else "-",
+                      f"{r.minutes_left:.0f}" if moving else "-")
+    console.print(table)
+    states = [r.state for r in runs]
+    console.print(f"{len(runs)} run(s): " + ", ".join(
+        f"{states.count(s)} {s}" for s in ("done", "running", "stopped", "unfinished",
+                                           "not started") if s in states))
+
+
+def _ago(seconds: float) -> str:
+    """How long ago: ``"40 s"``, ``"12 min"`` or ``"3.5 h"``."""
+    if seconds < 90:
+        return f"{max(0.0, seconds):.0f} s"
+    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
+
+
+@dataclass(frozen=True)
 class SamplersArgs:
     """List the registered samplers and their hyper-parameters with defaults."""
 
@@ -391,6 +447,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "study": (StudyConfig, run_study_cli),
         "report": (ReportArgs, run_report),
         "collect": (CollectArgs, run_collect),
+        "status": (StatusArgs, run_status_cli),
         "export": (ExportArgs, run_export),
         "play": (PlayConfig, run_play),
         "fear-map": (FearMapArgs, run_fear_map),

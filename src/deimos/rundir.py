@@ -7,6 +7,8 @@
   are named before anything is written.
 - :func:`truncate_logs`: after a resume from the checkpoint of iteration ``k``, rows and records
   past ``k`` (and a partial last line) are dropped, so no iteration appears twice.
+- :func:`list_checkpoints`, :func:`latest_checkpoint`: the run's ``checkpoints/model_<i>.pt``
+  by iteration (without loading torch).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import contextlib
 import fcntl
 import json
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -22,12 +25,30 @@ from typing import Any, TextIO
 
 from deimos.atomic import write_text_atomic
 
-__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "truncate_logs"]
+__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "latest_checkpoint",
+           "list_checkpoints", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
 progress, the thread count and how the directory is spelt. Any other difference is refused
 unless ``override``."""
+
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+def list_checkpoints(out: str | Path) -> list[Path]:
+    """Every ``out/checkpoints/model_<i>.pt``, by iteration."""
+    folder = Path(out) / "checkpoints"
+    found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
+             if (m := _CKPT.search(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
+    found = list_checkpoints(out)
+    return found[-1] if found else None
 
 
 class RunLockedError(RuntimeError):

@@ -10,35 +10,18 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from deimos.rundir import latest_checkpoint, list_checkpoints
 from deimos.tasks import GoalTrackingEnv, make_env
 from deimos.train.ppo import PPOConfig
 
 __all__ = ["as_policy", "checkpoint_config", "initial_policy", "latest_checkpoint",
            "list_checkpoints", "load_newest", "load_policy"]
-
-_CKPT = re.compile(r"model_(\d+)\.pt$")
-
-
-def list_checkpoints(out: str | Path) -> list[Path]:
-    """Every ``out/checkpoints/model_<i>.pt``, by iteration."""
-    folder = Path(out) / "checkpoints"
-    found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
-             if (m := _CKPT.search(p.name))]
-    return [p for _, p in sorted(found)]
-
-
-def latest_checkpoint(out: str | Path) -> Path | None:
-    """The checkpoint with the highest iteration in ``out/checkpoints``, if any."""
-    found = list_checkpoints(out)
-    return found[-1] if found else None
-
 
 def load_policy(checkpoint: str | Path) -> Any:
     """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
