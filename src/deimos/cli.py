@@ -25,8 +25,8 @@ _TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
 """What the ``tasks`` extra installs."""
 _NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect", "export",
                           "play", "fear-map"})
-"""Commands that need the ``tasks`` extra (``selector-demo`` and ``samplers`` need only the
-core)."""
+"""Commands that need the ``tasks`` extra (``selector-demo``, ``samplers`` and ``status`` need
+only the core)."""
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ for name in SAMPLERS:
     director.update()
 from deimos.cli import main
 main(["samplers"])
+main(["status", "."])  # watching a study needs no heavy stack either
 print("loaded:", sorted(m for m in {heavy} if m in sys.modules))
 """
 
