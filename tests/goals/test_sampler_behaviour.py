@@ -431,6 +431,36 @@ def test_warm_after_enough_labelled_data(name: str) -> None:
     assert smp.update()["warm"] == 1.0
 
 
+@pytest.mark.parametrize("name", ["deimos", "rnd"])
+def test_warmup_updates_keep_goals_uniform_while_the_network_trains(name: str) -> None:
+    # warmup_updates=3: the network trains from the first update, but goals stay uniform (no
+    # score, the generator's plain uniform draw) until the third update is done.
+    smp = make_sampler(name, SPACE, S, seed=1, hidden_dims=(8,), num_candidates=16,
+                       min_samples=128, epochs=1, warmup_updates=3)
+    gen = torch.Generator().manual_seed(12)
+    states, goals = probe(gen, 6)
+    for k in (1, 2):
+        smp.observe(make_batch(gen, 200))
+        st = smp.update()
+        assert (st["trained"], st["warm"], smp.warm, smp.updates) == (1.0, 0.0, True, k)
+        expected = torch.Generator().manual_seed(0)
+        expected.set_state(smp.generator.get_state())
+        chosen, score = smp.sample_with_scores(states, goals)
+        assert score is None
+        torch.testing.assert_close(chosen, SPACE.sample_uniform(6, generator=expected))
+    copy = make_sampler(name, SPACE, S, seed=1, hidden_dims=(8,), num_candidates=16,
+                        min_samples=128, epochs=1, warmup_updates=3)
+    copy.load_state_dict(smp.state_dict())
+    assert copy.updates == 2 and not copy.choosing
+    for sampler in (smp, copy):
+        assert sampler.update()["warm"] == 1.0 and sampler.choosing
+    chosen, score = smp.sample_with_scores(states, goals)
+    assert score is not None and score.shape == (6,)
+    torch.testing.assert_close(copy.sample_with_scores(states, goals)[0], chosen)
+    with pytest.raises(ValueError, match="warmup_updates=-1 must be an int >= 0"):
+        make_sampler(name, SPACE, S, warmup_updates=-1)
+
+
 def test_fear_needs_both_classes_but_rnd_does_not() -> None:
     gen = torch.Generator().manual_seed(13)
     states = torch.rand(500, S, generator=gen)

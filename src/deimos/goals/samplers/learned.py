@@ -31,7 +31,9 @@ class LearnedSampler(GoalSampler):
     Until the sampler is *warm* it samples uniformly. It becomes warm at the first update whose
     FIFO passes :meth:`_ready` (at least ``min_samples`` labelled interactions, plus whatever
     the subclass requires) and stays warm afterwards; an update whose FIFO is not ready skips
-    training and reports ``trained = 0``.
+    training and reports ``trained = 0``. With ``warmup_updates``, it also keeps sampling
+    uniformly for its first ``warmup_updates`` updates although its network trains, so that a
+    policy's first iterations see uniform goals (the ``warm`` statistic stays 0 until then).
 
     Args:
         space: The goal space.
@@ -47,6 +49,8 @@ class LearnedSampler(GoalSampler):
         minibatch_size: Rows per gradient step.
         buffer_size: Capacity of the FIFO of recent labelled interactions.
         min_samples: Fewest labelled interactions in the FIFO before the first training.
+        warmup_updates: Updates (PPO iterations) with uniform goals before the network's
+            choices begin, whether or not it is warm earlier (``>= 0``; 0: as soon as warm).
 
     """
 
@@ -66,6 +70,7 @@ class LearnedSampler(GoalSampler):
         minibatch_size: int = 1024,
         buffer_size: int = 2048,
         min_samples: int = 128,
+        warmup_updates: int = 0,
     ) -> None:
         super().__init__(space, state_dim, device=device, seed=seed)
         for key, value in (("num_candidates", num_candidates), ("epochs", epochs),
@@ -73,6 +78,8 @@ class LearnedSampler(GoalSampler):
                            ("min_samples", min_samples)):
             require(is_int(value) and value >= 1,
                     f"{key}={value!r} must be an int >= 1")
+        require(is_int(warmup_updates) and warmup_updates >= 0,
+                f"warmup_updates={warmup_updates!r} must be an int >= 0")
         require(min_samples <= buffer_size,
                 f"min_samples={min_samples} cannot exceed buffer_size={buffer_size}")
         require(is_real(learning_rate) and learning_rate > 0,
@@ -85,6 +92,9 @@ class LearnedSampler(GoalSampler):
         self.epochs = epochs
         self.minibatch_size = minibatch_size
         self.min_samples = min_samples
+        self.warmup_updates = warmup_updates
+        self.updates = 0
+        """Updates done so far (what ``warmup_updates`` counts)."""
         self.normalizer = RunningMeanStd(state_dim).to(self.device)
         self.buffer = InteractionFIFO(buffer_size, state_dim, space.dim, self.device)
         self._pending: list[Interactions] = []
@@ -181,9 +191,14 @@ class LearnedSampler(GoalSampler):
                                       batch_shape=(b, candidates.shape[1]))
         return self._score_normalised(states, goals, candidates.to(self.device))
 
+    @property
+    def choosing(self) -> bool:
+        """Whether goals come from the network's scores: warm and past ``warmup_updates``."""
+        return self.warm and self.updates >= self.warmup_updates
+
     def _sample(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
         b = states.shape[0]
-        if not self.warm:
+        if not self.choosing:
             return self.space.sample_uniform(b, generator=self.generator, device=self.device), None
         candidates = self.space.sample_uniform((b, self.num_candidates),
                                                generator=self.generator, device=self.device)
@@ -230,7 +245,8 @@ class LearnedSampler(GoalSampler):
             self.warm = True
             with torch.no_grad():
                 stats.update(self._diagnostics(x, y))
-        stats["warm"] = float(self.warm)
+        self.updates += 1
+        stats["warm"] = float(self.choosing)
         return stats
 
     def _train(self, x: Tensor, y: Tensor) -> float:
@@ -258,6 +274,7 @@ class LearnedSampler(GoalSampler):
             "buffer": self.buffer.state_dict(),
             "pending": pending,
             "warm": self.warm,
+            "updates": self.updates,
             "choices": dict(self._choices),
         }
 
@@ -270,5 +287,6 @@ class LearnedSampler(GoalSampler):
         pending = state["pending"]
         self._pending = [] if pending is None else [Interactions(**pending).to(self.device)]
         self.warm = bool(state["warm"])
+        self.updates = int(state.get("updates", 0))  # checkpoints from before warmup_updates
         if "choices" in state:  # checkpoints from before the choice statistics lack them
             self._choices = dict(state["choices"])
