@@ -394,22 +394,26 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
 
     table = Table(title=f"Study {args.study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
                   padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
-                  f"was; it/min: over the last {args.recent} logged iterations; min left: at that "
-                  "pace (evaluations still ahead add to it)")
+                  f"was; it/min: the median over the last {args.recent} logged iterations; min "
+                  "left: at that pace (evaluations still ahead add to it)")
     for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
         table.add_column(name, no_wrap=True)
     for r in runs:
-        moving = r.state != "done" and r.iterations_per_min is not None
-        table.add_row(r.method, str(r.seed), r.state, f"{r.iterations_done}/{r.iterations_total}",
+        moving = r.state not in ("done", "unreadable") and r.iterations_per_min is not None
+        shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
+        table.add_row(r.method, str(r.seed), r.state, shown,
                       "-" if r.checkpoint is None else str(r.checkpoint),
                       "-" if r.last_write_s is None else _ago(r.last_write_s),
                       f"{r.iterations_per_min:.2f}" if moving else "-",
                       f"{r.minutes_left:.0f}" if moving else "-")
     console.print(table)
+    for r in runs:
+        if r.problem:
+            console.print(f"{r.method} seed {r.seed}: unreadable: {r.problem}")
     states = [r.state for r in runs]
     console.print(f"{len(runs)} run(s): " + ", ".join(
-        f"{states.count(s)} {s}" for s in ("done", "running", "stopped", "unfinished",
-                                           "not started") if s in states))
+        f"{states.count(s)} {s}" for s in ("done", "running", "stopped", "failed", "unfinished",
+                                           "not started", "unreadable") if s in states))
 
 
 def _ago(seconds: float) -> str:

@@ -1,7 +1,8 @@
 """A run directory's integrity: one process at a time, resumes that match, logs that agree.
 
 - :class:`RunLock`: an exclusive ``fcntl.flock`` on ``<dir>/.lock`` held while a run (or a
-  study) works in the directory; a second process is refused with the holder's PID. The kernel
+  study) works in the directory; a second process is refused with the holder's PID, which the
+  file holds only while the lock is held. The kernel
   drops the lock when its process dies, so a killed run never blocks the next one.
 - :func:`check_resume`: a resumed run must be the run the directory holds; the differing fields
   are named before anything is written.
@@ -85,6 +86,11 @@ class RunLock:
     def __exit__(self, *exc: object) -> None:
         if self._file is not None:
             with contextlib.suppress(OSError):
+                # The PID names the holder only while it holds the lock: a process that goes
+                # on (a study's worker) must not look like it still works here.
+                self._file.seek(0)
+                self._file.truncate()
+                self._file.flush()
                 fcntl.flock(self._file, fcntl.LOCK_UN)
             self._file.close()
             self._file = None

@@ -31,7 +31,9 @@ for name in SAMPLERS:
     director.update()
 from deimos.cli import main
 main(["samplers"])
-main(["status", "."])  # watching a study needs no heavy stack either
+import tempfile
+with tempfile.TemporaryDirectory() as study:  # watching a study needs no heavy stack either
+    main(["status", study])
 print("loaded:", sorted(m for m in {heavy} if m in sys.modules))
 """
 

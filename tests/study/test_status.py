@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from deimos.cli import main
+from deimos.rundir import RunLock
 from deimos.study.status import run_status, study_status
 
 
@@ -64,16 +65,33 @@ def _recorded_pid() -> int:
     return os.getpid()  # this live process holds the "lock"
 
 
-def test_the_pace_is_over_the_last_rows_and_a_resume_counts_once(tmp_path: Path) -> None:
-    # Iterations 0-5 at 10 s each, then a resume repeats 4 and 5 later; the last row is cut.
+def test_the_pace_skips_a_stop_and_a_resume_counts_once(tmp_path: Path) -> None:
+    # Iterations 0-5 at 10 s each; the run stopped, and its resume (from a commit that does not
+    # cut logs back) repeated 4 and 5 an hour later, 10 s apart; the last row is cut mid-write.
     run = _run(tmp_path, "deimos", 0, [0.0, 10.0, 20.0, 30.0, 40.0, 50.0])
     with (run / "progress.csv").open("a") as f:
-        f.write("4,100.0,0.5\n5,160.0,0.5\n6,22")
-    status = run_status(run, recent=3, now=400.0)
-    # Rows 3, 4, 5 at 30, 100, 160 s: 2 iterations in 130 s; the partial "6,22" is dropped.
+        f.write("4,3640.0,0.5\n5,3650.0,0.5\n6,36")
+    status = run_status(run, recent=3, now=4000.0)
+    # Last 3 steps: 2->3 10 s, 3->4 3610 s (the stop), 4->5 10 s: median 10 s, 6 a minute.
     assert status.iterations_done == 6
-    assert status.iterations_per_min == pytest.approx(60 * 2 / 130)
-    assert status.minutes_left == pytest.approx(4 / (60 * 2 / 130))
+    assert status.iterations_per_min == pytest.approx(6.0)
+    assert status.minutes_left == pytest.approx(4 / 6)
+
+
+def test_a_lock_names_its_holder_only_while_held_and_failures_show(tmp_path: Path) -> None:
+    run = _run(tmp_path, "deimos", 0, [0.0, 60.0])
+    with RunLock(run):
+        assert run_status(run).state == "running"
+    assert (run / ".lock").read_text() == ""  # released: a study's live worker is not named
+    assert run_status(run).state == "stopped"
+    (tmp_path / "failures.jsonl").write_text(
+        json.dumps({"method": "deimos", "seed": 0, "error": "boom"}) + "\n"
+        + json.dumps({"sampler": "cl", "seed": 3, "error": "older line"}) + "\n{cut")
+    _run(tmp_path, "cl", 3, [0.0])  # no lock: from a commit before the run lock
+    states = {(r.method, r.seed): r.state for r in study_status(tmp_path)}
+    assert states == {("deimos", 0): "failed", ("cl", 3): "failed"}
+    with RunLock(run):  # retried by a later study: running again
+        assert {r.state for r in study_status(tmp_path)} == {"running", "failed"}
 
 
 def test_bad_run_directories_are_named(tmp_path: Path) -> None:
@@ -90,6 +108,27 @@ def test_bad_run_directories_are_named(tmp_path: Path) -> None:
         run_status(other)
     with pytest.raises(ValueError, match="does not exist"):
         study_status(tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="named seed<k>"):
+        run_status(tmp_path / "deimos" / "seedling")
+
+
+def test_one_unreadable_run_does_not_hide_the_others_and_seeds_sort_by_number(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for seed in (10, 2):
+        _run(tmp_path, "uniform", seed, [0.0, 60.0])
+    bad = _run(tmp_path, "deimos", 0, [0.0])
+    (bad / "config.json").write_text("{not json")
+    backup = tmp_path / "uniform" / "seed0.bak"
+    backup.mkdir()
+    (backup / "config.json").write_text("{}")
+    runs = study_status(tmp_path)
+    assert [(r.method, r.seed, r.state) for r in runs] == [
+        ("deimos", 0, "unreadable"), ("uniform", 2, "unfinished"), ("uniform", 10, "unfinished")]
+    assert "not a run's config.json" in (runs[0].problem or "")
+    main(["status", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "deimos seed 0: unreadable:" in out
+    assert out.strip().endswith("3 run(s): 2 unfinished, 1 unreadable")
 
 
 def test_cli_prints_the_table_and_a_count_per_state(
@@ -99,6 +138,7 @@ def test_cli_prints_the_table_and_a_count_per_state(
     main(["status", str(tmp_path)])
     out = capsys.readouterr().out
     assert "deimos-tau0.3" in out and "3/10" in out and "unfinished" in out
+    assert "1.00" in out and "7 " in out  # 1 it/min, 7 iterations left
     assert out.strip().endswith("2 run(s): 1 done, 1 unfinished")
     main(["status", str(tmp_path / "uniform")])  # no <method>/seed<k> below it
     assert "no runs under" in capsys.readouterr().out

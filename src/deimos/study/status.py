@@ -1,18 +1,24 @@
 """``deimos status``: where each run of a study stands, without disturbing it.
 
-A long study is watched from another shell: per run, whether it finished, runs or stopped, its
-iteration against its budget, its newest checkpoint (where a resume would start), how recently
-it wrote, its pace over its last iterations and the time left at that pace. Nothing here takes
-a lock or loads torch: a run is *running* when the PID in its ``.lock`` is a live process (runs
-from commits before the run lock have none, and show *unfinished* with their last write's age).
+A long study is watched from another shell: per run, whether it finished, runs, stopped or
+failed, its iteration against its budget, its newest checkpoint (where a resume would start),
+how recently it wrote, its pace over its last iterations and the time left at that pace.
+Nothing here takes a lock or writes a file. A run is *running* when its ``.lock`` names a live
+process (the lock holds a PID only while held; runs from commits before the run lock have no
+lock, and show *unfinished* with their last write's age), and *failed* when the study's
+``failures.jsonl`` lists it and it does not run. The pace is the median over the last
+iterations, so that the hours a stopped run stood still do not count.
 """
 
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 import os
+import re
+import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,8 +35,8 @@ class RunStatus:
     method: str
     seed: int
     state: str
-    """``done``, ``running``, ``stopped``, ``not started``, or ``unfinished`` where the run has
-    no lock to tell running from stopped."""
+    """``done``, ``running``, ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
+    run has no lock to tell running from stopped, or ``unreadable`` (see ``problem``)."""
     iterations_done: int
     iterations_total: int
     checkpoint: int | None
@@ -38,7 +44,9 @@ class RunStatus:
     last_write_s: float | None
     """Seconds since ``progress.csv`` was last written (None without it)."""
     iterations_per_min: float | None
-    """The pace over the last ``recent`` logged iterations (None with fewer than two)."""
+    """The median pace over the last ``recent`` logged iterations (None with fewer than two)."""
+    problem: str | None = None
+    """Why an ``unreadable`` run could not be read."""
 
     @property
     def minutes_left(self) -> float | None:
@@ -50,40 +58,87 @@ class RunStatus:
         return max(0, self.iterations_total - self.iterations_done) / self.iterations_per_min
 
 
-def run_status(run: str | Path, recent: int = 10, now: float | None = None) -> RunStatus:
+_SEED = re.compile(r"seed(\d+)")
+"""A run directory's name."""
+
+
+def run_status(run: str | Path, recent: int = 10, now: float | None = None,
+               failed: bool = False) -> RunStatus:
     """The state of the run in ``run`` (``<study>/<method>/seed<k>``).
 
+    ``failed``: the study recorded the run as failed (it shows so unless it runs again).
+
     Raises:
-        ValueError: If ``run`` has no readable ``config.json`` with the budget's fields, or
-            its ``progress.csv`` has no ``iteration`` and ``time`` columns.
+        ValueError: If ``run`` is not named ``seed<k>``, has no readable ``config.json`` with
+            the budget's fields, or its ``progress.csv`` has no ``iteration`` and ``time``
+            columns or a row that is not numbers.
 
     """
     run = Path(run)
+    match = _SEED.fullmatch(run.name)
+    if match is None:
+        raise ValueError(f"{run}: a run directory is named seed<k>, e.g. seed0")
     now = time.time() if now is None else now
     total = _budget(run / "config.json")
-    iterations, times = _progress(run / "progress.csv")
+    rows = _progress(run / "progress.csv")
     progress = run / "progress.csv"
     last_write = now - progress.stat().st_mtime if progress.exists() else None
-    pace = None
-    tail = sorted(zip(iterations, times, strict=True))[-max(2, recent):]
-    if len(tail) >= 2 and tail[-1][1] > tail[0][1]:
-        pace = 60 * (tail[-1][0] - tail[0][0]) / (tail[-1][1] - tail[0][1])
     ckpt = latest_checkpoint(run)
+    state = _state(run, bool(rows))
     return RunStatus(
-        method=run.parent.name, seed=int(run.name[4:]) if run.name[4:].isdigit() else -1,
-        state=_state(run, bool(iterations)), iterations_done=max(iterations, default=-1) + 1,
-        iterations_total=total, checkpoint=int(ckpt.stem[6:]) if ckpt else None,
-        last_write_s=last_write, iterations_per_min=pace)
+        method=run.parent.name, seed=int(match.group(1)),
+        state="failed" if failed and state in ("stopped", "unfinished") else state,
+        iterations_done=max(rows, default=-1) + 1, iterations_total=total,
+        checkpoint=int(ckpt.stem[6:]) if ckpt else None, last_write_s=last_write,
+        iterations_per_min=_pace(rows, recent))
 
 
 def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
-    """:func:`run_status` of every ``<method>/seed<k>`` with a ``config.json`` under ``study``."""
+    """:func:`run_status` of every ``<method>/seed<k>`` with a ``config.json`` under ``study``.
+
+    Sorted by method and seed; a run that cannot be read is ``unreadable``, with its problem,
+    instead of hiding the others.
+    """
     study = Path(study)
     if not study.is_dir():
         raise ValueError(f"study directory {study} does not exist")
     now = time.time()
-    runs = sorted(p.parent for p in study.glob("*/seed*/config.json"))
-    return [run_status(run, recent, now) for run in runs]
+    failed = _failed(study / "failures.jsonl")
+    runs = sorted((p.parent for p in study.glob("*/seed*/config.json")
+                   if _SEED.fullmatch(p.parent.name)),
+                  key=lambda r: (r.parent.name, int(r.name[4:])))
+    out = []
+    for run in runs:
+        key = (run.parent.name, int(run.name[4:]))
+        try:
+            out.append(run_status(run, recent, now, failed=key in failed))
+        except ValueError as exc:
+            out.append(RunStatus(key[0], key[1], "unreadable", 0, 0, None, None, None,
+                                 problem=str(exc)))
+    return out
+
+
+def _pace(rows: dict[int, float], recent: int) -> float | None:
+    """Iterations per minute: the median over the last ``recent`` steps between logged rows."""
+    tail = sorted(rows.items())[-max(2, recent + 1):]
+    per_iteration = [(t1 - t0) / (i1 - i0) for (i0, t0), (i1, t1) in itertools.pairwise(tail)]
+    if not per_iteration:
+        return None
+    seconds = statistics.median(per_iteration)
+    return 60 / seconds if seconds > 0 else None
+
+
+def _failed(path: Path) -> set[tuple[str, int]]:
+    """The (method, seed) pairs a study's ``failures.jsonl`` lists (older lines: sampler)."""
+    out = set()
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                rec = json.loads(line)
+                out.add((str(rec.get("method", rec.get("sampler"))), int(rec["seed"])))
+            except (ValueError, KeyError, TypeError, AttributeError):
+                continue  # a line cut mid-write
+    return out
 
 
 def _budget(config: Path) -> int:
@@ -97,10 +152,10 @@ def _budget(config: Path) -> int:
     return max(1, math.ceil(steps))
 
 
-def _progress(path: Path) -> tuple[list[int], list[float]]:
-    """Each logged row's iteration and wall time (a resume's repeated rows: the later one)."""
+def _progress(path: Path) -> dict[int, float]:
+    """Each logged iteration's wall time (rows a resume repeated: the later one)."""
     if not path.exists():
-        return [], []
+        return {}
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
         if not {"iteration", "time"} <= set(reader.fieldnames or ()):
@@ -114,7 +169,7 @@ def _progress(path: Path) -> tuple[list[int], list[float]]:
             except ValueError:
                 raise ValueError(f"{path}:{line}: iteration {r['iteration']!r} or time "
                                  f"{r['time']!r} is not a number") from None
-    return list(rows), list(rows.values())
+    return rows
 
 
 def _state(run: Path, started: bool) -> str:

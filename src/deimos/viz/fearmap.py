@@ -244,7 +244,7 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
         fear_map(sampler, p.state, p.goal, dims, cfg.resolution, f"{p.name}\n{p.note}",
                  seed=cfg.seed) for p in probes]
     return CheckpointMaps(f"{checkpoint.name} (iteration {iteration})", buffer_auc(sampler),
-                          bool(sampler.warm), maps)
+                          bool(getattr(sampler, "choosing", sampler.warm)), maps)
 
 
 def write_fear_maps(cfg: FearMapConfig) -> Path:
@@ -279,7 +279,7 @@ def draw_fear_maps(rows: list[CheckpointMaps], dims: tuple[str, str], title: str
                              squeeze=False, constrained_layout=True)
     for axrow, row in zip(axes, rows, strict=True):
         auc = "-" if row.auc is None else f"{row.auc:.2f}"
-        warm = "" if row.warm else "\nnot warm: DEIMOS still samples uniformly"
+        warm = "" if row.warm else "\nnot warm (or in warm-up): goals still uniform"
         for k, ax in enumerate(axrow):
             m = row.maps[k] if k < len(row.maps) else ""
             if isinstance(m, str):

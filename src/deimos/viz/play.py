@@ -131,9 +131,10 @@ def render_video(cfg: PlayConfig) -> PlayResult:
         _, state = load_sampler_state(ckpt)
         if state is not None:
             sampler.load_state_dict(state)
-    if sampler.learned and not getattr(sampler, "warm", False):
+    if sampler.learned and not getattr(sampler, "choosing", False):
         notes.append(f"sampler {cfg.sampler!r} has no trained state here (it is not the run's "
-                     f"{config['sampler']!r}, or not warm yet): it picks goals uniformly")
+                     f"{config['sampler']!r}, or not warm or still in its warm-up): it picks "
+                     "goals uniformly")
     policy = load_policy(ckpt)
     scene = _Scene(env, cfg)
     steps = round(cfg.seconds / env.cfg.control_dt)

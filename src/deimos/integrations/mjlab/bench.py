@@ -42,8 +42,10 @@ def time_steps(task_id: str, *, num_envs: int = 4, steps: int = 100, warmup: int
     build = time.perf_counter() - start
     if deimos:
         for term in deimos_terms(env).values():
-            if hasattr(term.director.sampler, "warm"):
-                term.director.sampler.warm = True  # score candidates as a warm sampler does
+            sampler = term.director.sampler
+            if hasattr(sampler, "warm"):
+                sampler.warm = True  # score candidates as a warm sampler does
+                sampler.updates = max(sampler.updates, sampler.warmup_updates)  # past warm-up
     action = torch.zeros(env.num_envs, env.action_manager.total_action_dim, device=device)
     with torch.inference_mode():  # as in rsl_rl's rollout
         for _ in range(warmup):
