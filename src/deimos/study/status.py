@@ -75,18 +75,18 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
 
     """
     run = Path(run)
-    match = _SEED.fullmatch(run.name)
-    if match is None:
+    seed = _seed(run)
+    if seed is None:
         raise ValueError(f"{run}: a run directory is named seed<k>, e.g. seed0")
     now = time.time() if now is None else now
     total = _budget(run / "config.json")
-    rows = _progress(run / "progress.csv")
     progress = run / "progress.csv"
+    rows = _progress(progress)
     last_write = now - progress.stat().st_mtime if progress.exists() else None
     ckpt = latest_checkpoint(run)
     state = _state(run, bool(rows))
     return RunStatus(
-        method=run.parent.name, seed=int(match.group(1)),
+        method=run.parent.name, seed=seed,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
         iterations_done=max(rows, default=-1) + 1, iterations_total=total,
         checkpoint=int(ckpt.stem[6:]) if ckpt else None, last_write_s=last_write,
@@ -104,18 +104,24 @@ def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
         raise ValueError(f"study directory {study} does not exist")
     now = time.time()
     failed = _failed(study / "failures.jsonl")
-    runs = sorted((p.parent for p in study.glob("*/seed*/config.json")
-                   if _SEED.fullmatch(p.parent.name)),
-                  key=lambda r: (r.parent.name, int(r.name[4:])))
+    runs = sorted((run.parent.name, seed, run) for run in
+                  (p.parent for p in study.glob("*/seed*/config.json"))
+                  if (seed := _seed(run)) is not None)
     out = []
-    for run in runs:
-        key = (run.parent.name, int(run.name[4:]))
+    for method, seed, run in runs:
+        key = (method, seed)
         try:
             out.append(run_status(run, recent, now, failed=key in failed))
         except ValueError as exc:
             out.append(RunStatus(key[0], key[1], "unreadable", 0, 0, None, None, None,
                                  problem=str(exc)))
     return out
+
+
+def _seed(run: Path) -> int | None:
+    """The seed a run directory ``seed<k>`` is named for; None for another name."""
+    match = _SEED.fullmatch(run.name)
+    return None if match is None else int(match.group(1))
 
 
 def _pace(rows: dict[int, float], recent: int) -> float | None:
