@@ -5,7 +5,7 @@
   file holds only while the lock is held. The kernel
   drops the lock when its process dies, so a killed run never blocks the next one.
 - :func:`check_resume`: a resumed run must be the run the directory holds; the differing fields
-  are named before anything is written.
+  (:func:`differing_fields`) are named before anything is written.
 - :func:`truncate_logs`: after a resume from the checkpoint of iteration ``k``, rows and records
   past ``k`` (and a partial last line) are dropped, so no iteration appears twice.
 - :func:`list_checkpoints`, :func:`latest_checkpoint`: the run's ``checkpoints/model_<i>.pt``
@@ -20,14 +20,14 @@ import json
 import os
 import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any, TextIO
 
 from deimos.atomic import write_text_atomic
 
-__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "latest_checkpoint",
-           "list_checkpoints", "truncate_logs"]
+__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "differing_fields",
+           "latest_checkpoint", "list_checkpoints", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
@@ -96,6 +96,19 @@ class RunLock:
             self._file = None
 
 
+def differing_fields(saved: dict[str, Any], requested: dict[str, Any],
+                     may_differ: Collection[str]) -> list[str]:
+    """The fields, other than ``may_differ`` and ``code``, where two run configs differ.
+
+    Values compare as JSON, so a tuple equals the list that ``config.json`` holds.
+    """
+    def norm(value: Any) -> Any:
+        return json.loads(json.dumps(value, default=str))
+    return sorted(k for k in set(saved) | set(requested)
+                  if k not in may_differ and k != "code"
+                  and norm(saved.get(k)) != norm(requested.get(k)))
+
+
 def check_resume(saved: dict[str, Any], requested: dict[str, Any], override: bool) -> list[str]:
     """The fields (other than :data:`RESUMABLE_FIELDS`) where ``requested`` differs from ``saved``.
 
@@ -103,11 +116,7 @@ def check_resume(saved: dict[str, Any], requested: dict[str, Any], override: boo
         ValueError: Naming those fields with both values, unless ``override``.
 
     """
-    def norm(value: Any) -> Any:
-        return json.loads(json.dumps(value, default=str))  # tuples and lists compare equal
-    differing = sorted(k for k in set(saved) | set(requested)
-                       if k not in RESUMABLE_FIELDS and k != "code"
-                       and norm(saved.get(k)) != norm(requested.get(k)))
+    differing = differing_fields(saved, requested, RESUMABLE_FIELDS)
     if differing and not override:
         detail = "; ".join(f"{k}: {saved.get(k)!r} in config.json, {requested.get(k)!r} now"
                            for k in differing)

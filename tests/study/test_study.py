@@ -241,3 +241,29 @@ def test_collect_copies_finished_runs_with_their_policy_and_skips_the_rest(tmp_p
     assert collect_results(out, dest, report=lambda _m: None) == []  # collected once
     with pytest.raises(SystemExit, match="does not exist"):
         main(["collect", str(tmp_path / "nope"), "--out", str(dest)])
+
+
+def test_finished_runs_with_other_settings_are_refused_not_skipped(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    first = study(out, samplers=("uniform",), seeds=(0,))
+    run_study(first, report=lambda _m: None)
+    config = out / "uniform" / "seed0" / "config.json"
+    before = config.read_text()
+    longer = replace(first, train=replace(first.train, steps=2 * first.train.steps))
+    with pytest.raises(ValueError, match=r"1 finished run\(s\).*uniform seed 0 \(steps: 128 in "
+                                         r"config.json, 256 now\)"):
+        run_study(longer, report=lambda _m: None)
+    other = replace(first, train=replace(first.train, ppo=replace(first.train.ppo, gamma=0.9)))
+    with pytest.raises(ValueError, match="uniform seed 0 \\(ppo: .*'gamma': 0.99.*'gamma': 0.9"):
+        run_study(other, report=lambda _m: None)
+    assert config.read_text() == before  # nothing was trained or written
+    # How a run ran may differ (threads, progress); --train.override skips the others, saying so.
+    same = replace(first, train=replace(first.train, threads=1, progress=True))
+    assert run_study(same, report=lambda _m: None)["skipped"] == [("uniform", 0)]
+    messages: list[str] = []
+    forced = replace(longer, train=replace(longer.train, override=True))
+    assert run_study(forced, report=messages.append)["skipped"] == [("uniform", 0)]
+    assert any("override: skipping 1 finished run(s)" in m and "steps" in m for m in messages)
+    config.write_text("{not json")
+    with pytest.raises(ValueError, match="config.json cannot be read.*uniform seed 0"):
+        run_study(first, report=lambda _m: None)

@@ -5,8 +5,10 @@ sampler, seed, directory and sampler hyper-parameters replaced. Layout:
 ``<out>/<method>/seed<k>/`` (a method is a sampler, or a labelled variant of one) holds a run
 (config.json, progress.csv, eval.jsonl, checkpoints/, tb/) and, once it finished,
 ``done.json``. Re-running the same study skips runs with ``done.json`` and resumes the others
-from their newest checkpoint. A failing run is reported, retried once, and then recorded in
-``<out>/failures.jsonl``; it never stops the study.
+from their newest checkpoint; a finished run trained with other settings than the study asks
+for is refused rather than skipped, since skipping it would mix two studies' runs. A failing
+run is reported, retried once, and then recorded in ``<out>/failures.jsonl``; it never stops
+the study.
 """
 
 from __future__ import annotations
@@ -18,12 +20,12 @@ import time
 import traceback
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from deimos.atomic import write_text_atomic
 from deimos.cli_types import parse_seeds
-from deimos.rundir import RunLock
+from deimos.rundir import RESUMABLE_FIELDS, RunLock, differing_fields
 from deimos.study.config import StudyConfig
 from deimos.train.config import TrainConfig
 from deimos.train.trainer import train
@@ -121,10 +123,52 @@ def run_study(cfg: StudyConfig, report: Callable[[str], None] = print) -> dict[s
         return _run_study_locked(cfg, out, report)
 
 
+_FINISHED_MAY_DIFFER = RESUMABLE_FIELDS - {"steps"}
+"""Settings a finished run may have been trained with otherwise and still count in the study:
+how it ran (threads, progress, resumes, the directory's spelling), not its budget."""
+
+
+def _check_finished(specs: list[RunSpec], override: bool,
+                    report: Callable[[str], None]) -> None:
+    """Refuse to skip finished runs whose ``config.json`` differs from what the study asks for.
+
+    Raises:
+        ValueError: Naming each such run and its differing fields, unless ``override``.
+
+    """
+    mismatched = []
+    for spec in specs:
+        path = spec.out / "config.json"
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path} cannot be read ({exc}), so the finished run "
+                             f"{spec.method} seed {spec.seed} cannot be checked against the "
+                             "study; restore the file, or remove the run to train it again"
+                             ) from None
+        requested = json.loads(json.dumps(asdict(spec.train), default=str))
+        fields = differing_fields(saved, requested, _FINISHED_MAY_DIFFER)
+        if fields:
+            mismatched.append(f"{spec.method} seed {spec.seed} ("
+                              + "; ".join(f"{k}: {saved.get(k)!r} in config.json, "
+                                          f"{requested.get(k)!r} now" for k in fields) + ")")
+    if not mismatched:
+        return
+    if override:
+        report(f"override: skipping {len(mismatched)} finished run(s) trained with other "
+               f"settings: {', '.join(mismatched)}")
+        return
+    raise ValueError(f"{len(mismatched)} finished run(s) were trained with other settings than "
+                     f"this study asks for, so skipping them would mix two studies: "
+                     f"{', '.join(mismatched)}. Ask for the same settings, use another --out, "
+                     "or pass --train.override to skip them anyway")
+
+
 def _run_study_locked(cfg: StudyConfig, out: Path,
                       report: Callable[[str], None]) -> dict[str, list]:
     specs = study_runs(cfg)
     todo = [s for s in specs if not (s.out / "done.json").exists()]
+    _check_finished([s for s in specs if s not in todo], cfg.train.override, report)
     result: dict[str, list] = {"done": [], "skipped": [(s.method, s.seed) for s in specs
                                                         if s not in todo], "failed": []}
     report(f"study {out}: {len(specs)} runs, {len(result['skipped'])} finished before, "
