@@ -14,9 +14,8 @@ form, the report's line is not to be trusted there.
 from __future__ import annotations
 
 import argparse
-import csv
 import itertools
-import tempfile
+import math
 from pathlib import Path
 
 from deimos.study import equal_tracking
@@ -41,16 +40,11 @@ def expand(rows: list[dict], groups: list[str]) -> dict[str, list[str]]:
 
 
 def differences(rows: list[dict], features: list[str], baseline: str, reps: int
-                ) -> dict[tuple[str, float, str], dict[str, str]]:
+                ) -> dict[tuple[str, float, str], dict]:
     """``table_equal_tracking.csv``'s rows for one form, keyed by (terrain, T, method)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        equal_tracking.report_section(tmp, rows, features, baseline, reps)
-        path = Path(tmp) / "table_equal_tracking.csv"
-        if not path.exists():
-            return {}
-        with path.open() as f:
-            return {(r["terrain"], float(r["goal_period"]), r["method"]): r
-                    for r in csv.DictReader(f) if r["method"] != baseline}
+    found = equal_tracking.difference_table(rows, features, baseline, reps)
+    return {} if found is None else {(r["terrain"], float(r["goal_period"]), r["method"]): r
+                                     for r in found[0] if r["method"] != baseline}
 
 
 def main() -> None:
@@ -80,9 +74,9 @@ def main() -> None:
             if r is None:
                 cells.append("-")
                 continue
-            ci = "" if r["difference_ci_low"] == "nan" else \
-                f" [{float(r['difference_ci_low']):+.1f}, {float(r['difference_ci_high']):+.1f}]"
-            cells.append(f"{float(r['difference']):+.1f} ± {float(r['difference_se']):.1f}{ci}")
+            ci = "" if math.isnan(r["difference_ci_low"]) else \
+                f" [{r['difference_ci_low']:+.1f}, {r['difference_ci_high']:+.1f}]"
+            cells.append(f"{r['difference']:+.1f} ± {r['difference_se']:.1f}{ci}")
         print(f"| {key[0]} | {key[1]} | {key[2]} | {tables['linear'][key]['runs']} | "
               + " | ".join(cells) + " |")
 

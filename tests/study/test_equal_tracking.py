@@ -6,7 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deimos.study.equal_tracking import _points, difference_interval, fit_line, report_section
+from deimos.study.equal_tracking import (
+    _points,
+    difference_interval,
+    difference_table,
+    fit_line,
+    report_section,
+)
 
 
 def _row(sampler: str, seed: int, iteration: int, base: float, crashes: float,
@@ -127,6 +133,13 @@ def test_cells_and_studies_the_line_cannot_be_fitted_for(tmp_path: Path) -> None
     assert "| hard | 2.0 | - | - | uniform's points do not determine the line | - | - | - | - |" \
         in lines
     assert any(line.startswith("| medium | 2.0 | deimos |") for line in lines)
+    # The numbers without the markdown: the medium rows, and hard named as left out.
+    table, undetermined = difference_table([*ROWS, *flat], ["base"])
+    assert undetermined == [("hard", 2.0)]
+    assert [(r["terrain"], r["method"]) for r in table] == [("medium", "deimos"),
+                                                             ("medium", "uniform")]
+    assert table[0]["difference"] == pytest.approx(-4.0)
+    assert difference_table(one, ["base"]) is None
 
 
 def test_fit_line_recovers_a_plane_and_refuses_bad_input() -> None:

@@ -254,7 +254,7 @@ def test_finished_runs_with_other_settings_are_refused_not_skipped(tmp_path: Pat
                                          r"config.json, 256 now\)"):
         run_study(longer, report=lambda _m: None)
     other = replace(first, train=replace(first.train, ppo=replace(first.train.ppo, gamma=0.9)))
-    with pytest.raises(ValueError, match="uniform seed 0 \\(ppo: .*'gamma': 0.99.*'gamma': 0.9"):
+    with pytest.raises(ValueError, match=r"uniform seed 0 \(ppo: .*'gamma': 0.99.*'gamma': 0.9"):
         run_study(other, report=lambda _m: None)
     assert config.read_text() == before  # nothing was trained or written
     # How a run ran may differ (threads, progress); --train.override skips the others, saying so.
@@ -265,5 +265,5 @@ def test_finished_runs_with_other_settings_are_refused_not_skipped(tmp_path: Pat
     assert run_study(forced, report=messages.append)["skipped"] == [("uniform", 0)]
     assert any("override: skipping 1 finished run(s)" in m and "steps" in m for m in messages)
     config.write_text("{not json")
-    with pytest.raises(ValueError, match="config.json cannot be read.*uniform seed 0"):
+    with pytest.raises(ValueError, match=r"config\.json cannot be read.*uniform seed 0"):
         run_study(first, report=lambda _m: None)

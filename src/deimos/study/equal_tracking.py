@@ -29,8 +29,8 @@ from deimos.study.evaluations import Cell, Run, by_iteration, number
 from deimos.study.stats import mean_se
 from deimos.study.tables import write_csv
 
-__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "difference_interval", "fit_line",
-           "report_section"]
+__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "difference_interval", "difference_table",
+           "fit_line", "report_section"]
 
 BOOTSTRAP_REPS = 2000
 """Resamples of the bootstrap interval of each difference at equal tracking."""
@@ -66,10 +66,10 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
     goal groups or without at least two runs of ``baseline``; a cell whose baseline points do
     not determine the line is listed as such. ``reps``: resamples per bootstrap interval.
     """
-    points = _points(rows, groups)
-    if not groups or not any(sum(run[0] == baseline for run in runs) >= 2
-                             for runs in points.values()):
+    found = difference_table(rows, groups, baseline, reps)
+    if found is None:
         return []
+    table, undetermined = found
     lines = ["## Crashes at equal tracking", "",
              f"Per cell, a straight line of crashes on the goal rewards ({', '.join(groups)}) "
              f"fitted to every evaluation point of `{baseline}`'s runs; per run, the mean "
@@ -94,7 +94,40 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
              "| terrain | T | method | runs | residual per evaluation ± SE | difference ± SE | "
              "95 % interval | raw difference ± SE | inside range |",
              "|---|---|---|---|---|---|---|---|---|"]
-    table = []
+    shown_rows = [((r["terrain"], r["goal_period"]), r) for r in table]
+    shown_rows += [(cell, None) for cell in undetermined]
+    for cell, r in sorted(shown_rows, key=lambda item: item[0]):
+        if r is None:
+            lines.append(f"| {cell[0]} | {cell[1]} | - | - | {baseline}'s points do not "
+                         "determine the line | - | - | - | - |")
+            continue
+        shown = ["-", "-", "-"] if r["method"] == baseline else [
+            f"{_signed(r['difference'])} ± {r['difference_se']:.2f}",
+            "-" if math.isnan(r["difference_ci_low"])
+            else f"[{_signed(r['difference_ci_low'])}, {_signed(r['difference_ci_high'])}]",
+            f"{_signed(r['raw_difference'])} ± {r['raw_difference_se']:.2f}"]
+        lines.append(f"| {cell[0]} | {cell[1]} | {r['method']} | {r['runs']} | "
+                     f"{_signed(r['residual_mean'])} ± {r['residual_se']:.2f} | "
+                     + " | ".join(shown) + f" | {r['inside_range']:.2f} |")
+    write_csv(Path(study) / "table_equal_tracking.csv", table)
+    return [*lines, ""]
+
+
+def difference_table(rows: Iterable[dict], groups: Sequence[str], baseline: str = "uniform",
+                     reps: int = BOOTSTRAP_REPS) -> tuple[list[dict], list[Cell]] | None:
+    """The section's numbers: ``table_equal_tracking.csv``'s rows, and the cells left out.
+
+    Per cell with two ``baseline`` runs or more, one row per method (runs, residual, difference
+    with SE and bootstrap interval, raw difference, share inside range, the line's
+    coefficients); the cells whose baseline points do not determine the line come second.
+    None without goal groups or without such a cell.
+    """
+    points = _points(rows, groups)
+    if not groups or not any(sum(run[0] == baseline for run in runs) >= 2
+                             for runs in points.values()):
+        return None
+    table: list[dict] = []
+    undetermined: list[Cell] = []
     for cell in sorted(points):
         runs = points[cell]
         base_runs = [run for run in runs if run[0] == baseline]
@@ -103,8 +136,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
         fits = {None: _fit(runs, base_runs)}  # None: every baseline run; else all but one
         fits.update({run: _fit(runs, [b for b in base_runs if b != run]) for run in base_runs})
         if any(coef is None for coef in fits.values()):
-            lines.append(f"| {cell[0]} | {cell[1]} | - | - | {baseline}'s points do not "
-                         "determine the line | - | - | - | - |")
+            undetermined.append(cell)
             continue
         coef = fits[None]
         base = np.asarray([p[0] for run in base_runs for p in runs[run]], dtype=float)
@@ -131,25 +163,16 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
                 own = [run for run in runs if run[0] == method]
                 if len(own) >= 2 and len(base_runs) >= MIN_BOOTSTRAP_BASELINE:
                     low_ci, high_ci, kept = difference_interval(runs, base_runs, own, reps)
-            share = sum(inside[method]) / len(inside[method])
             table.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
                           "runs": len(resid[method]), "residual_mean": m, "residual_se": se,
                           "difference": diff, "difference_se": diff_se,
                           "difference_ci_low": low_ci, "difference_ci_high": high_ci,
                           "difference_ci_resamples": kept,
                           "raw_difference": raw_diff, "raw_difference_se": raw_se,
-                          "inside_range": share,
+                          "inside_range": sum(inside[method]) / len(inside[method]),
                           **{f"coef_{name}": v for name, v in
                              zip(["intercept", *groups], coef.tolist(), strict=True)}})
-            shown = ["-", "-", "-"] if method == baseline else [
-                f"{_signed(diff)} ± {diff_se:.2f}",
-                "-" if math.isnan(low_ci) else f"[{_signed(low_ci)}, {_signed(high_ci)}]",
-                f"{_signed(raw_diff)} ± {raw_se:.2f}"]
-            lines.append(f"| {cell[0]} | {cell[1]} | {method} | {len(resid[method])} | "
-                         f"{_signed(m)} ± {se:.2f} | " + " | ".join(shown)
-                         + f" | {share:.2f} |")
-    write_csv(Path(study) / "table_equal_tracking.csv", table)
-    return [*lines, ""]
+    return table, undetermined
 
 
 def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_runs: list[Run],
