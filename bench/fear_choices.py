@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from deimos.study.fear_thresholds import warm_checkpoints
+from deimos.study.fear_thresholds import choosing_checkpoints
 
 LEARNED = ("deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-threshold",
            "rnd")
@@ -57,7 +57,7 @@ def main() -> None:
     gen = torch.Generator().manual_seed(0)
     printed = 0
     try:
-        for point in warm_checkpoints(args.run, LEARNED):
+        for point in choosing_checkpoints(args.run, LEARNED):
             if args.up_to and point.iteration > args.up_to:
                 break
             sampler, space = point.sampler, point.sampler.space
@@ -86,7 +86,7 @@ def main() -> None:
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     if not printed:
-        raise SystemExit(f"error: {args.run} has no checkpoint with a warm sampler"
+        raise SystemExit(f"error: {args.run} has no checkpoint whose sampler chooses goals"
                          + (f" up to iteration {args.up_to}" if args.up_to else ""))
 
 

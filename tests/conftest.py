@@ -17,7 +17,7 @@ def cli_error(capsys: pytest.CaptureFixture[str]) -> Callable[[], str]:
     return read
 
 
-def _tiny_fear_run(out: Path, sampler: str = "deimos") -> Path:
+def _tiny_fear_run(out: Path, sampler: str = "deimos", **sampler_kwargs: object) -> Path:
     """8 iterations of quad, 16 envs, T = 0.1 s, a FIFO of 64, checkpoints every 2 iterations.
 
     Short goal periods close interactions every iteration, and the small FIFO makes some
@@ -30,11 +30,12 @@ def _tiny_fear_run(out: Path, sampler: str = "deimos") -> Path:
                              eval_tail=0, final_eval_factor=0, progress=False,
                              ppo=PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
                                            critic_hidden_dims=(16,)),
-                             sampler_kwargs={"min_samples": 4, "buffer_size": 64},
+                             sampler_kwargs={"min_samples": 4, "buffer_size": 64,
+                                             **sampler_kwargs},
                              eval=EvalConfig(env_steps=64, num_envs=4)))
 
 
 @pytest.fixture
 def tiny_fear_run() -> Callable[..., Path]:
-    """``tiny_fear_run(out, sampler="deimos")`` trains a tiny run of a fear sampler into ``out``."""
+    """``tiny_fear_run(out, sampler="deimos", **sampler_kwargs)``: a tiny fear-sampler run."""
     return _tiny_fear_run

@@ -73,6 +73,15 @@ def test_rescored_runs_obey_the_rules_invariants(
     assert rescore(out, THRESHOLDS, limit=1).keys() == {min(table)}
 
 
+def test_checkpoints_in_a_warm_up_are_not_rescored(
+        tmp_path: Path, tiny_fear_run: Callable[..., Path]) -> None:
+    # The tiny run checkpoints iterations 0, 2, 4, 6, 7, after 1, 3, 5, 7, 8 updates; its
+    # network is warm from iteration 4. With 6 warm-up updates, goals stay uniform through
+    # iteration 4 (5 updates), so only 6 and 7 describe the run's choices.
+    assert rescore(tiny_fear_run(tmp_path / "plain")).keys() == {4, 6, 7}
+    assert rescore(tiny_fear_run(tmp_path / "warm-up", warmup_updates=6)).keys() == {6, 7}
+
+
 def test_a_run_without_a_threshold_rule_is_refused(tmp_path: Path) -> None:
     (tmp_path / "config.json").write_text(json.dumps({"sampler": "uniform", "task": "quad"}))
     with pytest.raises(ValueError, match="ran 'uniform'"):

@@ -27,9 +27,9 @@ import torch
 from deimos.atomic import write_text_atomic
 from deimos.study.stats import mean_se
 
-__all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "Rescored", "WarmCheckpoint", "fractions",
-           "read_threshold_csv", "report_section", "rescore", "state_share", "tail_means",
-           "warm_checkpoints", "write_threshold_csv"]
+__all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "ChoosingCheckpoint", "Rescored",
+           "choosing_checkpoints", "fractions", "read_threshold_csv", "report_section", "rescore",
+           "state_share", "tail_means", "write_threshold_csv"]
 
 THRESHOLDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 """The thresholds a collected run is rescored at."""
@@ -76,8 +76,8 @@ class Rescored(NamedTuple):
     """See :func:`state_share`."""
 
 
-class WarmCheckpoint(NamedTuple):
-    """One checkpoint's warm learned sampler and the decision points of its FIFO."""
+class ChoosingCheckpoint(NamedTuple):
+    """One checkpoint's learned sampler, choosing goals, and the decision points of its FIFO."""
 
     iteration: int
     sampler: Any
@@ -88,9 +88,12 @@ class WarmCheckpoint(NamedTuple):
     """``(B, G)``: their ``g_t``."""
 
 
-def warm_checkpoints(run: str | Path, samplers: tuple[str, ...] = FEAR_SAMPLERS,
-                     ) -> Iterator[WarmCheckpoint]:
-    """Each checkpoint of ``run`` whose sampler is warm, in iteration order.
+def choosing_checkpoints(run: str | Path, samplers: tuple[str, ...] = FEAR_SAMPLERS,
+                         ) -> Iterator[ChoosingCheckpoint]:
+    """Each checkpoint of ``run`` whose sampler chooses goals, in iteration order.
+
+    Choosing: warm and past its ``warmup_updates``. A checkpoint in a warm-up has a trained
+    network but its run drew uniform goals, so it says nothing of the run's choices.
 
     Raises:
         ValueError: If the run's sampler is not one of ``samplers``.
@@ -114,13 +117,13 @@ def warm_checkpoints(run: str | Path, samplers: tuple[str, ...] = FEAR_SAMPLERS,
         sampler = make_sampler(cfg["sampler"], space, fifo["states"].shape[1], seed=0,
                                **cfg["sampler_kwargs"])
         sampler.load_state_dict(sd)
-        if sampler.warm:
-            yield WarmCheckpoint(int(state["iter"]), sampler, fifo["states"], fifo["goals"])
+        if sampler.choosing:
+            yield ChoosingCheckpoint(int(state["iter"]), sampler, fifo["states"], fifo["goals"])
 
 
 def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: int = 0,
             limit: int = 0) -> dict[int, Rescored]:
-    """:class:`Rescored` per iteration of each checkpoint with a warm fear network.
+    """:class:`Rescored` per iteration of each checkpoint whose fear network chooses goals.
 
     ``limit``: the first that many only (0: all). ``seed`` draws the candidates.
 
@@ -130,7 +133,7 @@ def rescore(run: str | Path, thresholds: tuple[float, ...] = THRESHOLDS, seed: i
     """
     gen = torch.Generator().manual_seed(seed)
     out: dict[int, Rescored] = {}
-    for point in warm_checkpoints(run):
+    for point in choosing_checkpoints(run):
         sampler = point.sampler
         cands = sampler.space.sample_uniform((point.states.shape[0], sampler.num_candidates),
                                              generator=gen)
