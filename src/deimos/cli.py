@@ -401,7 +401,8 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
     for r in runs:
         moving = r.state not in ("done", "unreadable") and r.iterations_per_min is not None
         shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
-        table.add_row(r.method, str(r.seed), r.state, shown,
+        state = f"on {r.host}" if r.state == "elsewhere" else r.state
+        table.add_row(r.method, str(r.seed), state, shown,
                       "-" if r.checkpoint is None else str(r.checkpoint),
                       "-" if r.last_write_s is None else _ago(r.last_write_s),
                       f"{r.iterations_per_min:.2f}" if moving else "-",
@@ -412,8 +413,9 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
             console.print(f"{r.method} seed {r.seed}: unreadable: {r.problem}")
     states = [r.state for r in runs]
     console.print(f"{len(runs)} run(s): " + ", ".join(
-        f"{states.count(s)} {s}" for s in ("done", "running", "stopped", "failed", "unfinished",
-                                           "not started", "unreadable") if s in states))
+        f"{states.count(s)} {s}" for s in ("done", "running", "elsewhere", "stopped", "failed",
+                                           "unfinished", "not started", "unreadable")
+        if s in states))
 
 
 def _ago(seconds: float) -> str:

@@ -1,8 +1,8 @@
 """A run directory's integrity: one process at a time, resumes that match, logs that agree.
 
 - :class:`RunLock`: an exclusive ``fcntl.flock`` on ``<dir>/.lock`` held while a run (or a
-  study) works in the directory; a second process is refused with the holder's PID, which the
-  file holds only while the lock is held. The kernel
+  study) works in the directory; a second process is refused with the holder's PID and host
+  (:func:`lock_holder`), which the file holds only while the lock is held. The kernel
   drops the lock when its process dies, so a killed run never blocks the next one.
 - :func:`check_resume`: a resumed run must be the run the directory holds; the differing fields
   (:func:`differing_fields`) are named before anything is written.
@@ -19,6 +19,7 @@ import fcntl
 import json
 import os
 import re
+import socket
 import sys
 from collections.abc import Callable, Collection
 from pathlib import Path
@@ -27,7 +28,7 @@ from typing import Any, TextIO
 from deimos.atomic import write_text_atomic
 
 __all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "differing_fields",
-           "latest_checkpoint", "list_checkpoints", "truncate_logs"]
+           "latest_checkpoint", "list_checkpoints", "lock_holder", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
@@ -52,6 +53,20 @@ def latest_checkpoint(out: str | Path) -> Path | None:
     return found[-1] if found else None
 
 
+def lock_holder(text: str) -> tuple[int, str | None] | None:
+    """The ``(PID, host)`` a ``.lock`` file's text names; None when it names none.
+
+    The lock writes ``"<pid> <host>"``; locks from before the host was recorded hold the PID
+    alone (host None).
+    """
+    words = text.split()
+    try:
+        pid = int(words[0])
+    except (ValueError, IndexError):
+        return None
+    return (pid, words[1] if len(words) > 1 else None) if pid > 0 else None
+
+
 class RunLockedError(RuntimeError):
     """Another live process holds the directory's lock."""
 
@@ -71,14 +86,16 @@ class RunLock:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             f.seek(0)
-            holder = f.read().strip() or "unknown"
+            holder = lock_holder(f.read())
             f.close()
+            named = "PID unknown" if holder is None else f"PID {holder[0]}" + (
+                f" on {holder[1]}" if holder[1] else "")
             raise RunLockedError(
                 f"{self.what} directory {self.path.parent} is in use by another process "
-                f"(PID {holder}); wait for it to finish or stop it first") from None
+                f"({named}); wait for it to finish or stop it first") from None
         f.seek(0)
         f.truncate()
-        f.write(f"{os.getpid()}\n")
+        f.write(f"{os.getpid()} {socket.gethostname()}\n")
         f.flush()
         self._file = f
         return self

@@ -8,12 +8,13 @@ from pathlib import Path
 import pytest
 
 from deimos.cli import main
-from deimos.rundir import RunLock
+from deimos.rundir import RunLock, RunLockedError, lock_holder
 from deimos.study.status import run_status, study_status
 
 
 def _run(study: Path, method: str, seed: int, times: list[float] | None = None,
-         lock_pid: int | None = None, done: bool = False, ckpts: tuple[int, ...] = ()) -> Path:
+         lock_pid: int | None = None, done: bool = False, ckpts: tuple[int, ...] = (),
+         lock_host: str = "") -> Path:
     run = study / method / f"seed{seed}"
     run.mkdir(parents=True)
     # 10 PPO iterations: 4 envs x 5 steps x 10 = 200 env-steps (one step short still rounds up).
@@ -23,7 +24,7 @@ def _run(study: Path, method: str, seed: int, times: list[float] | None = None,
         rows = "".join(f"{i},{t},0.5\n" for i, t in enumerate(times))
         run.joinpath("progress.csv").write_text("iteration,time,entropy\n" + rows)
     if lock_pid is not None:
-        run.joinpath(".lock").write_text(f"{lock_pid}\n")
+        run.joinpath(".lock").write_text(f"{lock_pid} {lock_host}".strip() + "\n")
     if done:
         run.joinpath("done.json").write_text("{}")
     (run / "checkpoints").mkdir()
@@ -144,3 +145,29 @@ def test_cli_prints_the_table_and_a_count_per_state(
     assert "no runs under" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="needs 2 iterations"):
         main(["status", str(tmp_path), "--recent", "1"])
+
+
+def test_a_lock_held_on_another_host_shows_as_elsewhere(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import os
+    import socket
+
+    here = socket.gethostname()
+    assert (lock_holder("123 node-7\n"), lock_holder("123\n")) == ((123, "node-7"), (123, None))
+    assert lock_holder("") is None and lock_holder("x y") is None and lock_holder("0 h") is None
+    # A PID is only checked on its own host: a dead PID elsewhere may be a live run there.
+    _run(tmp_path, "deimos", 0, [0.0, 60.0], lock_pid=_dead_pid(), lock_host="node-7")
+    _run(tmp_path, "deimos", 1, [0.0, 60.0], lock_pid=os.getpid(), lock_host=here)
+    _run(tmp_path, "deimos", 2, [0.0, 60.0], lock_pid=_dead_pid(), lock_host=here)
+    runs = {r.seed: r for r in study_status(tmp_path)}
+    assert [(runs[k].state, runs[k].host) for k in (0, 1, 2)] == [
+        ("elsewhere", "node-7"), ("running", None), ("stopped", None)]
+    main(["status", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "on node-7" in out and out.strip().endswith("1 running, 1 elsewhere, 1 stopped")
+    # The lock records this host, and a second process is refused naming both.
+    run = tmp_path / "deimos" / "seed2"
+    with RunLock(run):
+        assert lock_holder((run / ".lock").read_text()) == (os.getpid(), here)
+        with pytest.raises(RunLockedError, match=f"PID {os.getpid()} on {here}"), RunLock(run):
+            pass

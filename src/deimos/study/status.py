@@ -4,8 +4,10 @@ A long study is watched from another shell: per run, whether it finished, runs, 
 failed, its iteration against its budget, its newest checkpoint (where a resume would start),
 how recently it wrote, its pace over its last iterations and the time left at that pace.
 Nothing here takes a lock or writes a file. A run is *running* when its ``.lock`` names a live
-process (the lock holds a PID only while held; runs from commits before the run lock have no
-lock, and show *unfinished* with their last write's age), and *failed* when the study's
+process on this host (the lock holds a PID and host only while held; runs from commits before
+the run lock have no lock, and show *unfinished* with their last write's age), *elsewhere*
+when it names another host (a Ray cluster's worker), whose processes cannot be checked from
+here, and *failed* when the study's
 ``failures.jsonl`` lists it and it does not run. The pace is the median over the last
 iterations, so that the hours a stopped run stood still do not count.
 """
@@ -18,12 +20,13 @@ import json
 import math
 import os
 import re
+import socket
 import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from deimos.rundir import latest_checkpoint
+from deimos.rundir import latest_checkpoint, lock_holder
 
 __all__ = ["RunStatus", "run_status", "study_status"]
 
@@ -36,7 +39,8 @@ class RunStatus:
     seed: int
     state: str
     """``done``, ``running``, ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
-    run has no lock to tell running from stopped, or ``unreadable`` (see ``problem``)."""
+    run has no lock to tell running from stopped, ``elsewhere`` where a process on another host
+    holds it (see ``host``), or ``unreadable`` (see ``problem``)."""
     iterations_done: int
     iterations_total: int
     checkpoint: int | None
@@ -47,6 +51,8 @@ class RunStatus:
     """The median pace over the last ``recent`` logged iterations (None with fewer than two)."""
     problem: str | None = None
     """Why an ``unreadable`` run could not be read."""
+    host: str | None = None
+    """The host an ``elsewhere`` run's lock names."""
 
     @property
     def minutes_left(self) -> float | None:
@@ -84,13 +90,13 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
     rows = _progress(progress)
     last_write = now - progress.stat().st_mtime if progress.exists() else None
     ckpt = latest_checkpoint(run)
-    state = _state(run, bool(rows))
+    state, host = _state(run, bool(rows))
     return RunStatus(
         method=run.parent.name, seed=seed,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
         iterations_done=max(rows, default=-1) + 1, iterations_total=total,
         checkpoint=int(ckpt.stem[6:]) if ckpt else None, last_write_s=last_write,
-        iterations_per_min=_pace(rows, recent))
+        iterations_per_min=_pace(rows, recent), host=host)
 
 
 def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
@@ -178,18 +184,22 @@ def _progress(path: Path) -> dict[int, float]:
     return rows
 
 
-def _state(run: Path, started: bool) -> str:
+def _state(run: Path, started: bool) -> tuple[str, str | None]:
+    """The run's state, and the host its lock names when that is another one."""
     if (run / "done.json").exists():
-        return "done"
+        return "done", None
     lock = run / ".lock"
-    if lock.exists():
-        try:
-            pid = int(lock.read_text().split()[0])
-        except (OSError, ValueError, IndexError):
-            pid = 0
-        return "running" if pid > 0 and _alive(pid) else ("stopped" if started else
-                                                         "not started")
-    return "unfinished" if started else "not started"
+    if not lock.exists():
+        return ("unfinished" if started else "not started"), None
+    try:
+        holder = lock_holder(lock.read_text())
+    except OSError:
+        holder = None
+    if holder is not None and holder[1] not in (None, socket.gethostname()):
+        return "elsewhere", holder[1]
+    if holder is not None and _alive(holder[0]):
+        return "running", None
+    return ("stopped" if started else "not started"), None
 
 
 def _alive(pid: int) -> bool:
