@@ -1,0 +1,73 @@
+"""Print how many seeds a study needs to detect a difference in crashes between two methods.
+
+Run:  python bench/study_power.py STUDY [--cell medium:2] [--baseline uniform] [--method deimos]
+      [--effect 0.4244] [--seeds 5,10,15,20]
+
+Reads the report's ``table_runs.csv`` (``deimos report STUDY`` writes it) and takes the two
+methods' standard deviations of the paper aggregate of crashes in one cell as the spread of a
+future run. For each number of seeds per method it prints the smallest difference a two-sided
+test at alpha = 0.05 finds with 80 % power, and the power for a relative effect (default: the
+paper's, 1 - 120.65 / 209.6 at medium, T = 2 s). Normal approximation: with few seeds a t-test
+needs somewhat more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+from pathlib import Path
+
+ALPHA = 0.05
+POWER = 0.8
+
+
+def cell_crashes(table: Path, terrain: str, period: float, method: str) -> list[float]:
+    """The per-seed crashes of ``method`` in one cell of ``table_runs.csv``."""
+    with table.open(newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["method"] == method
+                and r["terrain"] == terrain and float(r["goal_period"]) == period]
+    if len(rows) < 2:
+        raise SystemExit(f"error: {table} has {len(rows)} run(s) of {method!r} at "
+                         f"{terrain}:{period:g}; a spread needs at least 2")
+    return [float(r["crashes"]) for r in rows]
+
+
+def main() -> None:
+    """Parse the arguments and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", type=Path)
+    parser.add_argument("--cell", default="medium:2", help="terrain:goal_period")
+    parser.add_argument("--baseline", default="uniform")
+    parser.add_argument("--method", default="deimos")
+    parser.add_argument("--effect", type=float, default=1 - 120.65 / 209.6,
+                        help="relative difference to find, as a fraction of the baseline's mean")
+    parser.add_argument("--seeds", default="5,10,15,20", help="seeds per method, comma-separated")
+    args = parser.parse_args()
+    table = args.study / "table_runs.csv"
+    if not table.is_file():
+        raise SystemExit(f"error: {table} does not exist; run `deimos report {args.study}`")
+    terrain, _, period = args.cell.partition(":")
+    base = cell_crashes(table, terrain, float(period), args.baseline)
+    other = cell_crashes(table, terrain, float(period), args.method)
+    sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
+    mean_base = statistics.fmean(base)
+    z = statistics.NormalDist()
+    z_alpha = z.inv_cdf(1 - ALPHA / 2)
+    effect = args.effect * mean_base
+    print(f"{args.cell}: {args.baseline} {mean_base:.1f} crashes (SD {sd_base:.1f}, "
+          f"n = {len(base)}), {args.method} {statistics.fmean(other):.1f} "
+          f"(SD {sd_other:.1f}, n = {len(other)})")
+    print(f"seeds per method | smallest difference found with {POWER:.0%} power "
+          f"| power for {args.effect:.0%} ({effect:.0f} crashes)")
+    for n in (int(s) for s in args.seeds.split(",")):
+        se = math.sqrt((sd_base**2 + sd_other**2) / n)
+        detectable = (z_alpha + z.inv_cdf(POWER)) * se
+        power = z.cdf(effect / se - z_alpha)
+        print(f"{n:16d} | {detectable:6.0f} ({detectable / mean_base:4.0%} of "
+              f"{args.baseline}'s mean) | {power:.0%}")
+
+
+if __name__ == "__main__":
+    main()
