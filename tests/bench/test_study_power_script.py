@@ -1,0 +1,59 @@
+"""bench/study_power.py turns two methods' spreads into detectable differences and power."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+COLUMNS = ["terrain", "goal_period", "method", "seed", "crashes"]
+
+
+def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
+    study.mkdir(exist_ok=True)
+    with (study / "table_runs.csv").open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for seed, (terrain, method, period, crashes) in enumerate(runs):
+            writer.writerow([terrain, period, method, seed, crashes])
+
+
+def _run(study: Path, load_bench: Callable[[str], ModuleType], capsys: pytest.CaptureFixture[str],
+         monkeypatch: pytest.MonkeyPatch, *args: str) -> list[str]:
+    monkeypatch.setattr(sys, "argv", ["study_power.py", str(study), *args])
+    load_bench("study_power").main()
+    return capsys.readouterr().out.splitlines()
+
+
+def test_detectable_difference_and_power_match_the_normal_formula(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    # uniform 100, 200 (SD 70.71, mean 150); deimos 100, 300 (SD 141.42): SD² sum 25 000.
+    # n = 10: SE 50, detectable (1.95996 + 0.84162) * 50 = 140.08 (93 % of 150); power for
+    # 50 % of 150 = 75: Phi(75 / 50 - 1.95996) = 0.323. n = 5: SE 70.71, 198.1, Phi(-0.899) = 0.184.
+    # Rows of another cell or method must not count.
+    _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, 200),
+                      ("medium", "deimos", 2.0, 100), ("medium", "deimos", 2.0, 300),
+                      ("easy", "uniform", 2.0, 9000), ("medium", "uniform", 0.5, 9000),
+                      ("medium", "rnd", 2.0, 9000)])
+    lines = _run(tmp_path, load_bench, capsys, monkeypatch, "--effect", "0.5", "--seeds", "5,10")
+    assert lines[0] == ("medium:2: uniform 150.0 crashes (SD 70.7, n = 2), "
+                        "deimos 200.0 (SD 141.4, n = 2)")
+    assert lines[1].endswith("power for 50% (75 crashes)")
+    assert "".join(lines[2].split()) == "5|198(132%ofuniform'smean)|18%"
+    assert "".join(lines[3].split()) == "10|140(93%ofuniform'smean)|32%"
+
+
+def test_a_method_with_one_run_or_no_table_is_refused(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(SystemExit, match=r"table_runs\.csv does not exist"):
+        _run(tmp_path, load_bench, capsys, monkeypatch)
+    _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, 200),
+                      ("medium", "deimos", 2.0, 100)])
+    with pytest.raises(SystemExit, match=r"1 run.* of 'deimos' at medium:2; a spread needs"):
+        _run(tmp_path, load_bench, capsys, monkeypatch)
