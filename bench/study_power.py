@@ -19,19 +19,21 @@ import math
 import statistics
 from pathlib import Path
 
+from deimos.cli_types import parse_cells
+
 ALPHA = 0.05
 POWER = 0.8
 
 
-def cell_crashes(table: Path, terrain: str, period: float, method: str) -> list[float]:
-    """The per-seed crashes of ``method`` in one cell of ``table_runs.csv``."""
-    with table.open(newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["method"] == method
-                and r["terrain"] == terrain and float(r["goal_period"]) == period]
-    if len(rows) < 2:
-        raise SystemExit(f"error: {table} has {len(rows)} run(s) of {method!r} at "
+def cell_crashes(rows: list[dict[str, str]], terrain: str, period: float,
+                 method: str) -> list[float]:
+    """The per-seed crashes of ``method`` in one cell of ``table_runs.csv``'s rows."""
+    crashes = [float(r["crashes"]) for r in rows if r["method"] == method
+               and r["terrain"] == terrain and float(r["goal_period"]) == period]
+    if len(crashes) < 2:
+        raise SystemExit(f"error: table_runs.csv has {len(crashes)} run(s) of {method!r} at "
                          f"{terrain}:{period:g}; a spread needs at least 2")
-    return [float(r["crashes"]) for r in rows]
+    return crashes
 
 
 def main() -> None:
@@ -48,9 +50,19 @@ def main() -> None:
     table = args.study / "table_runs.csv"
     if not table.is_file():
         raise SystemExit(f"error: {table} does not exist; run `deimos report {args.study}`")
-    terrain, _, period = args.cell.partition(":")
-    base = cell_crashes(table, terrain, float(period), args.baseline)
-    other = cell_crashes(table, terrain, float(period), args.method)
+    try:
+        cells = parse_cells(args.cell)
+        seeds = [int(n) for n in args.seeds.split(",")]
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if len(cells) != 1 or min(seeds) < 1:
+        raise SystemExit(f"error: give one --cell (got {args.cell!r}) and seed counts >= 1 "
+                         f"(got {args.seeds!r})")
+    ((terrain, period),) = cells
+    with table.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    base = cell_crashes(rows, terrain, period, args.baseline)
+    other = cell_crashes(rows, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
     z = statistics.NormalDist()
@@ -61,7 +73,7 @@ def main() -> None:
           f"(SD {sd_other:.1f}, n = {len(other)})")
     print(f"seeds per method | smallest difference found with {POWER:.0%} power "
           f"| power for {args.effect:.0%} ({effect:.0f} crashes)")
-    for n in (int(s) for s in args.seeds.split(",")):
+    for n in seeds:
         se = math.sqrt((sd_base**2 + sd_other**2) / n)
         detectable = (z_alpha + z.inv_cdf(POWER)) * se
         power = z.cdf(effect / se - z_alpha)

@@ -48,7 +48,7 @@ def test_detectable_difference_and_power_match_the_normal_formula(
     assert "".join(lines[3].split()) == "10|140(93%ofuniform'smean)|32%"
 
 
-def test_a_method_with_one_run_or_no_table_is_refused(
+def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
         tmp_path: Path, load_bench: Callable[[str], ModuleType],
         capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(SystemExit, match=r"table_runs\.csv does not exist"):
@@ -57,3 +57,7 @@ def test_a_method_with_one_run_or_no_table_is_refused(
                       ("medium", "deimos", 2.0, 100)])
     with pytest.raises(SystemExit, match=r"1 run.* of 'deimos' at medium:2; a spread needs"):
         _run(tmp_path, load_bench, capsys, monkeypatch)
+    with pytest.raises(SystemExit, match=r"cell 'medium': use terrain:T pairs"):
+        _run(tmp_path, load_bench, capsys, monkeypatch, "--cell", "medium")
+    with pytest.raises(SystemExit, match=r"seed counts >= 1 \(got '0,5'\)"):
+        _run(tmp_path, load_bench, capsys, monkeypatch, "--seeds", "0,5")
