@@ -1,17 +1,20 @@
 #!/usr/bin/env bash
-# The quad-arm study's queue, from wherever it stands: sets up what is missing, then runs each
-# remaining study in order, one at a time (a study holds its directory's lock).
+# The quad-arm study's queue, from wherever it stands: sets up what is missing, then starts the
+# remaining runs, two at a time, in the order and pairs that results/queue_plan.py gives.
 #
 #   bash results/queue.sh            # from the main checkout; logs to ../study-runs/queue.log
-#   QUEUE_DRY_RUN=1 bash results/queue.sh   # set up, copy and cut back, but only name the studies
+#   QUEUE_STOP_AT="+165 min" bash results/queue.sh   # the session ends then (`date -d` reads it)
+#   QUEUE_DRY_RUN=1 bash results/queue.sh   # set up, copy and cut back, but only print the plan
 #
-# Each method's runs come from one fixed commit, in its own worktree and venv beside this
-# checkout: the paper's six from 813c5b8 (../study-wt, ../venv-study), the later methods from
-# d3f0293 (../study-wt2, ../venv-study2). Finished runs are skipped, so the script is safe to
-# rerun. Where ../study-runs/quad-arm is missing (a new machine), the committed finished runs are
-# copied in first so that the studies skip them; runs that a stop cut off resume from their
-# newest checkpoint, their logs cut back to it first (813c5b8 does not do that itself).
-# Collecting finished runs into results/ is separate (results/README.md, "After each run").
+# With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
+# cores, which can (results/queue_plan.py). Each method's runs come from one fixed commit, in its
+# own worktree and venv beside this checkout: the paper's six from 813c5b8 (../study-wt,
+# ../venv-study), the later methods from d3f0293 (../study-wt2, ../venv-study2). Finished runs
+# are skipped, so the script is safe to rerun. Where ../study-runs/quad-arm is missing (a new
+# machine), the committed finished runs are copied in first so that the studies skip them; runs
+# that a stop cut off resume from their newest checkpoint, their logs cut back to it first
+# (813c5b8 does not do that itself). Collecting finished runs into results/ is separate
+# (results/README.md, step 6).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 main="$PWD"
@@ -42,12 +45,16 @@ study() {  # study WORKTREE VENV LOGNAME ARGS...
     local tree=$1 venv=$2 name=$3
     shift 3
     say "study ($name): $*"
-    if [[ -n "${QUEUE_DRY_RUN:-}" ]]; then return; fi
-    (cd "$tree" && "$venv/bin/deimos" study "$@" --workers 2 --out "$runs") \
+    (cd "$tree" && "$venv/bin/deimos" study "$@" --out "$runs") \
         >> "$top/study-runs/$name.log" 2>&1 || say "study ($name) exited with $?"
 }
 
 mkdir -p "$runs"
+if [[ -n "${QUEUE_STOP_AT:-}" ]]; then  # read once: "+160 min" means from now, not from each unit
+    stop=$(date -d "$QUEUE_STOP_AT" +%s) ||
+        { echo "error: QUEUE_STOP_AT=$QUEUE_STOP_AT is not a time that date -d reads" >&2; exit 1; }
+    say "the session ends at $(date -u -d "@$stop" '+%F %T') UTC"
+fi
 # Never under a running study: the cut-back below would drop a live run's rows. 813c5b8's
 # studies take no lock, so look for the process too.
 if pgrep -f "deimos study .*--out $runs" > /dev/null ||
@@ -78,19 +85,33 @@ for run in sorted(Path(sys.argv[1]).glob("*/seed*")):
         truncate_logs(run, int(ckpt.stem.removeprefix("model_")))
 EOF
 
-old=("$top/study-wt" "$top/venv-study")
-new=("$top/study-wt2" "$top/venv-study2")
-# 813c5b8's CLI: --task, --steps, --cells. The paper's six: 3 seeds each, then uniform and
-# deimos to 10 seeds.
-study "${old[@]}" study2 --task quad-arm --steps 13e6 --cells "$cells" \
-    --samplers deimos-canonical,cl,deimos-min-threshold,rnd --seeds 0-2
-study "${old[@]}" study3 --task quad-arm --steps 13e6 --cells "$cells" \
-    --samplers uniform,deimos --seeds 0-9
-# d3f0293's CLI: --train.*. The tau sweep, then the extra methods.
-later=(--train.task quad-arm --train.steps 13e6 --train.eval.cells "$cells")
-study "${new[@]}" study4 "${later[@]}" --samplers deimos-tau0.1=deimos,deimos-tau0.3=deimos \
-    --sampler-args deimos-tau0.1:threshold=0.1 deimos-tau0.3:threshold=0.3 --seeds 0-2
-study "${new[@]}" study5 "${later[@]}" --samplers deimos-minmax-threshold --seeds 0-4
-study "${new[@]}" study6 "${later[@]}" --samplers deimos-warm60=deimos \
-    --sampler-args deimos-warm60:warmup_updates=60 --seeds 0-4
+# The queue's runs and the choice of what to start next live in results/queue_plan.py. Each of
+# its lines is one `deimos study` process: "<commit> <log name> <arguments>".
+plan() {
+    python3 results/queue_plan.py "$runs" "$@" ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))}
+}
+if [[ -n "${QUEUE_DRY_RUN:-}" ]]; then
+    plan --plan | tee -a "$log"
+    exit 0
+fi
+while :; do
+    next=$(plan)
+    [[ -n "$next" ]] || break
+    mapfile -t unit <<< "$next"
+    before=$(plan --plan | tail -n 1)
+    for line in "${unit[@]}"; do
+        read -r commit name args <<< "$line"
+        # shellcheck disable=SC2086  # the plan's arguments hold no spaces
+        case $commit in
+            813c5b8) study "$top/study-wt" "$top/venv-study" "$name" $args & ;;
+            d3f0293) study "$top/study-wt2" "$top/venv-study2" "$name" $args & ;;
+            *) echo "error: the plan names an unknown commit: $line" >&2; exit 1 ;;
+        esac
+    done
+    wait
+    if [[ "$(plan --plan | tail -n 1)" == "$before" ]]; then
+        say "the last unit finished no run (see its logs in $top/study-runs); stopping"
+        exit 1
+    fi
+done
 say "queue done"

@@ -1,0 +1,175 @@
+"""The quad-arm study's queue: its runs in order, and which of them to start next.
+
+Run:  python results/queue_plan.py RUNS [--minutes-left M] [--plan]
+      [--pair-minutes 90] [--solo-minutes 55]
+
+``results/queue.sh`` asks it for the next unit of work and starts what it prints: one line per
+``deimos study`` process, ``<commit> <log name> <arguments>``. Two runs at once, one thread each,
+get the most out of two cores; but a session's end cuts off a pair that cannot finish before it,
+and the machine is often not kept. So with ``--minutes-left`` below a pair's time but above a
+single run's, the next run goes alone on every core (``--workers 1``), which finishes about
+twice as fast. Prints nothing when every run is finished. ``--plan`` prints the whole order of
+units instead, as if each took its estimated time.
+
+Every run of one method comes from one commit: the paper's six from 813c5b8, the later methods
+from d3f0293 (``results/README.md``). 813c5b8's studies take no lock and d3f0293's lock the
+study directory, so two runs at once are one grid (the same commit, and the same seed or the same
+method) or two one-run studies of which at most one is d3f0293's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+CELLS = "medium:0.5,medium:2,medium:10,easy:2,hard:2"
+OLD, NEW = "813c5b8", "d3f0293"
+BASE_ARGS = {  # the two commits' CLIs name the same settings differently
+    OLD: ["--task", "quad-arm", "--steps", "13e6", "--cells", CELLS],
+    NEW: ["--train.task", "quad-arm", "--train.steps", "13e6", "--train.eval.cells", CELLS],
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of the study: a method (its directory name), how to ask for it, and a seed."""
+
+    commit: str
+    name: str
+    seed: int
+    spec: str = ""
+    """The ``--samplers`` item (``label=sampler`` for a variant); the name if empty."""
+    args: str = ""
+    """The ``--sampler-args`` item (``name:k=v,...``), if any."""
+
+    @property
+    def sampler(self) -> str:
+        """The ``--samplers`` item."""
+        return self.spec or self.name
+
+    def directory(self, runs: Path) -> Path:
+        """The run's directory in the study directory ``runs``."""
+        return runs / self.name / f"seed{self.seed}"
+
+
+def _grid(commit: str, methods: list[tuple[str, str, str]], seeds: range) -> list[Run]:
+    """A study's runs in its own order, seed by seed."""
+    return [Run(commit, name, k, spec, args) for k in seeds for name, spec, args in methods]
+
+
+QUEUE: list[Run] = [
+    *_grid(OLD, [("deimos-canonical", "", ""), ("cl", "", ""), ("deimos-min-threshold", "", ""),
+                 ("rnd", "", "")], range(3)),
+    *_grid(OLD, [("uniform", "", ""), ("deimos", "", "")], range(10)),
+    *_grid(NEW, [("deimos-tau0.1", "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1"),
+                 ("deimos-tau0.3", "deimos-tau0.3=deimos", "deimos-tau0.3:threshold=0.3")],
+           range(3)),
+    *_grid(NEW, [("deimos-minmax-threshold", "", ""),
+                 ("deimos-warm60", "deimos-warm60=deimos", "deimos-warm60:warmup_updates=60")],
+           range(5)),
+]
+"""Every run, in the order they are started: the paper's six to 3 seeds, uniform and deimos to
+10, the tau sweep, then the two extra methods."""
+
+
+def pending(runs: Path, queue: list[Run] = QUEUE) -> list[Run]:
+    """The runs of ``queue`` whose directory in ``runs`` has no ``done.json``."""
+    return [r for r in queue if not (r.directory(runs) / "done.json").exists()]
+
+
+def _one_grid(a: Run, b: Run) -> bool:
+    """Whether one ``deimos study`` grid holds exactly ``a`` and ``b``."""
+    return a.commit == b.commit and (a.seed == b.seed or a.name == b.name)
+
+
+def _partner(head: Run, rest: list[Run]) -> Run | None:
+    """The first run that can run beside ``head``.
+
+    One in one grid with it, or one in a study process of its own unless both would lock the
+    study directory (d3f0293's).
+    """
+    for run in rest:
+        if _one_grid(head, run) or OLD in (head.commit, run.commit):
+            return run
+    return None
+
+
+def _study(runs: list[Run], workers: int) -> str:
+    """One ``deimos study`` process for ``runs`` (one grid): its commit, log name, arguments."""
+    samplers = list(dict.fromkeys(r.sampler for r in runs))
+    seeds = list(dict.fromkeys(str(r.seed) for r in runs))
+    items = list(dict.fromkeys(r.args for r in runs if r.args))
+    log = "-".join(dict.fromkeys(r.name for r in runs)) + "-seed" + "-".join(seeds)
+    args = [*BASE_ARGS[runs[0].commit], "--samplers", ",".join(samplers), "--seeds",
+            ",".join(seeds)]
+    if items:
+        args += ["--sampler-args", *items]
+    return " ".join([runs[0].commit, log, *args, "--workers", str(workers)])
+
+
+def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 90,
+              solo_minutes: float = 55) -> tuple[list[Run], list[str]]:
+    """The runs to start next and the processes to start them with.
+
+    A pair (two runs, one thread each) unless fewer than ``pair_minutes`` but at least
+    ``solo_minutes`` are left, or nothing can run beside the first run: then it runs alone on
+    every core. With less than ``solo_minutes`` left nothing finishes, so a pair starts anyway
+    (a kept machine resumes it).
+    """
+    if not todo:
+        return [], []
+    head = todo[0]
+    partner = _partner(head, todo[1:])
+    if partner is None or solo_minutes <= minutes_left < pair_minutes:
+        return [head], [_study([head], workers=1)]
+    pair = [head, partner]
+    if _one_grid(head, partner):
+        return pair, [_study(pair, workers=2)]
+    # Two one-run studies, at most one of them d3f0293's; --workers 2 gives each one thread.
+    return pair, [_study([head], workers=2), _study([partner], workers=2)]
+
+
+def plan(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 90,
+         solo_minutes: float = 55) -> list[tuple[float, list[Run]]]:
+    """Every unit in order with its start (minutes from now), as if each took its estimate."""
+    units, now = [], 0.0
+    while todo:
+        runs, _ = next_unit(todo, minutes_left - now, pair_minutes, solo_minutes)
+        units.append((now, runs))
+        now += pair_minutes if len(runs) == 2 else solo_minutes
+        todo = [r for r in todo if r not in runs]
+    return units
+
+
+def main() -> None:
+    """Print the next unit's processes (or, with ``--plan``, every unit)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, help="the study directory (../study-runs/quad-arm)")
+    parser.add_argument("--minutes-left", type=float, default=math.inf,
+                        help="minutes until the session ends (default: no end)")
+    parser.add_argument("--pair-minutes", type=float, default=90,
+                        help="wall time of two runs at once")
+    parser.add_argument("--solo-minutes", type=float, default=55,
+                        help="wall time of one run alone on every core")
+    parser.add_argument("--plan", action="store_true", help="print every unit, not the next")
+    a = parser.parse_args()
+    if not (a.pair_minutes > 0 and a.solo_minutes > 0) or math.isnan(a.minutes_left):
+        parser.error(f"--pair-minutes {a.pair_minutes} and --solo-minutes {a.solo_minutes} "
+                     f"must be > 0 and --minutes-left {a.minutes_left} a number")
+    if not a.runs.is_dir():
+        parser.error(f"{a.runs} is not a directory")
+    todo = pending(a.runs)
+    if not a.plan:
+        for line in next_unit(todo, a.minutes_left, a.pair_minutes, a.solo_minutes)[1]:
+            print(line)
+        return
+    for start, runs in plan(todo, a.minutes_left, a.pair_minutes, a.solo_minutes):
+        what = " + ".join(f"{r.name} seed {r.seed}" for r in runs)
+        print(f"+{start:4.0f} min  {'pair' if len(runs) == 2 else 'solo'}  {what}")
+    print(f"{len(todo)} run(s) to go")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,127 @@
+"""results/queue_plan.py picks the study queue's next runs: pairs, or one run alone near the end."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+SCRIPT = Path(__file__).parents[2] / "results" / "queue_plan.py"
+
+
+@pytest.fixture(scope="module")
+def qp() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("queue_plan", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["queue_plan"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _finish(runs: Path, *names: str) -> None:
+    for name in names:
+        (runs / name).mkdir(parents=True)
+        (runs / name / "done.json").write_text("{}")
+
+
+def test_the_queue_holds_every_run_once_in_the_issues_order(qp: ModuleType) -> None:
+    names = [(r.name, r.seed) for r in qp.QUEUE]
+    assert len(names) == len(set(names)) == 4 * 3 + 2 * 10 + 2 * 3 + 2 * 5
+    assert names[:4] == [("deimos-canonical", 0), ("cl", 0), ("deimos-min-threshold", 0),
+                         ("rnd", 0)]
+    assert {r.commit for r in qp.QUEUE[:32]} == {qp.OLD}
+    assert {r.commit for r in qp.QUEUE[32:]} == {qp.NEW}
+
+
+def test_pending_skips_runs_with_done_json_only(qp: ModuleType, tmp_path: Path) -> None:
+    _finish(tmp_path, "deimos-canonical/seed0", "rnd/seed0")
+    (tmp_path / "cl" / "seed0").mkdir(parents=True)  # started, not finished
+    todo = qp.pending(tmp_path)
+    assert len(todo) == len(qp.QUEUE) - 2
+    assert [(r.name, r.seed) for r in todo[:3]] == [
+        ("cl", 0), ("deimos-min-threshold", 0), ("deimos-canonical", 1)]
+
+
+def test_a_pair_of_one_seed_is_one_study_with_one_thread_each(qp: ModuleType) -> None:
+    runs, lines = qp.next_unit(qp.QUEUE)
+    assert runs == qp.QUEUE[:2]
+    assert lines == ["813c5b8 deimos-canonical-cl-seed0 --task quad-arm --steps 13e6 --cells "
+                     f"{qp.CELLS} --samplers deimos-canonical,cl --seeds 0 --workers 2"]
+
+
+def test_one_run_goes_alone_when_a_pair_would_not_finish_before_the_end(qp: ModuleType) -> None:
+    # 60 minutes left: under a pair's 90, over a single run's 55.
+    runs, lines = qp.next_unit(qp.QUEUE, minutes_left=60)
+    assert runs == qp.QUEUE[:1]
+    assert lines == [f"813c5b8 deimos-canonical-seed0 {' '.join(qp.BASE_ARGS[qp.OLD])} "
+                     "--samplers deimos-canonical --seeds 0 --workers 1"]
+    # Less than a single run's time: nothing finishes, so a pair starts for a kept machine.
+    assert qp.next_unit(qp.QUEUE, minutes_left=20)[0] == qp.QUEUE[:2]
+    assert qp.next_unit(qp.QUEUE, minutes_left=90)[0] == qp.QUEUE[:2]
+
+
+def test_runs_of_different_seeds_and_methods_start_as_two_studies(qp: ModuleType) -> None:
+    rnd2 = qp.Run(qp.OLD, "rnd", 2)
+    tau = qp.Run(qp.NEW, "deimos-tau0.1", 0, "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1")
+    runs, lines = qp.next_unit([rnd2, tau])
+    assert runs == [rnd2, tau]
+    assert lines == [
+        f"813c5b8 rnd-seed2 {' '.join(qp.BASE_ARGS[qp.OLD])} --samplers rnd --seeds 2 --workers 2",
+        f"d3f0293 deimos-tau0.1-seed0 {' '.join(qp.BASE_ARGS[qp.NEW])} --samplers "
+        "deimos-tau0.1=deimos --seeds 0 --sampler-args deimos-tau0.1:threshold=0.1 --workers 2"]
+
+
+def test_locking_commit_pairs_only_within_one_grid(qp: ModuleType) -> None:
+    tau1 = qp.Run(qp.NEW, "deimos-tau0.1", 1, "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1")
+    minmax0 = qp.Run(qp.NEW, "deimos-minmax-threshold", 0)
+    minmax1 = qp.Run(qp.NEW, "deimos-minmax-threshold", 1)
+    # tau seed 1 and minmax seed 0 are no grid of two, and two d3f0293 studies would share
+    # the directory's lock: the first one that is (minmax seed 1) is its partner.
+    runs, lines = qp.next_unit([tau1, minmax0, minmax1])
+    assert runs == [tau1, minmax1]
+    assert lines[0].endswith("--samplers deimos-tau0.1=deimos,deimos-minmax-threshold --seeds 1 "
+                             "--sampler-args deimos-tau0.1:threshold=0.1 --workers 2")
+    # No partner at all: alone on both cores.
+    assert qp.next_unit([tau1, minmax0]) == ([tau1], [qp._study([tau1], workers=1)])
+    # The same method, two seeds: one grid.
+    assert qp.next_unit([minmax0, minmax1])[1][0].endswith("--seeds 0,1 --workers 2")
+
+
+def test_plan_of_a_session_is_pair_then_solo_then_a_pair_for_a_kept_machine(
+        qp: ModuleType) -> None:
+    # 170 minutes: a pair (0-90), then 80 left < 90, so a solo (90-145), then 25 left < 55.
+    units = qp.plan(qp.QUEUE[:6], minutes_left=170)
+    assert [(start, [(r.name, r.seed) for r in runs]) for start, runs in units] == [
+        (0.0, [("deimos-canonical", 0), ("cl", 0)]),
+        (90.0, [("deimos-min-threshold", 0)]),
+        (145.0, [("rnd", 0), ("deimos-canonical", 1)]),
+        (235.0, [("cl", 1)]),  # the last run has no partner
+    ]
+    assert [len(runs) for _, runs in qp.plan(qp.QUEUE, math.inf)].count(1) <= 1
+
+
+def test_main_prints_the_next_unit_and_refuses_bad_input(
+        qp: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    _finish(tmp_path, *(f"{r.name}/seed{r.seed}" for r in qp.QUEUE[:-1]))
+    monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path)])
+    qp.main()
+    assert capsys.readouterr().out.split()[:2] == ["d3f0293", "deimos-warm60-seed4"]
+    monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path), "--plan"])
+    qp.main()
+    assert capsys.readouterr().out.splitlines()[-1] == "1 run(s) to go"
+    _finish(tmp_path, "deimos-warm60/seed4")
+    monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path)])
+    qp.main()
+    assert capsys.readouterr().out == ""  # all finished: nothing to start
+    for args, message in [([str(tmp_path / "nowhere")], "is not a directory"),
+                          ([str(tmp_path), "--pair-minutes", "0"], "must be > 0"),
+                          ([str(tmp_path), "--minutes-left", "nan"], "a number")]:
+        monkeypatch.setattr(sys, "argv", ["queue_plan.py", *args])
+        with pytest.raises(SystemExit):
+            qp.main()
+        assert message in capsys.readouterr().err
