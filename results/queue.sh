@@ -3,7 +3,7 @@
 # remaining runs, two at a time, in the order and pairs that results/queue_plan.py gives.
 #
 #   bash results/queue.sh            # from the main checkout; logs to ../study-runs/queue.log
-#   QUEUE_STOP_AT="+165 min" bash results/queue.sh   # the session ends then (`date -d` reads it)
+#   QUEUE_STOP_AT="+160 min" bash results/queue.sh   # the session ends then (`date -d` reads it)
 #   QUEUE_DRY_RUN=1 bash results/queue.sh   # set up, copy and cut back, but only print the plan
 #
 # With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
