@@ -1,15 +1,15 @@
 """The quad-arm study's queue: its runs in order, and which of them to start next.
 
 Run:  python results/queue_plan.py RUNS [--minutes-left M] [--plan]
-      [--pair-minutes 90] [--solo-minutes 55]
+      [--pair-minutes 95] [--solo-minutes 65]
 
 ``results/queue.sh`` asks it for the next unit of work and starts what it prints: one line per
 ``deimos study`` process, ``<commit> <log name> <arguments>``. Two runs at once, one thread each,
 get the most out of two cores; but a session's end cuts off a pair that cannot finish before it,
 and the machine is often not kept. So with ``--minutes-left`` below a pair's time but above a
-single run's, the next run goes alone on every core (``--workers 1``), which finishes about
-twice as fast. Prints nothing when every run is finished. ``--plan`` prints the whole order of
-units instead, as if each took its estimated time.
+single run's, the next run goes alone on every core (``--workers 1``), which finishes in about
+two thirds of a pair's time. Prints nothing when every run is finished. ``--plan`` prints the
+whole order of units instead, as if each took its estimated time.
 
 Every run of one method comes from one commit: the paper's six from 813c5b8, the later methods
 from d3f0293 (``results/README.md``). 813c5b8's studies take no lock and d3f0293's lock the
@@ -109,8 +109,8 @@ def _study(runs: list[Run], workers: int) -> str:
     return " ".join([runs[0].commit, log, *args, "--workers", str(workers)])
 
 
-def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 90,
-              solo_minutes: float = 55) -> tuple[list[Run], list[str]]:
+def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 95,
+              solo_minutes: float = 65) -> tuple[list[Run], list[str]]:
     """The runs to start next and the processes to start them with.
 
     A pair (two runs, one thread each) unless fewer than ``pair_minutes`` but at least
@@ -131,8 +131,8 @@ def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: flo
     return pair, [_study([head], workers=2), _study([partner], workers=2)]
 
 
-def plan(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 90,
-         solo_minutes: float = 55) -> list[tuple[float, list[Run]]]:
+def plan(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 95,
+         solo_minutes: float = 65) -> list[tuple[float, list[Run]]]:
     """Every unit in order with its start (minutes from now), as if each took its estimate."""
     units, now = [], 0.0
     while todo:
@@ -149,9 +149,9 @@ def main() -> None:
     parser.add_argument("runs", type=Path, help="the study directory (../study-runs/quad-arm)")
     parser.add_argument("--minutes-left", type=float, default=math.inf,
                         help="minutes until the session ends (default: no end)")
-    parser.add_argument("--pair-minutes", type=float, default=90,
+    parser.add_argument("--pair-minutes", type=float, default=95,
                         help="wall time of two runs at once")
-    parser.add_argument("--solo-minutes", type=float, default=55,
+    parser.add_argument("--solo-minutes", type=float, default=65,
                         help="wall time of one run alone on every core")
     parser.add_argument("--plan", action="store_true", help="print every unit, not the next")
     a = parser.parse_args()

@@ -54,14 +54,14 @@ def test_a_pair_of_one_seed_is_one_study_with_one_thread_each(qp: ModuleType) ->
 
 
 def test_one_run_goes_alone_when_a_pair_would_not_finish_before_the_end(qp: ModuleType) -> None:
-    # 60 minutes left: under a pair's 90, over a single run's 55.
-    runs, lines = qp.next_unit(qp.QUEUE, minutes_left=60)
+    # 70 minutes left: under a pair's 95, over a single run's 65.
+    runs, lines = qp.next_unit(qp.QUEUE, minutes_left=70)
     assert runs == qp.QUEUE[:1]
     assert lines == [f"813c5b8 deimos-canonical-seed0 {' '.join(qp.BASE_ARGS[qp.OLD])} "
                      "--samplers deimos-canonical --seeds 0 --workers 1"]
     # Less than a single run's time: nothing finishes, so a pair starts for a kept machine.
     assert qp.next_unit(qp.QUEUE, minutes_left=20)[0] == qp.QUEUE[:2]
-    assert qp.next_unit(qp.QUEUE, minutes_left=90)[0] == qp.QUEUE[:2]
+    assert qp.next_unit(qp.QUEUE, minutes_left=95)[0] == qp.QUEUE[:2]
 
 
 def test_runs_of_different_seeds_and_methods_start_as_two_studies(qp: ModuleType) -> None:
@@ -93,13 +93,13 @@ def test_locking_commit_pairs_only_within_one_grid(qp: ModuleType) -> None:
 
 def test_plan_of_a_session_is_pair_then_solo_then_a_pair_for_a_kept_machine(
         qp: ModuleType) -> None:
-    # 170 minutes: a pair (0-90), then 80 left < 90, so a solo (90-145), then 25 left < 55.
+    # 170 minutes: a pair (0-95), then 75 left < 95, so a solo (95-160), then 10 left < 65.
     units = qp.plan(qp.QUEUE[:6], minutes_left=170)
     assert [(start, [(r.name, r.seed) for r in runs]) for start, runs in units] == [
         (0.0, [("deimos-canonical", 0), ("cl", 0)]),
-        (90.0, [("deimos-min-threshold", 0)]),
-        (145.0, [("rnd", 0), ("deimos-canonical", 1)]),
-        (235.0, [("cl", 1)]),  # the last run has no partner
+        (95.0, [("deimos-min-threshold", 0)]),
+        (160.0, [("rnd", 0), ("deimos-canonical", 1)]),
+        (255.0, [("cl", 1)]),  # the last run has no partner
     ]
     assert [len(runs) for _, runs in qp.plan(qp.QUEUE, math.inf)].count(1) <= 1
 
