@@ -21,7 +21,6 @@ main="$PWD"
 top="$(dirname "$main")"
 runs="$top/study-runs/quad-arm"
 log="$top/study-runs/queue.log"
-cells="medium:0.5,medium:2,medium:10,easy:2,hard:2"
 
 say() { echo "$(date -u '+%F %T') $*" | tee -a "$log"; }
 
