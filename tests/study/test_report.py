@@ -113,6 +113,21 @@ def test_training_curves_align_by_iteration(tmp_path: Path) -> None:
     assert "time" not in curves
 
 
+def test_training_curves_leave_out_a_cut_row_and_name_a_corrupt_field(tmp_path: Path) -> None:
+    run = tmp_path / "deimos" / "seed0"
+    run.mkdir(parents=True)
+    # The last row was cut mid-write (fields missing): left out, not read as empty values.
+    (run / "progress.csv").write_text("iteration,time,loss\n0,1.0,0.5\n1,2.0,0.4\n2,3.0")
+    (curves,) = training_curves(tmp_path)["deimos"]
+    np.testing.assert_array_equal(curves["loss"], [0.5, 0.4])
+    (run / "progress.csv").write_text("iteration,time,loss\n0,1.0,0.5\n1,2.0,0.4x\n")
+    with pytest.raises(ValueError, match=r"seed0/progress.csv: iteration 1, column 'loss': "
+                                         r"'0.4x' is not a number"):
+        training_curves(tmp_path)
+    (run / "progress.csv").write_text("")  # created, nothing written yet
+    assert training_curves(tmp_path) == {}
+
+
 def test_report_cli_and_empty_study(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     _write_study(tmp_path / "s")
     main(["report", str(tmp_path / "s")])

@@ -102,10 +102,13 @@ def test_bad_run_directories_are_named(tmp_path: Path) -> None:
         run_status(run)
     other = _run(tmp_path, "uniform", 0)
     (other / "progress.csv").write_text("iteration,entropy\n0,0.5\n")
-    with pytest.raises(ValueError, match="no 'iteration' and 'time' columns"):
+    with pytest.raises(ValueError, match=r"progress.csv: no 'time' column"):
         run_status(other)
     (other / "progress.csv").write_text("iteration,time\n0,1.0\nx,2.0\n")
-    with pytest.raises(ValueError, match=r"progress.csv:3: iteration 'x' or time '2.0'"):
+    with pytest.raises(ValueError, match=r"progress.csv:3: iteration 'x' is not a number"):
+        run_status(other)
+    (other / "progress.csv").write_text("iteration,time\n0,1.0\n1,soon\n")
+    with pytest.raises(ValueError, match=r"progress.csv: iteration 1, column 'time': 'soon'"):
         run_status(other)
     with pytest.raises(ValueError, match="does not exist"):
         study_status(tmp_path / "nowhere")

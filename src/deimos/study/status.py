@@ -14,7 +14,6 @@ iterations, so that the hours a stopped run stood still do not count.
 
 from __future__ import annotations
 
-import csv
 import itertools
 import json
 import math
@@ -27,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.rundir import latest_checkpoint, lock_holder
+from deimos.train.progress import progress_number, read_progress
 
 __all__ = ["RunStatus", "run_status", "study_status"]
 
@@ -168,20 +168,8 @@ def _progress(path: Path) -> dict[int, float]:
     """Each logged iteration's wall time (rows a resume repeated: the later one)."""
     if not path.exists():
         return {}
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        if not {"iteration", "time"} <= set(reader.fieldnames or ()):
-            raise ValueError(f"{path}: no 'iteration' and 'time' columns")
-        rows = {}
-        for line, r in enumerate(reader, 2):
-            if None in r.values():
-                continue  # a row with fields missing: a last line cut mid-write
-            try:
-                rows[int(float(r["iteration"]))] = float(r["time"])
-            except ValueError:
-                raise ValueError(f"{path}:{line}: iteration {r['iteration']!r} or time "
-                                 f"{r['time']!r} is not a number") from None
-    return rows
+    return {it: progress_number(path, it, "time", r["time"])
+            for it, r in read_progress(path, ("iteration", "time")).items()}
 
 
 def _state(run: Path, started: bool) -> tuple[str, str | None]:

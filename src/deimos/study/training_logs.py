@@ -8,7 +8,6 @@ runs is a mean over the runs that reached each iteration.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections import defaultdict
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from deimos.study.stats import mean_se
+from deimos.train.progress import progress_number, read_progress
 
 __all__ = ["Runs", "fear_methods", "lowest_level_iteration", "run_columns", "stack", "tail_mean",
            "tail_mean_se", "terrain_level", "training_curves"]
@@ -28,19 +28,20 @@ Runs = list[dict[str, np.ndarray]]
 def run_columns(path: Path) -> dict[str, np.ndarray]:
     """One run's ``progress.csv`` as ``{column: values by iteration}`` (NaN where empty).
 
-    Rows repeated by a resume (same iteration) keep the last one; ``{}`` without rows.
+    Rows repeated by a resume (same iteration) keep the last one, a row cut mid-write is left
+    out (:func:`deimos.train.progress.read_progress`); ``{}`` without rows. ValueError, naming the
+    file, at a field that is not a number.
     """
-    with path.open() as f:
-        by_it = {int(float(r["iteration"])): r for r in csv.DictReader(f) if r.get("iteration")}
+    by_it = read_progress(path)
     if not by_it:
         return {}
     n = max(by_it) + 1
     cols: dict[str, np.ndarray] = {}
     for it, r in by_it.items():
         for k, v in r.items():
-            if k in ("iteration", "time") or v in (None, ""):
+            if k in ("iteration", "time") or v == "":
                 continue
-            cols.setdefault(k, np.full(n, np.nan))[it] = float(v)
+            cols.setdefault(k, np.full(n, np.nan))[it] = progress_number(path, it, k, v)
     return cols
 
 

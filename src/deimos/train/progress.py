@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import csv
 import time
 from pathlib import Path
 
 from deimos.train.config import TrainConfig
 
-__all__ = ["ProgressBar", "append_progress"]
+__all__ = ["ProgressBar", "append_progress", "progress_number", "read_progress"]
 
 
 def append_progress(path: Path, it: int, losses: dict, stats: dict,
@@ -25,6 +26,42 @@ def append_progress(path: Path, it: int, losses: dict, stats: dict,
         path.write_text(",".join(header) + "\n")
     with path.open("a") as f:
         f.write(",".join("" if values.get(k) is None else f"{values[k]}" for k in header) + "\n")
+
+
+def read_progress(path: Path, needed: tuple[str, ...] = ("iteration",),
+                  ) -> dict[int, dict[str, str]]:
+    """A ``progress.csv``'s rows by iteration: the later row where a resume repeated one.
+
+    A row with fields missing (a last line cut mid-write) is left out; an empty file has no
+    rows. Raises ValueError, naming
+    the file, where a column of ``needed`` is absent or an iteration is not a number.
+    """
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames is None:
+            return {}  # nothing written yet
+        missing = [c for c in needed if c not in (reader.fieldnames or ())]
+        if missing:
+            raise ValueError(f"{path}: no {' or '.join(repr(c) for c in missing)} column")
+        rows: dict[int, dict[str, str]] = {}
+        for line, r in enumerate(reader, 2):
+            if None in r.values():
+                continue
+            try:
+                rows[int(float(r["iteration"]))] = r
+            except ValueError:
+                raise ValueError(f"{path}:{line}: iteration {r['iteration']!r} is not a "
+                                 "number") from None
+    return rows
+
+
+def progress_number(path: Path, iteration: int, column: str, value: str) -> float:
+    """One ``progress.csv`` field as a float; ValueError naming the file and field if not one."""
+    try:
+        return float(value)
+    except ValueError:
+        raise ValueError(f"{path}: iteration {iteration}, column {column!r}: {value!r} is not a "
+                         "number") from None
 
 
 class ProgressBar:
