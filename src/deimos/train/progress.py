@@ -33,14 +33,14 @@ def read_progress(path: Path, needed: tuple[str, ...] = ("iteration",),
     """A ``progress.csv``'s rows by iteration: the later row where a resume repeated one.
 
     A row with fields missing (a last line cut mid-write) is left out; an empty file has no
-    rows. Raises ValueError, naming
-    the file, where a column of ``needed`` is absent or an iteration is not a number.
+    rows. Raises ValueError, naming the file, where a column of ``needed`` is absent or an
+    iteration is not a number.
     """
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
         if reader.fieldnames is None:
             return {}  # nothing written yet
-        missing = [c for c in needed if c not in (reader.fieldnames or ())]
+        missing = [c for c in needed if c not in reader.fieldnames]
         if missing:
             raise ValueError(f"{path}: no {' or '.join(repr(c) for c in missing)} column")
         rows: dict[int, dict[str, str]] = {}
