@@ -9,7 +9,9 @@ get the most out of two cores; but a session's end cuts off a pair that cannot f
 and the machine is often not kept. So with ``--minutes-left`` below a pair's time but above a
 single run's, the next run goes alone on every core (``--workers 1``), which finishes in about
 two thirds of a pair's time. Prints nothing when every run is finished. ``--plan`` prints the
-whole order of units instead, as if each took its estimated time.
+whole order of units instead, as if each took its estimated time. A run that resumes from a
+checkpoint needs only the share of a run's time still to go, read from the finished runs' own
+clocks (``left``), so a resumed pair is not mistaken for a full one.
 
 Every run of one method comes from one commit: the paper's six from 813c5b8, the later methods
 from d3f0293 (``results/README.md``). 813c5b8's studies take no lock and d3f0293's lock the
@@ -20,7 +22,11 @@ method) or two one-run studies of which at most one is d3f0293's.
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import math
+import statistics
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -79,6 +85,48 @@ def pending(runs: Path, queue: list[Run] = QUEUE) -> list[Run]:
     return [r for r in queue if not (r.directory(runs) / "done.json").exists()]
 
 
+def _checkpoint(run: Path) -> int | None:
+    """The iteration of ``run``'s newest checkpoint (``checkpoints/model_<it>.pt``), if any."""
+    its = [int(p.stem.removeprefix("model_")) for p in (run / "checkpoints").glob("model_*.pt")
+           if p.stem.removeprefix("model_").isdigit()]
+    return max(its) if its else None
+
+
+def _clock(run: Path) -> tuple[int, dict[int, float]] | None:
+    """A finished run's iteration count and the share of its wall time spent by each iteration.
+
+    From ``progress.csv``'s ``time`` (when an iteration was logged) and ``done.json``'s
+    ``finished``; None where either is missing or unreadable, so one damaged run is left out.
+    """
+    try:
+        done = json.loads((run / "done.json").read_text())
+        end, iterations = float(done["finished"]), int(done["iterations"])
+        with open(run / "progress.csv", newline="") as f:
+            times = {int(r["iteration"]): float(r["time"]) for r in csv.DictReader(f)}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    start = times.get(0)
+    if start is None or not end > start:
+        return None
+    return iterations, {it: (t - start) / (end - start) for it, t in times.items()}
+
+
+def left(todo: list[Run], runs: Path) -> dict[Run, float]:
+    """The share of each run's wall time still to go: 1 unless it resumes from a checkpoint.
+
+    The share spent by a checkpoint's iteration is the median over the finished runs in ``runs``
+    of the same length; evaluation is dense near a run's end, so iterations are not equal shares.
+    Where no finished run tells, a resumed run counts in full.
+    """
+    clocks = [c for c in map(_clock, sorted(runs.glob("*/seed*"))) if c is not None]
+    shares = {}
+    for run in todo:
+        it = _checkpoint(run.directory(runs))
+        spent = [c[it] for n, c in clocks if it is not None and it in c]
+        shares[run] = 1.0 - min(1.0, max(0.0, statistics.median(spent))) if spent else 1.0
+    return shares
+
+
 def _one_grid(a: Run, b: Run) -> bool:
     """Whether one ``deimos study`` grid holds exactly ``a`` and ``b``."""
     return a.commit == b.commit and (a.seed == b.seed or a.name == b.name)
@@ -110,19 +158,22 @@ def _study(runs: list[Run], workers: int) -> str:
 
 
 def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 95,
-              solo_minutes: float = 65) -> tuple[list[Run], list[str]]:
+              solo_minutes: float = 65, left: Mapping[Run, float] | None = None,
+              ) -> tuple[list[Run], list[str]]:
     """The runs to start next and the processes to start them with.
 
-    A pair (two runs, one thread each) unless fewer than ``pair_minutes`` but at least
-    ``solo_minutes`` are left, or nothing can run beside the first run: then it runs alone on
-    every core. With less than ``solo_minutes`` left nothing finishes, so a pair starts anyway
-    (a kept machine resumes it).
+    A pair (two runs, one thread each) unless it would not finish in ``minutes_left`` but the
+    first run alone on every core would, or nothing can run beside the first run: then it runs
+    alone. A pair takes ``pair_minutes`` and a run alone ``solo_minutes``, each times the share
+    still to go (``left``, 1 where not given) of its slower run. With too little time for either
+    nothing finishes, so a pair starts anyway (a kept machine resumes it).
     """
     if not todo:
         return [], []
     head = todo[0]
     partner = _partner(head, todo[1:])
-    if partner is None or solo_minutes <= minutes_left < pair_minutes:
+    if partner is None or _minutes([head], pair_minutes, solo_minutes, left) <= minutes_left < \
+            _minutes([head, partner], pair_minutes, solo_minutes, left):
         return [head], [_study([head], workers=1)]
     pair = [head, partner]
     if _one_grid(head, partner):
@@ -131,14 +182,22 @@ def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: flo
     return pair, [_study([head], workers=2), _study([partner], workers=2)]
 
 
+def _minutes(unit: list[Run], pair_minutes: float, solo_minutes: float,
+             left: Mapping[Run, float] | None) -> float:
+    """The estimated wall time of ``unit``: its slower run's share still to go of a full unit."""
+    share = max((left or {}).get(r, 1.0) for r in unit)
+    return share * (pair_minutes if len(unit) == 2 else solo_minutes)
+
+
 def plan(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 95,
-         solo_minutes: float = 65) -> list[tuple[float, list[Run]]]:
+         solo_minutes: float = 65, left: Mapping[Run, float] | None = None,
+         ) -> list[tuple[float, list[Run]]]:
     """Every unit in order with its start (minutes from now), as if each took its estimate."""
     units, now = [], 0.0
     while todo:
-        runs, _ = next_unit(todo, minutes_left - now, pair_minutes, solo_minutes)
+        runs, _ = next_unit(todo, minutes_left - now, pair_minutes, solo_minutes, left)
         units.append((now, runs))
-        now += pair_minutes if len(runs) == 2 else solo_minutes
+        now += _minutes(runs, pair_minutes, solo_minutes, left)
         todo = [r for r in todo if r not in runs]
     return units
 
@@ -161,12 +220,14 @@ def main() -> None:
     if not a.runs.is_dir():
         parser.error(f"{a.runs} is not a directory")
     todo = pending(a.runs)
+    shares = left(todo, a.runs)
     if not a.plan:
-        for line in next_unit(todo, a.minutes_left, a.pair_minutes, a.solo_minutes)[1]:
+        for line in next_unit(todo, a.minutes_left, a.pair_minutes, a.solo_minutes, shares)[1]:
             print(line)
         return
-    for start, runs in plan(todo, a.minutes_left, a.pair_minutes, a.solo_minutes):
-        what = " + ".join(f"{r.name} seed {r.seed}" for r in runs)
+    for start, runs in plan(todo, a.minutes_left, a.pair_minutes, a.solo_minutes, shares):
+        what = " + ".join(f"{r.name} seed {r.seed}"
+                          + (f" ({shares[r]:.0%} to go)" if shares[r] < 1 else "") for r in runs)
         print(f"+{start:4.0f} min  {'pair' if len(runs) == 2 else 'solo'}  {what}")
     print(f"{len(todo)} run(s) to go")
 

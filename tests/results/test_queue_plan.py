@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import sys
 from pathlib import Path
@@ -125,3 +126,40 @@ def test_main_prints_the_next_unit_and_refuses_bad_input(
         with pytest.raises(SystemExit):
             qp.main()
         assert message in capsys.readouterr().err
+
+
+def _finished_run(run: Path, times: list[float], finished: float) -> None:
+    run.mkdir(parents=True)
+    (run / "progress.csv").write_text(
+        "iteration,time\n" + "".join(f"{it},{t}\n" for it, t in enumerate(times)))
+    (run / "done.json").write_text(json.dumps({"finished": finished, "iterations": len(times)}))
+
+
+def test_a_resumed_run_counts_only_the_share_of_its_time_still_to_go(
+        qp: ModuleType, tmp_path: Path) -> None:
+    # Two finished runs of 4 iterations: iteration 1 had spent 20 of 100 s in one and 40 of 100 s
+    # in the other (the later iterations evaluate, so they take longer); a third is damaged.
+    _finished_run(tmp_path / "rnd" / "seed0", [1000, 1020, 1050, 1080], 1100)
+    _finished_run(tmp_path / "rnd" / "seed1", [0, 40, 60, 90], 100)
+    _finished_run(tmp_path / "cl" / "seed0", [5, 6], 5)  # finished before it started: left out
+    head, partner, fresh = qp.Run(qp.OLD, "uniform", 0), qp.Run(qp.OLD, "deimos", 0), \
+        qp.Run(qp.OLD, "uniform", 1)
+    for run in (head, partner):
+        (run.directory(tmp_path) / "checkpoints").mkdir(parents=True)
+        (run.directory(tmp_path) / "checkpoints" / "model_1.pt").write_bytes(b"")
+    (partner.directory(tmp_path) / "checkpoints" / "model_0.pt").write_bytes(b"")
+    (partner.directory(tmp_path) / "checkpoints" / "model_x.pt").write_bytes(b"")  # not a number
+    shares = qp.left([head, partner, fresh], tmp_path)
+    assert shares == pytest.approx({head: 0.7, partner: 0.7, fresh: 1.0})  # 1 - median(.2, .4)
+    # 70 minutes left: a full pair (95) would not finish, this one (0.7 * 95 = 66.5) does.
+    assert qp.next_unit([head, partner, fresh], 70, left=shares)[0] == [head, partner]
+    assert qp.next_unit([head, partner, fresh], 70)[0] == [head]
+    units = qp.plan([head, partner, fresh], math.inf, left=shares)
+    assert [(start, len(runs)) for start, runs in units] == [(0.0, 2), (pytest.approx(66.5), 1)]
+    # A checkpoint that no finished run reached (or no finished run at all) counts in full.
+    (head.directory(tmp_path) / "checkpoints" / "model_9.pt").write_bytes(b"")
+    assert qp.left([head], tmp_path)[head] == 1.0
+    alone = tmp_path / "alone"
+    (partner.directory(alone) / "checkpoints").mkdir(parents=True)
+    (partner.directory(alone) / "checkpoints" / "model_1.pt").write_bytes(b"")
+    assert qp.left([partner], alone)[partner] == 1.0
