@@ -18,7 +18,6 @@ run's own, and its replayed AUC is printed beside the logged one as a check of t
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import statistics
 from pathlib import Path
@@ -29,6 +28,7 @@ from deimos import GoalSpace, Interactions, make_sampler
 from deimos.cli_types import parse_setting_pairs
 from deimos.tasks.commands import task_goal_space
 from deimos.train.checkpoints import list_checkpoints
+from deimos.train.progress import progress_column
 
 RECIPES = {
     "default": {},
@@ -42,8 +42,8 @@ RECIPES = {
 
 def stream(run: Path) -> list[tuple[int, dict[str, torch.Tensor]]]:
     """``(iteration, labelled interactions that entered the FIFO at it)``, oldest first."""
-    rows = list(csv.DictReader((run / "progress.csv").open()))
-    entered = {int(r["iteration"]): int(float(r["sampler/new_labelled"] or 0)) for r in rows}
+    entered = {it: int(n) for it, n in
+               progress_column(run / "progress.csv", "sampler/new_labelled").items()}
     out, last = [], -1
     for ckpt in list_checkpoints(run):
         state = torch.load(ckpt, map_location="cpu", weights_only=False)
@@ -81,9 +81,7 @@ def replay(chunks: list[tuple[int, dict[str, torch.Tensor]]], space: GoalSpace,
 
 def logged(run: Path) -> dict[int, float]:
     """The run's own ``sampler/heldout_auc`` per iteration."""
-    rows = csv.DictReader((run / "progress.csv").open())
-    return {int(r["iteration"]): float(r["sampler/heldout_auc"]) for r in rows
-            if r.get("sampler/heldout_auc")}
+    return progress_column(run / "progress.csv", "sampler/heldout_auc")
 
 
 def summary(aucs: dict[int, float], last: int) -> str:
@@ -106,7 +104,10 @@ def main() -> None:
     for item in args.recipe:
         name, _, pairs = item.partition("=")
         recipes[name] = parse_setting_pairs([pairs], "recipe setting")
-    chunks = stream(args.run)
+    try:
+        chunks, own = stream(args.run), logged(args.run)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
     if not chunks:
         raise SystemExit(f"error: {args.run} has no checkpoints with a fear sampler's FIFO")
     if args.quick:
@@ -116,7 +117,7 @@ def main() -> None:
     space = task_goal_space(json.loads((args.run / "config.json").read_text())["task"])
     print(f"{args.run}: {sum(c['labels'].numel() for _, c in chunks)} interactions over "
           f"{len(chunks)} of {last + 1} iterations rebuilt from its checkpoints")
-    print(f"  {'logged (the run)':<24} {summary(logged(args.run), last)}")
+    print(f"  {'logged (the run)':<24} {summary(own, last)}")
     for name, recipe in recipes.items():
         print(f"  {name:<24} {summary(replay(chunks, space, state_dim, **recipe), last)}")
 

@@ -12,21 +12,21 @@ goal change of that rollout, the FIFO only the uncensored ones of several.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import statistics
 from pathlib import Path
 from typing import Any
 
 from deimos.study.fear_thresholds import THRESHOLDS, rescore
+from deimos.train.progress import progress_column
 
 
 def logged(run: Path) -> dict[int, tuple[float, float]]:
     """The run's own ``(pass_fraction, fallback_fraction)`` per iteration."""
-    rows = csv.DictReader((run / "progress.csv").open())
-    return {int(r["iteration"]): (float(r["sampler/pass_fraction"]),
-                                  float(r["sampler/fallback_fraction"]))
-            for r in rows if r.get("sampler/pass_fraction")}
+    path = run / "progress.csv"
+    passed = progress_column(path, "sampler/pass_fraction")
+    fell_back = progress_column(path, "sampler/fallback_fraction")
+    return {it: (p, fell_back[it]) for it, p in passed.items() if it in fell_back}
 
 
 def main() -> None:
@@ -45,13 +45,13 @@ def main() -> None:
     thresholds = tuple(args.thresholds)
     try:
         table = rescore(args.run, thresholds, limit=3 if args.quick else 0)
+        log = logged(args.run)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     if not table:
         raise SystemExit(f"error: {args.run} has no checkpoint with a warm fear network")
     own = json.loads((args.run / "config.json").read_text())["sampler_kwargs"].get(
         "threshold", 0.5)
-    log = logged(args.run)
     print(f"{args.run}: pass / fallback / mixed fraction per threshold (its own τ = {own})")
     head = " ".join(f"{'τ=' + format(t, 'g'):>14}" for t in thresholds)
     print(f"{'iteration':>9} {head}  state share   logged pass/fallback at τ={own:g}, next it.")

@@ -26,6 +26,14 @@ def test_prints_a_row_per_warm_checkpoint_and_refuses_other_samplers(
     for row in rows:
         assert int(row[0]) in saved and len(row[1].split("/")) == 3
     assert lines[-1].lstrip().startswith("last 25%")
+    progress = out / "progress.csv"
+    rows = progress.read_text().splitlines()
+    column = rows[0].split(",").index("sampler/pass_fraction")
+    fields = rows[-1].split(",")
+    fields[column] = "n/a"  # a corrupt field: named, not a traceback
+    progress.write_text("\n".join([*rows[:-1], ",".join(fields)]) + "\n")
+    with pytest.raises(SystemExit, match=r"column 'sampler/pass_fraction': 'n/a' is not a number"):
+        bench.main()
     (out / "config.json").write_text((out / "config.json").read_text().replace(
         '"sampler": "deimos"', '"sampler": "uniform"'))
     with pytest.raises(SystemExit, match="ran 'uniform'"):

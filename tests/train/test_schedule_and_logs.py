@@ -17,6 +17,7 @@ import torch
 from deimos.study.report import paper_aggregate
 from deimos.tasks import make_env
 from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, load_policy, train
+from deimos.train.progress import progress_column
 from deimos.train.trainer import export_policy
 
 PPO = PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,), critic_hidden_dims=(16,),
@@ -190,3 +191,18 @@ def test_cli_export_writes_a_loadable_policy(tmp_path: Path,
         main(["export", "--checkpoint", str(tmp_path / "none.pt")])
     with pytest.raises(SystemExit, match="unknown --format 'tflite'"):
         main(["export", "--checkpoint", str(latest_checkpoint(out)), "--format", "tflite"])
+
+
+def test_progress_column_reads_one_columns_values_and_names_what_is_wrong(
+        tmp_path: Path) -> None:
+    path = tmp_path / "progress.csv"
+    # Iteration 1 repeated by a resume (the later row counts), an empty field at 2 (not logged
+    # then) and a last row cut mid-write.
+    path.write_text("iteration,time,auc\n0,1.0,0.5\n1,2.0,0.6\n1,3.0,0.7\n2,4.0,\n3,5.0")
+    assert progress_column(path, "auc") == {0: 0.5, 1: 0.7}
+    assert progress_column(path, "time") == {0: 1.0, 1: 3.0, 2: 4.0}
+    with pytest.raises(ValueError, match=r"progress.csv: no 'loss' column"):
+        progress_column(path, "loss")
+    path.write_text("iteration,auc\n0,0.5\n1,high\n")
+    with pytest.raises(ValueError, match=r"iteration 1, column 'auc': 'high' is not a number"):
+        progress_column(path, "auc")

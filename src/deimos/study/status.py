@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.rundir import latest_checkpoint, lock_holder
-from deimos.train.progress import progress_number, read_progress
+from deimos.train.progress import progress_column
 
 __all__ = ["RunStatus", "run_status", "study_status"]
 
@@ -168,8 +168,7 @@ def _progress(path: Path) -> dict[int, float]:
     """Each logged iteration's wall time (rows a resume repeated: the later one)."""
     if not path.exists():
         return {}
-    return {it: progress_number(path, it, "time", r["time"])
-            for it, r in read_progress(path, ("iteration", "time")).items()}
+    return progress_column(path, "time")
 
 
 def _state(run: Path, started: bool) -> tuple[str, str | None]:

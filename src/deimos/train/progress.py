@@ -64,6 +64,16 @@ def progress_number(path: Path, iteration: int, column: str, value: str) -> floa
                          "number") from None
 
 
+def progress_column(path: Path, column: str) -> dict[int, float]:
+    """One ``progress.csv`` column as floats by iteration, where it holds a value.
+
+    Read by :func:`read_progress`; ValueError, naming the file, where the column is absent or a
+    field is not a number.
+    """
+    return {it: progress_number(path, it, column, r[column])
+            for it, r in read_progress(path, ("iteration", column)).items() if r[column] != ""}
+
+
 class ProgressBar:
     """A rich progress bar of a run's iterations with its env-steps/s, on standard error."""
 
