@@ -106,7 +106,7 @@ def main() -> None:
         recipes[name] = parse_setting_pairs([pairs], "recipe setting")
     try:
         chunks, own = stream(args.run), logged(args.run)
-    except ValueError as exc:
+    except (OSError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
     if not chunks:
         raise SystemExit(f"error: {args.run} has no checkpoints with a fear sampler's FIFO")

@@ -45,11 +45,11 @@ def main() -> None:
     thresholds = tuple(args.thresholds)
     try:
         table = rescore(args.run, thresholds, limit=3 if args.quick else 0)
+        if not table:
+            raise SystemExit(f"error: {args.run} has no checkpoint with a warm fear network")
         log = logged(args.run)
-    except ValueError as exc:
+    except (OSError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
-    if not table:
-        raise SystemExit(f"error: {args.run} has no checkpoint with a warm fear network")
     own = json.loads((args.run / "config.json").read_text())["sampler_kwargs"].get(
         "threshold", 0.5)
     print(f"{args.run}: pass / fallback / mixed fraction per threshold (its own τ = {own})")

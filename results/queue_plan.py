@@ -25,6 +25,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import statistics
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -87,9 +88,18 @@ def pending(runs: Path, queue: list[Run] = QUEUE) -> list[Run]:
 
 def _checkpoint(run: Path) -> int | None:
     """The iteration of ``run``'s newest checkpoint (``checkpoints/model_<it>.pt``), if any."""
-    its = [int(p.stem.removeprefix("model_")) for p in (run / "checkpoints").glob("model_*.pt")
-           if p.stem.removeprefix("model_").isdigit()]
+    its = [int(m[1]) for p in (run / "checkpoints").glob("model_*.pt")
+           if (m := re.fullmatch(r"model_([0-9]+)\.pt", p.name))]
     return max(its) if its else None
+
+
+def _length(run: Path) -> int | None:
+    """The iterations ``run`` trains for, from its ``config.json``; None if unreadable."""
+    try:
+        cfg = json.loads((run / "config.json").read_text())
+        return max(1, math.ceil(cfg["steps"] / (cfg["num_envs"] * cfg["ppo"]["num_steps_per_env"])))
+    except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+        return None
 
 
 def _clock(run: Path) -> tuple[int, dict[int, float]] | None:
@@ -97,6 +107,8 @@ def _clock(run: Path) -> tuple[int, dict[int, float]] | None:
 
     From ``progress.csv``'s ``time`` (when an iteration was logged) and ``done.json``'s
     ``finished``; None where either is missing or unreadable, so one damaged run is left out.
+    Read by hand, not with ``deimos.train.progress``: ``queue.sh`` runs this with the system's
+    Python, which need not have the package.
     """
     try:
         done = json.loads((run / "done.json").read_text())
@@ -115,14 +127,15 @@ def left(todo: list[Run], runs: Path) -> dict[Run, float]:
     """The share of each run's wall time still to go: 1 unless it resumes from a checkpoint.
 
     The share spent by a checkpoint's iteration is the median over the finished runs in ``runs``
-    of the same length; evaluation is dense near a run's end, so iterations are not equal shares.
-    Where no finished run tells, a resumed run counts in full.
+    of the same length (iterations, from its ``config.json``); evaluation is dense near a run's
+    end, so iterations are not equal shares. Where no finished run tells, a resumed run counts
+    in full.
     """
     clocks = [c for c in map(_clock, sorted(runs.glob("*/seed*"))) if c is not None]
     shares = {}
     for run in todo:
-        it = _checkpoint(run.directory(runs))
-        spent = [c[it] for n, c in clocks if it is not None and it in c]
+        it, length = _checkpoint(run.directory(runs)), _length(run.directory(runs))
+        spent = [c[it] for n, c in clocks if it is not None and n == length and it in c]
         shares[run] = 1.0 - min(1.0, max(0.0, statistics.median(spent))) if spent else 1.0
     return shares
 

@@ -141,14 +141,20 @@ def test_a_resumed_run_counts_only_the_share_of_its_time_still_to_go(
     # in the other (the later iterations evaluate, so they take longer); a third is damaged.
     _finished_run(tmp_path / "rnd" / "seed0", [1000, 1020, 1050, 1080], 1100)
     _finished_run(tmp_path / "rnd" / "seed1", [0, 40, 60, 90], 100)
-    _finished_run(tmp_path / "cl" / "seed0", [5, 6], 5)  # finished before it started: left out
+    _finished_run(tmp_path / "cl" / "seed0", [5, 6], 5)  # finished when it started: left out
+    _finished_run(tmp_path / "cl" / "seed1", [0, 90, 95], 100)  # another length: left out
     head, partner, fresh = qp.Run(qp.OLD, "uniform", 0), qp.Run(qp.OLD, "deimos", 0), \
         qp.Run(qp.OLD, "uniform", 1)
+    for run in (head, partner, fresh):  # 4 iterations: ceil(16 steps / (2 envs * 2 steps))
+        run.directory(tmp_path).mkdir(parents=True)
+        (run.directory(tmp_path) / "config.json").write_text(json.dumps(
+            {"steps": 16, "num_envs": 2, "ppo": {"num_steps_per_env": 2}}))
     for run in (head, partner):
         (run.directory(tmp_path) / "checkpoints").mkdir(parents=True)
         (run.directory(tmp_path) / "checkpoints" / "model_1.pt").write_bytes(b"")
     (partner.directory(tmp_path) / "checkpoints" / "model_0.pt").write_bytes(b"")
-    (partner.directory(tmp_path) / "checkpoints" / "model_x.pt").write_bytes(b"")  # not a number
+    for odd in ("model_x.pt", "model_\u00b2.pt", "model_7.pt.tmp"):  # not a checkpoint's name
+        (partner.directory(tmp_path) / "checkpoints" / odd).write_bytes(b"")
     shares = qp.left([head, partner, fresh], tmp_path)
     assert shares == pytest.approx({head: 0.7, partner: 0.7, fresh: 1.0})  # 1 - median(.2, .4)
     # 70 minutes left: a full pair (95) would not finish, this one (0.7 * 95 = 66.5) does.
@@ -163,3 +169,6 @@ def test_a_resumed_run_counts_only_the_share_of_its_time_still_to_go(
     (partner.directory(alone) / "checkpoints").mkdir(parents=True)
     (partner.directory(alone) / "checkpoints" / "model_1.pt").write_bytes(b"")
     assert qp.left([partner], alone)[partner] == 1.0
+    # No config.json: its length is unknown, so it counts in full too.
+    (partner.directory(tmp_path) / "config.json").unlink()
+    assert qp.left([partner], tmp_path)[partner] == 1.0

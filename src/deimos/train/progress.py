@@ -8,7 +8,8 @@ from pathlib import Path
 
 from deimos.train.config import TrainConfig
 
-__all__ = ["ProgressBar", "append_progress", "progress_number", "read_progress"]
+__all__ = ["ProgressBar", "append_progress", "progress_column", "progress_number",
+           "read_progress"]
 
 
 def append_progress(path: Path, it: int, losses: dict, stats: dict,
