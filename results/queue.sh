@@ -5,9 +5,11 @@
 #   bash results/queue.sh            # from the main checkout; logs to ../study-runs/queue.log
 #   QUEUE_STOP_AT="+160 min" bash results/queue.sh   # the session ends then (`date -d` reads it)
 #   QUEUE_DRY_RUN=1 bash results/queue.sh   # set up, copy and cut back, but only print the plan
+#   QUEUE_PAIR_MINUTES=80 QUEUE_STOP_AT=... bash results/queue.sh   # nothing else will run beside
 #
 # With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
-# cores, which can (results/queue_plan.py). Each method's runs come from one fixed commit, in its
+# cores, which can (results/queue_plan.py). A pair counts 95 min, the slow end with development
+# work or CI beside it; QUEUE_PAIR_MINUTES sets another figure (pairs take ≈ 75-80 alone). Each method's runs come from one fixed commit, in its
 # own worktree and venv beside this checkout: the paper's six from 813c5b8 (../study-wt,
 # ../venv-study), the later methods from d3f0293 (../study-wt2, ../venv-study2). Finished runs
 # are skipped, so the script is safe to rerun. Where ../study-runs/quad-arm is missing (a new
@@ -87,7 +89,8 @@ EOF
 # The queue's runs and the choice of what to start next live in results/queue_plan.py. Each of
 # its lines is one `deimos study` process: "<commit> <log name> <arguments>".
 plan() {
-    python3 results/queue_plan.py "$runs" "$@" ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))}
+    python3 results/queue_plan.py "$runs" "$@" ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))} \
+        ${QUEUE_PAIR_MINUTES:+--pair-minutes "$QUEUE_PAIR_MINUTES"}
 }
 if [[ -n "${QUEUE_DRY_RUN:-}" ]]; then
     plan --plan | tee -a "$log"

@@ -128,6 +128,22 @@ def test_main_prints_the_next_unit_and_refuses_bad_input(
         assert message in capsys.readouterr().err
 
 
+def test_pair_minutes_decide_whether_a_pair_fits_the_minutes_left(
+        qp: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # 90 minutes left: under the default 95 per pair the head run goes alone on both cores;
+    # at 80 per pair (queue.sh's QUEUE_PAIR_MINUTES) its partner of the same seed joins it.
+    for extra, samplers, workers in [([], "deimos-canonical", "1"),
+                                     (["--pair-minutes", "80"], "deimos-canonical,cl", "2")]:
+        monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path), "--minutes-left", "90",
+                                          *extra])
+        qp.main()
+        (line,) = capsys.readouterr().out.splitlines()
+        words = line.split()
+        assert words[words.index("--samplers") + 1] == samplers
+        assert words[words.index("--workers") + 1] == workers
+
+
 def _finished_run(run: Path, times: list[float], finished: float) -> None:
     run.mkdir(parents=True)
     (run / "progress.csv").write_text(
