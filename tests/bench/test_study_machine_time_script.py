@@ -1,0 +1,80 @@
+"""bench/study_machine_time.py adds up a study's running time from its runs' own clocks."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+
+def _run_dir(study: Path, name: str, times: list[float], finished: float | None) -> None:
+    run = study / name
+    run.mkdir(parents=True)
+    (run / "progress.csv").write_text(
+        "iteration,time,entropy\n" + "".join(f"{it},{t},1.0\n" for it, t in enumerate(times)))
+    if finished is not None:
+        (run / "done.json").write_text(json.dumps({"finished": finished, "iterations": 9}))
+
+
+def _main(study: Path, load_bench: Callable[[str], ModuleType], capsys: pytest.CaptureFixture[str],
+          monkeypatch: pytest.MonkeyPatch, *args: str) -> list[str]:
+    monkeypatch.setattr(sys, "argv", ["study_machine_time.py", str(study), *args])
+    load_bench("study_machine_time").main()
+    return capsys.readouterr().out.splitlines()
+
+
+def test_a_pair_counts_once_and_a_stop_is_left_out(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    # uniform/seed0 ticks every 500 s from 0 and finishes at 7200: 2 h in one stretch.
+    # deimos/seed0 runs 3600-5600 beside it, stops for 3400 s (over 10 min), then 9000-10800:
+    # 2000 + 1800 = 3800 s (63 min) in two stretches. Together 3.06 run-hours; the machine ran
+    # 0-7200 and 9000-10800, 2.5 h. An unfinished run does not count.
+    _run_dir(tmp_path, "uniform/seed0", [500.0 * k for k in range(15)], 7200.0)
+    _run_dir(tmp_path, "deimos/seed0", [3600.0 + 500 * k for k in range(5)]
+             + [9000.0 + 500 * k for k in range(4)], 10800.0)
+    _run_dir(tmp_path, "deimos/seed1", [0.0, 50_000.0], None)
+    assert _main(tmp_path, load_bench, capsys, monkeypatch) == [
+        "deimos/seed0: 63 min in 2 stretches", "uniform/seed0: 120 min",
+        "2 finished run(s): 3.1 run-hours, 2.5 h of machine time (gaps over 10 min left out)"]
+    # With stops counted from an hour on, deimos's 3400 s gap is running time: 3600-10800.
+    assert _main(tmp_path, load_bench, capsys, monkeypatch, "--max-gap", "60")[-1] == (
+        "2 finished run(s): 4.0 run-hours, 3.0 h of machine time (gaps over 60 min left out)")
+
+
+def test_stretches_and_union_by_hand(load_bench: Callable[[str], ModuleType]) -> None:
+    bench = load_bench("study_machine_time")
+    assert bench.stretches([0, 5, 30, 31, 100], 10) == [(0, 5), (30, 31), (100, 100)]
+    assert bench.union_seconds([(0, 10), (5, 20), (30, 40), (32, 35)]) == 30
+    with pytest.raises(ValueError, match="goes back from 5 to 3"):
+        bench.stretches([0, 5, 3], 10)
+
+
+@pytest.mark.parametrize(("times", "done", "message"), [
+    ([0.0, 1.0], {"iterations": 2}, "no 'finished' time"),
+    ([0.0, 5.0, 3.0], {"finished": 9.0}, "clock goes back"),
+    ([], {"finished": 9.0}, "has no rows"),
+])
+def test_a_damaged_run_stops_the_script_with_its_name(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+        times: list[float], done: dict, message: str) -> None:
+    _run_dir(tmp_path, "uniform/seed3", times, None)
+    (tmp_path / "uniform/seed3/done.json").write_text(json.dumps(done))
+    with pytest.raises(SystemExit) as stop:
+        _main(tmp_path, load_bench, capsys, monkeypatch)
+    assert message in str(stop.value) and "uniform/seed3" in str(stop.value)
+
+
+def test_a_study_without_finished_runs_or_a_bad_gap_is_refused(
+        tmp_path: Path, load_bench: Callable[[str], ModuleType],
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(SystemExit, match="holds no finished run"):
+        _main(tmp_path, load_bench, capsys, monkeypatch)
+    with pytest.raises(SystemExit):
+        _main(tmp_path, load_bench, capsys, monkeypatch, "--max-gap", "0")
+    assert "must be > 0" in capsys.readouterr().err
