@@ -23,6 +23,8 @@ main="$PWD"
 top="$(dirname "$main")"
 runs="$top/study-runs/quad-arm"
 log="$top/study-runs/queue.log"
+# Every committed run's mujoco (config.json, code.mujoco): another moves a seeded run's numbers.
+mujoco=4.1.0
 
 say() { echo "$(date -u '+%F %T') $*" | tee -a "$log"; }
 
@@ -38,7 +40,13 @@ setup() {  # setup COMMIT WORKTREE VENV
         python3 -m venv "$venv"
         "$venv/bin/python" -m pip install --quiet --upgrade pip
         "$venv/bin/python" -m pip install --quiet "torch==2.13.0"
-        (cd "$tree" && "$venv/bin/python" -m pip install --quiet -e ".[tasks]")
+        (cd "$tree" && "$venv/bin/python" -m pip install --quiet -e ".[tasks]" "mujoco==$mujoco")
+    fi
+    local has
+    has=$("$venv/bin/python" -c 'from importlib.metadata import version; print(version("mujoco"))')
+    if [[ "$has" != "$mujoco" ]]; then
+        say "$venv has mujoco $has; installing the committed runs' $mujoco"
+        "$venv/bin/python" -m pip install --quiet "mujoco==$mujoco"
     fi
 }
 

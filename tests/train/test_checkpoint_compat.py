@@ -43,6 +43,7 @@ def test_fixture_comes_from_the_study_commit() -> None:
     assert code["git_commit"].startswith("813c5b8") and not code["git_dirty"]
 
 
+@pytest.mark.usefixtures("fixture_versions")
 def test_old_checkpoint_equals_the_same_run_made_today(tmp_path: Path) -> None:
     out = train(_make_old().old_config(str(tmp_path / "today")))
     old = torch.load(latest_checkpoint(OLD_RUN), map_location="cpu", weights_only=False)

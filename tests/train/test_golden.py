@@ -44,6 +44,7 @@ def _records(path: Path) -> list[dict]:
 
 
 @pytest.mark.parametrize("task", ["quad", "quad-arm"])
+@pytest.mark.usefixtures("fixture_versions")
 def test_train_reproduces_the_golden_logs(task: str, tmp_path: Path) -> None:
     golden = _make_golden()
     out = train(golden.golden_config(task, str(tmp_path / "run")))
