@@ -186,6 +186,8 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
                         "## Robust statistics (crashes)",
                         "## Per run: crashes against goal reward",
                         "## Crashes at equal tracking",
+                        "## Before the tail: when the runs start to walk (terrain medium, "
+                        "T = 2.0 s)",
                         "## Final policy (5x env-steps per cell)", "## Training curves",
                         "## Training terrain level", "## Fear-network diagnostics"]
 
@@ -253,6 +255,13 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     equal = _section(text, "Crashes at equal tracking")
     assert "| medium | 2.0 | - | - | uniform's points do not determine the line | - | - | - |" \
         in equal
+    # Before the tail: the 16-point series' first two, iterations 2 and 5, 50 crashes at 0.1.
+    early = _section(text, "Before the tail: when the runs start to walk (terrain medium, "
+                           "T = 2.0 s)")
+    assert "| method | seed | iteration 2 | iteration 5 |" in early
+    assert "| uniform | 1 | 50 (0.10, 0.10) | 50 (0.10, 0.10) |" in early
+    with (study / "table_early.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == 2 * 2 * 2 * 2  # cells x runs x 2 iterations
     for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
                           ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),

@@ -5,10 +5,11 @@ IQM, bootstrap CI and probability of improvement per cell (:mod:`deimos.study.st
 final-policy table from each run's ``final_eval.jsonl`` (5x each cell's env-steps). Then, so
 that a safer method can be told from a slower one: each run's crashes beside its goal reward
 (:mod:`deimos.study.per_run`) and against Uniform's at equal goal reward
-(:mod:`deimos.study.equal_tracking`); training curves, terrain level and fear diagnostics from
-each run's ``progress.csv`` (:mod:`deimos.study.training_sections`); each DEIMOS run's fear at
-other thresholds (:mod:`deimos.study.fear_thresholds`); and, where run directories hold
-checkpoints, fear maps over training (:mod:`deimos.viz.fearmap`).
+(:mod:`deimos.study.equal_tracking`), and the early evaluations that say when each run began
+to walk (:mod:`deimos.study.early_evaluations`); training curves, terrain level and fear
+diagnostics from each run's ``progress.csv`` (:mod:`deimos.study.training_sections`); each
+DEIMOS run's fear at other thresholds (:mod:`deimos.study.fear_thresholds`); and, where run
+directories hold checkpoints, fear maps over training (:mod:`deimos.viz.fearmap`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from deimos.atomic import write_text_atomic
+from deimos.study.early_evaluations import report_section as early_section
 from deimos.study.equal_tracking import report_section as equal_tracking_section
 from deimos.study.evaluations import aggregates, goal_groups, load_evals, short_series
 from deimos.study.figures import image, pyplot, save
@@ -122,6 +124,7 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
               image(_crashes_boxplot(study, crashes, samplers)), ""]
     lines += per_run_section(study, crashes, rewards)
     lines += equal_tracking_section(study, rows, groups)
+    lines += early_section(study, rows, groups)
 
     curves = training_curves(study)
     lines += _final_section(study)
