@@ -9,22 +9,23 @@
 #
 # With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
 # cores, which can (results/queue_plan.py). A pair counts 95 min, the slow end with development
-# work or CI beside it; QUEUE_PAIR_MINUTES sets another figure (pairs take ≈ 75-80 alone). Each method's runs come from one fixed commit, in its
-# own worktree and venv beside this checkout: the paper's six from 813c5b8 (../study-wt,
-# ../venv-study), the later methods from d3f0293 (../study-wt2, ../venv-study2). Finished runs
-# are skipped, so the script is safe to rerun. Where ../study-runs/quad-arm is missing (a new
-# machine), the committed finished runs are copied in first so that the studies skip them; runs
-# that a stop cut off resume from their newest checkpoint, their logs cut back to it first
-# (813c5b8 does not do that itself). Collecting finished runs into results/ is separate
-# (results/README.md, step 6).
+# work or CI beside it; QUEUE_PAIR_MINUTES sets another figure (pairs alone took 74-77). Each
+# method's runs come from one fixed commit, in its own worktree and venv beside this checkout:
+# the paper's six from 813c5b8 (../study-wt, ../venv-study), the later methods from d3f0293
+# (../study-wt2, ../venv-study2), each with constraints.txt's mujoco and rsl_rl, the committed
+# runs'. Finished runs are skipped, so the script is safe to rerun. Where ../study-runs/quad-arm
+# is missing (a new machine), the committed finished runs are copied in first so that the
+# studies skip them; runs that a stop cut off resume from their newest checkpoint, their logs
+# cut back to it first (813c5b8 does not do that itself). Collecting finished runs into
+# results/ is separate (results/README.md, step 6).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 main="$PWD"
 top="$(dirname "$main")"
 runs="$top/study-runs/quad-arm"
 log="$top/study-runs/queue.log"
-# Every committed run's mujoco (config.json, code.mujoco): another moves a seeded run's numbers.
-mujoco=4.1.0
+# The mujoco and rsl_rl of every committed run (config.json, "code"): others move a run's numbers.
+constraints="$main/constraints.txt"
 
 say() { echo "$(date -u '+%F %T') $*" | tee -a "$log"; }
 
@@ -40,14 +41,10 @@ setup() {  # setup COMMIT WORKTREE VENV
         python3 -m venv "$venv"
         "$venv/bin/python" -m pip install --quiet --upgrade pip
         "$venv/bin/python" -m pip install --quiet "torch==2.13.0"
-        (cd "$tree" && "$venv/bin/python" -m pip install --quiet -e ".[tasks]" "mujoco==$mujoco")
+        (cd "$tree" && "$venv/bin/python" -m pip install --quiet -c "$constraints" -e ".[tasks]")
     fi
-    local has
-    has=$("$venv/bin/python" -c 'from importlib.metadata import version; print(version("mujoco"))')
-    if [[ "$has" != "$mujoco" ]]; then
-        say "$venv has mujoco $has; installing the committed runs' $mujoco"
-        "$venv/bin/python" -m pip install --quiet "mujoco==$mujoco"
-    fi
+    # A venv made before the pins (or by hand) may hold other versions: a no-op where it does not.
+    "$venv/bin/python" -m pip install --quiet -c "$constraints" mujoco rsl-rl-lib
 }
 
 study() {  # study WORKTREE VENV LOGNAME ARGS...
@@ -59,6 +56,10 @@ study() {  # study WORKTREE VENV LOGNAME ARGS...
 }
 
 mkdir -p "$runs"
+if [[ -n "${QUEUE_PAIR_MINUTES:-}" && ! "$QUEUE_PAIR_MINUTES" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    echo "error: QUEUE_PAIR_MINUTES=$QUEUE_PAIR_MINUTES is not a number of minutes" >&2
+    exit 1
+fi
 if [[ -n "${QUEUE_STOP_AT:-}" ]]; then  # read once: "+160 min" means from now, not from each unit
     stop=$(date -d "$QUEUE_STOP_AT" +%s) ||
         { echo "error: QUEUE_STOP_AT=$QUEUE_STOP_AT is not a time that date -d reads" >&2; exit 1; }
@@ -97,7 +98,8 @@ EOF
 # The queue's runs and the choice of what to start next live in results/queue_plan.py. Each of
 # its lines is one `deimos study` process: "<commit> <log name> <arguments>".
 plan() {
-    python3 results/queue_plan.py "$runs" "$@" ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))} \
+    python3 results/queue_plan.py "$runs" "$@" \
+        ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))} \
         ${QUEUE_PAIR_MINUTES:+--pair-minutes "$QUEUE_PAIR_MINUTES"}
 }
 if [[ -n "${QUEUE_DRY_RUN:-}" ]]; then
