@@ -49,6 +49,23 @@ def test_the_section_shows_medium_at_2_s_and_writes_every_cell(tmp_path: Path) -
                      ("medium", "uniform", "95", "12.0", "0.43")]
 
 
+def test_a_run_stopped_early_shows_its_points_and_a_cell_without_any_is_not_shown(
+        tmp_path: Path) -> None:
+    # Medium at 2 s holds only a stopped run's tail-length series: its 14 iterations 47-60 are
+    # the cell's last 14, so nothing is before them, and the table shows hard at 10 s instead,
+    # where the stopped run's 47 and 95 come before the finished run's tail.
+    rows = [_record("deimos", 2, 47 + k) for k in range(PAPER_POINTS)]
+    rows += _series("uniform", 0, {47: (0, 0.31)}, terrain="hard", period=10.0)
+    rows += [_record("deimos", 2, it, terrain="hard", period=10.0, crashes=c, base=0.32)
+             for it, c in ((47, 1), (95, 2))]
+    lines = report_section(tmp_path, rows, ["base"])
+    assert lines[0].endswith("(terrain hard, T = 10.0 s)")
+    assert "| method | seed | iteration 47 | iteration 95 |" in lines
+    assert "| deimos | 2 | 1 (0.32) | 2 (0.32) |" in lines
+    assert "| uniform | 0 | 0 (0.31) | - |" in lines
+    assert report_section(tmp_path / "no-groups", rows, []) == []
+
+
 def test_without_medium_at_2_s_the_first_cell_shows_and_a_tail_only_study_has_none(
         tmp_path: Path) -> None:
     rows = _series("uniform", 0, {10: (2, 0.5)}, terrain="hard", period=10.0)

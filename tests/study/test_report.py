@@ -261,7 +261,7 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     assert "| method | seed | iteration 2 | iteration 5 |" in early
     assert "| uniform | 1 | 50 (0.10, 0.10) | 50 (0.10, 0.10) |" in early
     with (study / "table_early.csv").open() as f:
-        assert len(list(csv.DictReader(f))) == 2 * 2 * 2 * 2  # cells x runs x 2 iterations
+        assert len(list(csv.DictReader(f))) == 2 * 4 * 2  # cells x runs x iterations 2 and 5
     for heading, name in (("Per run: crashes against goal reward", "crashes_vs_reward.png"),
                           ("Training curves", "training_curves.png"),
                           ("Training terrain level", "terrain_levels.png"),

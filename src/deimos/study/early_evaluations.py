@@ -27,21 +27,29 @@ Point = tuple[int, float, list[float]]
 
 
 def early_points(rows: Iterable[dict], groups: Sequence[str]) -> dict[Cell, dict[Run, list[Point]]]:
-    """Cell -> run -> its evaluations before the paper's last :data:`PAPER_POINTS`, in order."""
+    """Cell -> run -> its evaluations before the cell's tail, in order.
+
+    The tail is the last :data:`PAPER_POINTS` iterations evaluated in the cell by any run, so
+    that a run stopped early still shows the points it has before it.
+    """
     keys = [f"goal_reward/{g}" for g in groups]
     points = by_iteration(rows, ["crashes", *keys], lambda r: (
         int(r["iteration"]), number(r["crashes"]), [number(r[k]) for k in keys]))
-    return {cell: {run: pts[:-PAPER_POINTS] for run, pts in runs.items()}
-            for cell, runs in points.items()}
+    early = {}
+    for cell, runs in points.items():
+        tail = set(sorted({p[0] for pts in runs.values() for p in pts})[-PAPER_POINTS:])
+        early[cell] = {run: [p for p in pts if p[0] not in tail] for run, pts in runs.items()}
+    return early
 
 
 def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str]) -> list[str]:
-    """Markdown lines of the section, and ``table_early.csv``; none where no run has such points.
+    """Markdown lines of the section, and ``table_early.csv``; none without goal groups or points.
 
     ``rows``: the evaluation records (:func:`deimos.study.evaluations.load_evals`).
     """
     points = early_points(rows, groups)
-    if not any(pts for runs in points.values() for pts in runs.values()):
+    shown = [cell for cell in sorted(points) if any(points[cell].values())]
+    if not groups or not shown:
         return []
     write_csv(Path(study) / "table_early.csv", [
         {"terrain": cell[0], "goal_period": cell[1], "method": run[0], "seed": run[1],
@@ -49,7 +57,7 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
          **{f"reward_{g}": r for g, r in zip(groups, rewards, strict=True)}}
         for cell in sorted(points) for run in sorted(points[cell])
         for it, crashes, rewards in points[cell][run]])
-    cell = SHOWN_CELL if points.get(SHOWN_CELL) else sorted(points)[0]
+    cell = SHOWN_CELL if SHOWN_CELL in shown else shown[0]
     runs = points[cell]
     iterations = sorted({p[0] for pts in runs.values() for p in pts})
     lines = [f"## Before the tail: when the runs start to walk (terrain {cell[0]}, "
