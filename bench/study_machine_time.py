@@ -1,29 +1,40 @@
 """Print how much machine time a study's finished runs took, from their own clocks.
 
-Run:  python bench/study_machine_time.py STUDY [--max-gap 10]
+Run:  python bench/study_machine_time.py STUDY [--max-gap 7.5]
 
 A run's clock is its ``progress.csv`` ``time`` column (one row per iteration, written as the
-iteration ends) and ``done.json``'s ``finished`` (after the final evaluation). A gap of more
-than ``--max-gap`` minutes between two of them is a stop (a session's end, or the study paused
-while CI ran), and is left out; shorter pauses count. Each process's set-up before its first
-row (about a minute) is not in it. Per run it prints the minutes it ran; then the machine time:
-the minutes in which at least one run was running, which counts a pair of runs at once once.
+iteration ends) and ``done.json``'s ``finished``. A gap of more than ``--max-gap`` minutes
+between two rows is a stop (a session's end, or the study paused while tests or CI ran) and is
+left out; shorter ones count. The default lies between the longest gaps of the committed runs'
+iterations with their evaluations (6.5 min) and their shortest pauses (8.5). The time from the
+last row to ``finished`` (the final evaluation, 4.5-7.6 min) always counts. Left out too: each
+process's set-up before its first row (about a minute), and work redone after a resume cut a
+run's logs back, or spent on runs thrown away. Per run it prints the minutes it ran; then the
+machine time, the minutes in which at least one run was running (a pair of runs at once counts
+once).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from deimos.train.progress import progress_column
 
-MAX_GAP_MIN = 10.0
+MAX_GAP_MIN = 7.5
 
 
 def stretches(times: list[float], max_gap_s: float) -> list[tuple[float, float]]:
-    """The spans of a sorted clock in which no two readings are more than ``max_gap_s`` apart."""
+    """The spans of a clock (one reading or more) in which no two are over ``max_gap_s`` apart.
+
+    ValueError where a reading is not finite or the clock goes back.
+    """
     spans: list[tuple[float, float]] = []
+    bad = [t for t in times if not math.isfinite(t)]
+    if bad:
+        raise ValueError(f"a time is not finite: {bad[0]}")
     start = prev = times[0]
     for t in times[1:]:
         if t < prev:
@@ -45,19 +56,31 @@ def union_seconds(spans: list[tuple[float, float]]) -> float:
     return total
 
 
-def run_clock(run: Path) -> list[float]:
-    """A finished run's clock: its rows' times by iteration, then ``done.json``'s ``finished``."""
+def run_spans(run: Path, max_gap_s: float) -> list[tuple[float, float]]:
+    """A finished run's running spans: its rows' :func:`stretches`, the last one to ``finished``.
+
+    SystemExit naming the file where ``done.json`` or ``progress.csv`` is unreadable, empty,
+    not finite, or goes back in time.
+    """
+    done, progress = run / "done.json", run / "progress.csv"
     try:
-        finished = float(json.loads((run / "done.json").read_text())["finished"])
+        finished = float(json.loads(done.read_text())["finished"])
     except (ValueError, KeyError, TypeError) as err:
-        raise SystemExit(f"error: {run / 'done.json'}: no 'finished' time ({err})") from None
+        raise SystemExit(f"error: {done}: no 'finished' time ({err})") from None
     try:
-        times = progress_column(run / "progress.csv", "time")
+        times = progress_column(progress, "time")
     except (OSError, ValueError) as err:
         raise SystemExit(f"error: {err}") from None
     if not times:
-        raise SystemExit(f"error: {run / 'progress.csv'} has no rows")
-    return [times[it] for it in sorted(times)] + [finished]
+        raise SystemExit(f"error: {progress} has no rows")
+    try:
+        spans = stretches([times[it] for it in sorted(times)], max_gap_s)
+    except ValueError as err:
+        raise SystemExit(f"error: {progress}: {err}") from None
+    if not (math.isfinite(finished) and finished >= spans[-1][1]):
+        raise SystemExit(f"error: {done}: finished {finished} is not after the last row of "
+                         f"{progress} ({spans[-1][1]})")
+    return [*spans[:-1], (spans[-1][0], finished)]
 
 
 def main() -> None:
@@ -74,10 +97,7 @@ def main() -> None:
         raise SystemExit(f"error: {args.study} holds no finished run (<method>/seed<k>/done.json)")
     every: list[tuple[float, float]] = []
     for run in runs:
-        try:
-            spans = stretches(run_clock(run), args.max_gap * 60)
-        except ValueError as err:
-            raise SystemExit(f"error: {run}: {err}") from None
+        spans = run_spans(run, args.max_gap * 60)
         every += spans
         print(f"{run.parent.name}/{run.name}: {union_seconds(spans) / 60:.0f} min"
               + (f" in {len(spans)} stretches" if len(spans) > 1 else ""))

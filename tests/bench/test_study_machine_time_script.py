@@ -30,18 +30,19 @@ def _main(study: Path, load_bench: Callable[[str], ModuleType], capsys: pytest.C
 def test_a_pair_counts_once_and_a_stop_is_left_out(
         tmp_path: Path, load_bench: Callable[[str], ModuleType],
         capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
-    # uniform/seed0 ticks every 500 s from 0 and finishes at 7200: 2 h in one stretch.
-    # deimos/seed0 runs 3600-5600 beside it, stops for 3400 s (over 10 min), then 9000-10800:
-    # 2000 + 1800 = 3800 s (63 min) in two stretches. Together 3.06 run-hours; the machine ran
-    # 0-7200 and 9000-10800, 2.5 h. An unfinished run does not count.
-    _run_dir(tmp_path, "uniform/seed0", [500.0 * k for k in range(15)], 7200.0)
-    _run_dir(tmp_path, "deimos/seed0", [3600.0 + 500 * k for k in range(5)]
-             + [9000.0 + 500 * k for k in range(4)], 10800.0)
+    # uniform/seed0 ticks every 300 s from 0 to 6900 and finishes at 7200: 2 h in one stretch.
+    # deimos/seed0 runs 3600-5400 beside it, stops for 3600 s (over 7.5 min), runs 9000-10200
+    # and finishes at 10800: its final evaluation's 600 s count although over 7.5 min, so
+    # 1800 + 1800 s (60 min) in two stretches. Together 3.0 run-hours; the machine ran 0-7200
+    # and 9000-10800, 2.5 h. An unfinished run does not count.
+    _run_dir(tmp_path, "uniform/seed0", [300.0 * k for k in range(24)], 7200.0)
+    _run_dir(tmp_path, "deimos/seed0", [3600.0 + 300 * k for k in range(7)]
+             + [9000.0 + 300 * k for k in range(5)], 10800.0)
     _run_dir(tmp_path, "deimos/seed1", [0.0, 50_000.0], None)
     assert _main(tmp_path, load_bench, capsys, monkeypatch) == [
-        "deimos/seed0: 63 min in 2 stretches", "uniform/seed0: 120 min",
-        "2 finished run(s): 3.1 run-hours, 2.5 h of machine time (gaps over 10 min left out)"]
-    # With stops counted from an hour on, deimos's 3400 s gap is running time: 3600-10800.
+        "deimos/seed0: 60 min in 2 stretches", "uniform/seed0: 120 min",
+        "2 finished run(s): 3.0 run-hours, 2.5 h of machine time (gaps over 7.5 min left out)"]
+    # With stops counted from an hour on, deimos's 3600 s gap is running time: 3600-10800.
     assert _main(tmp_path, load_bench, capsys, monkeypatch, "--max-gap", "60")[-1] == (
         "2 finished run(s): 4.0 run-hours, 3.0 h of machine time (gaps over 60 min left out)")
 
@@ -52,12 +53,16 @@ def test_stretches_and_union_by_hand(load_bench: Callable[[str], ModuleType]) ->
     assert bench.union_seconds([(0, 10), (5, 20), (30, 40), (32, 35)]) == 30
     with pytest.raises(ValueError, match="goes back from 5 to 3"):
         bench.stretches([0, 5, 3], 10)
+    with pytest.raises(ValueError, match="not finite: inf"):
+        bench.stretches([0, float("inf")], 10)
 
 
 @pytest.mark.parametrize(("times", "done", "message"), [
-    ([0.0, 1.0], {"iterations": 2}, "no 'finished' time"),
-    ([0.0, 5.0, 3.0], {"finished": 9.0}, "clock goes back"),
-    ([], {"finished": 9.0}, "has no rows"),
+    ([0.0, 1.0], {"iterations": 2}, "done.json: no 'finished' time"),
+    ([0.0, 5.0, 3.0], {"finished": 9.0}, "progress.csv: the clock goes back"),
+    ([0.0, float("nan")], {"finished": 9.0}, "progress.csv: a time is not finite"),
+    ([0.0, 5.0], {"finished": 4.0}, "done.json: finished 4.0 is not after the last row"),
+    ([], {"finished": 9.0}, "progress.csv has no rows"),
 ])
 def test_a_damaged_run_stops_the_script_with_its_name(
         tmp_path: Path, load_bench: Callable[[str], ModuleType],
