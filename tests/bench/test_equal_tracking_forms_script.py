@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
@@ -21,8 +19,7 @@ def _write(study: Path, method: str, seed: int, points: list[tuple[float, float,
 
 
 def test_a_curved_relation_is_fitted_by_the_quadratic_form(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     # Uniform's crashes are 10 + 100 base² + 20 arm exactly; deimos's runs sit 5 below it at
     # rewards inside uniform's range. Only the forms with the square recover -5 exactly.
     def crashes(b: float, a: float) -> float:
@@ -34,10 +31,7 @@ def test_a_curved_relation_is_fitted_by_the_quadratic_form(
     for seed, (b, a) in enumerate([(0.2, 0.3), (0.6, 0.5)]):
         _write(tmp_path, "deimos", seed, [(b, a, crashes(b, a) - 5), (b + 0.05, a, crashes(
             b + 0.05, a) - 5)])
-    bench = load_bench("equal_tracking_forms")
-    monkeypatch.setattr(sys, "argv", ["equal_tracking_forms.py", str(tmp_path), "--reps", "50"])
-    bench.main()
-    lines = capsys.readouterr().out.splitlines()
+    lines = run_bench("equal_tracking_forms", tmp_path, "--reps", "50")
     assert lines[0].endswith("goal groups: arm, base")
     (row,) = [line for line in lines if line.startswith("| medium | 2.0 | deimos |")]
     linear, squares, quadratic = (c.strip() for c in row.strip("|").split("|")[4:])
@@ -47,12 +41,9 @@ def test_a_curved_relation_is_fitted_by_the_quadratic_form(
 
 
 def test_a_study_without_two_baseline_runs_is_refused(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    bench = load_bench("equal_tracking_forms")
-    monkeypatch.setattr(sys, "argv", ["equal_tracking_forms.py", str(tmp_path)])
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     with pytest.raises(SystemExit, match="no evaluation records"):
-        bench.main()
+        run_bench("equal_tracking_forms", tmp_path)
     _write(tmp_path, "uniform", 0, [(0.1, 0.2, 5.0), (0.3, 0.2, 8.0), (0.5, 0.6, 9.0)])
     with pytest.raises(SystemExit, match="two 'uniform' runs whose points determine it"):
-        bench.main()
+        run_bench("equal_tracking_forms", tmp_path)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -12,14 +11,10 @@ import torch
 
 
 def test_prints_chosen_against_candidates_per_warm_checkpoint(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        tiny_fear_run: Callable[..., Path], capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]],
+        tiny_fear_run: Callable[..., Path]) -> None:
     out = tiny_fear_run(tmp_path / "run")
-    bench = load_bench("fear_choices")
-    monkeypatch.setattr(sys, "argv", ["fear_choices.py", str(out), "--quick"])
-    bench.main()
-    lines = capsys.readouterr().out.splitlines()
+    lines = run_bench("fear_choices", out, "--quick")
     assert lines[2].split("|")[1].split() == ["vx", "vy", "yaw_rate"]  # quad's goal dims
     rows = [[cell.split() for cell in line.split("|")] for line in lines[3:]]
     assert 1 <= len(rows) <= 2                                        # --quick: 2 at most
@@ -34,7 +29,7 @@ def test_prints_chosen_against_candidates_per_warm_checkpoint(
     (out / "config.json").write_text((out / "config.json").read_text().replace(
         '"sampler": "deimos"', '"sampler": "uniform"'))
     with pytest.raises(SystemExit, match="ran 'uniform'"):
-        bench.main()
+        run_bench("fear_choices", out, "--quick")
 
 
 def test_canonical_chooses_the_argmax(load_bench: Callable[[str], ModuleType]) -> None:

@@ -2,24 +2,18 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
 
 def test_prints_a_row_per_warm_checkpoint_and_refuses_other_samplers(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        tiny_fear_run: Callable[..., Path], capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]],
+        tiny_fear_run: Callable[..., Path]) -> None:
     out = tiny_fear_run(tmp_path / "run")
-    bench = load_bench("fear_thresholds")
-    monkeypatch.setattr(sys, "argv", ["fear_thresholds.py", str(out), "--thresholds", "0.2",
-                                      "0.5", "--quick"])
-    bench.main()
-    lines = capsys.readouterr().out.splitlines()
+    args = (out, "--thresholds", "0.2", "0.5", "--quick")
+    lines = run_bench("fear_thresholds", *args)
     rows = [line.split() for line in lines[2:-1]]
     assert rows and len(rows) <= 3                       # --quick: at most 3 checkpoints
     saved = {int(p.stem.split("_")[1]) for p in (out / "checkpoints").glob("model_*.pt")}
@@ -33,8 +27,8 @@ def test_prints_a_row_per_warm_checkpoint_and_refuses_other_samplers(
     fields[column] = "n/a"  # a corrupt field: named, not a traceback
     progress.write_text("\n".join([*rows[:-1], ",".join(fields)]) + "\n")
     with pytest.raises(SystemExit, match=r"column 'sampler/pass_fraction': 'n/a' is not a number"):
-        bench.main()
+        run_bench("fear_thresholds", *args)
     (out / "config.json").write_text((out / "config.json").read_text().replace(
         '"sampler": "deimos"', '"sampler": "uniform"'))
     with pytest.raises(SystemExit, match="ran 'uniform'"):
-        bench.main()
+        run_bench("fear_thresholds", *args)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -20,16 +19,8 @@ def _run_dir(study: Path, name: str, times: list[float], finished: float | None)
         (run / "done.json").write_text(json.dumps({"finished": finished, "iterations": 9}))
 
 
-def _main(study: Path, load_bench: Callable[[str], ModuleType], capsys: pytest.CaptureFixture[str],
-          monkeypatch: pytest.MonkeyPatch, *args: str) -> list[str]:
-    monkeypatch.setattr(sys, "argv", ["study_machine_time.py", str(study), *args])
-    load_bench("study_machine_time").main()
-    return capsys.readouterr().out.splitlines()
-
-
 def test_a_pair_counts_once_and_a_stop_is_left_out(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     # uniform/seed0 ticks every 300 s from 0 to 6900 and finishes at 7200: 2 h in one stretch.
     # deimos/seed0 runs 3600-5400 beside it, stops for 3600 s (over 7.5 min), runs 9000-10200
     # and finishes at 10800: its final evaluation's 600 s count although over 7.5 min, so
@@ -39,11 +30,11 @@ def test_a_pair_counts_once_and_a_stop_is_left_out(
     _run_dir(tmp_path, "deimos/seed0", [3600.0 + 300 * k for k in range(7)]
              + [9000.0 + 300 * k for k in range(5)], 10800.0)
     _run_dir(tmp_path, "deimos/seed1", [0.0, 50_000.0], None)
-    assert _main(tmp_path, load_bench, capsys, monkeypatch) == [
+    assert run_bench("study_machine_time", tmp_path) == [
         "deimos/seed0: 60 min in 2 stretches", "uniform/seed0: 120 min",
         "2 finished run(s): 3.0 run-hours, 2.5 h of machine time (gaps over 7.5 min left out)"]
     # With stops counted from an hour on, deimos's 3600 s gap is running time: 3600-10800.
-    assert _main(tmp_path, load_bench, capsys, monkeypatch, "--max-gap", "60")[-1] == (
+    assert run_bench("study_machine_time", tmp_path, "--max-gap", "60")[-1] == (
         "2 finished run(s): 4.0 run-hours, 3.0 h of machine time (gaps over 60 min left out)")
 
 
@@ -65,21 +56,20 @@ def test_stretches_and_union_by_hand(load_bench: Callable[[str], ModuleType]) ->
     ([], {"finished": 9.0}, "progress.csv has no rows"),
 ])
 def test_a_damaged_run_stops_the_script_with_its_name(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
-        times: list[float], done: dict, message: str) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]], times: list[float], done: dict,
+        message: str) -> None:
     _run_dir(tmp_path, "uniform/seed3", times, None)
     (tmp_path / "uniform/seed3/done.json").write_text(json.dumps(done))
     with pytest.raises(SystemExit) as stop:
-        _main(tmp_path, load_bench, capsys, monkeypatch)
+        run_bench("study_machine_time", tmp_path)
     assert message in str(stop.value) and "uniform/seed3" in str(stop.value)
 
 
 def test_a_study_without_finished_runs_or_a_bad_gap_is_refused(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]],
+        capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit, match="holds no finished run"):
-        _main(tmp_path, load_bench, capsys, monkeypatch)
+        run_bench("study_machine_time", tmp_path)
     with pytest.raises(SystemExit):
-        _main(tmp_path, load_bench, capsys, monkeypatch, "--max-gap", "0")
+        run_bench("study_machine_time", tmp_path, "--max-gap", "0")
     assert "must be > 0" in capsys.readouterr().err

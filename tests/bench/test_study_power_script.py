@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import csv
-import sys
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
@@ -22,16 +20,8 @@ def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
             writer.writerow([terrain, period, method, seed, crashes])
 
 
-def _run(study: Path, load_bench: Callable[[str], ModuleType], capsys: pytest.CaptureFixture[str],
-         monkeypatch: pytest.MonkeyPatch, *args: str) -> list[str]:
-    monkeypatch.setattr(sys, "argv", ["study_power.py", str(study), *args])
-    load_bench("study_power").main()
-    return capsys.readouterr().out.splitlines()
-
-
 def test_detectable_difference_and_power_match_the_normal_formula(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     # uniform 100, 200 (SD 70.71, mean 150); deimos 100, 300 (SD 141.42): SD² sum 25 000.
     # n = 10: SE 50, detectable (1.95996 + 0.84162) * 50 = 140.08 (93 % of 150); power for
     # 50 % of 150 = 75: Phi(75 / 50 - 1.95996) = 0.323. n = 5: SE 70.71, 198.1, Phi(-0.899) = 0.184.
@@ -40,7 +30,7 @@ def test_detectable_difference_and_power_match_the_normal_formula(
                       ("medium", "deimos", 2.0, 100), ("medium", "deimos", 2.0, 300),
                       ("easy", "uniform", 2.0, 9000), ("medium", "uniform", 0.5, 9000),
                       ("medium", "rnd", 2.0, 9000)])
-    lines = _run(tmp_path, load_bench, capsys, monkeypatch, "--effect", "0.5", "--seeds", "5,10")
+    lines = run_bench("study_power", tmp_path, "--effect", "0.5", "--seeds", "5,10")
     assert lines[0] == ("medium:2: uniform 150.0 crashes (SD 70.7, n = 2), "
                         "deimos 200.0 (SD 141.4, n = 2)")
     assert lines[1].endswith("power for 50% (75 crashes)")
@@ -49,15 +39,14 @@ def test_detectable_difference_and_power_match_the_normal_formula(
 
 
 def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
-        tmp_path: Path, load_bench: Callable[[str], ModuleType],
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     with pytest.raises(SystemExit, match=r"table_runs\.csv does not exist"):
-        _run(tmp_path, load_bench, capsys, monkeypatch)
+        run_bench("study_power", tmp_path)
     _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, 200),
                       ("medium", "deimos", 2.0, 100)])
     with pytest.raises(SystemExit, match=r"1 run.* of 'deimos' at medium:2; a spread needs"):
-        _run(tmp_path, load_bench, capsys, monkeypatch)
+        run_bench("study_power", tmp_path)
     with pytest.raises(SystemExit, match=r"cell 'medium': use terrain:T pairs"):
-        _run(tmp_path, load_bench, capsys, monkeypatch, "--cell", "medium")
+        run_bench("study_power", tmp_path, "--cell", "medium")
     with pytest.raises(SystemExit, match=r"seed counts >= 1 \(got '0,5'\)"):
-        _run(tmp_path, load_bench, capsys, monkeypatch, "--seeds", "0,5")
+        run_bench("study_power", tmp_path, "--seeds", "0,5")
