@@ -231,18 +231,26 @@ class ReportArgs:
     min_points: int = 0
     """Leave a run out of a cell where its evaluation series has fewer points (the paper's
     aggregation reads 14)."""
+    readme: str | None = None
+    """Also rewrite this file's Results block, the lines from `<!-- results: begin` to
+    `<!-- results: end -->`, with the paper's quad-arm claims judged on the new tables."""
 
 
 def run_report(args: ReportArgs) -> None:
     """Write the report and say where it is."""
+    from deimos.study.paper_claims import update_readme
     from deimos.study.report import write_report
 
+    console = Console()
     try:
         path = write_report(args.study_dir, reference=args.reference,
                             min_points=args.min_points)
+        console.print(f"report written to [bold]{path}[/]")
+        if args.readme is not None:
+            console.print(f"Results block rewritten in [bold]"
+                          f"{update_readme(args.study_dir, args.readme)}[/]")
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
-    Console().print(f"report written to [bold]{path}[/]")
 
 
 @dataclass(frozen=True)

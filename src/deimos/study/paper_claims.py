@@ -1,0 +1,309 @@
+"""The paper's quad-arm claims judged on a study, as the README's generated Results block.
+
+``deimos report STUDY --readme README.md`` rewrites the block between :data:`BEGIN` and
+:data:`END` from the CSV tables the report has just written, so that the README's numbers are
+the report's and no session retypes them. Each claim of the paper's appendix 7.3 is an ordering
+between methods; its verdict comes from a two-sided Welch test at :data:`ALPHA` over the runs'
+paper aggregates (equality claims: two one-sided tests within :data:`EQUIVALENCE_MARGIN`).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from scipy import stats
+
+from deimos.atomic import write_text_atomic
+from deimos.study.stats import mean_se, probability_of_improvement
+from deimos.study.tables import pm
+
+ALPHA = 0.05
+"""Significance level of every verdict."""
+EQUIVALENCE_MARGIN = 0.10
+"""Goal rewards count as "nearly the same" within this fraction of Uniform's mean."""
+BEGIN = "<!-- results: begin"
+"""Prefix of the block's first line; the line names the command that wrote it."""
+END = "<!-- results: end -->"
+
+PAPER_MEDIUM: dict[float, dict[str, tuple[float, float]]] = {
+    0.5: {"uniform": (218.69, 38.68), "deimos": (244.07, 39.48)},
+    2.0: {"uniform": (209.6, 33.72), "deimos": (120.65, 8.75)},
+    10.0: {"uniform": (153.15, 15.7), "deimos": (143.82, 9.08)},
+}
+"""The paper's Table 2 (quad+arm, medium terrain): crashes mean ± SE over 30 seeds."""
+PAPER_EASY_T2 = {"uniform": (24.12, 2.53), "deimos": (54.27, 7.08)}
+"""The paper's Table 1 (quad+arm, easy terrain) at T = 2 s."""
+
+Cell = tuple[str, float]
+Runs = dict[str, dict[int, dict[str, float]]]  # method -> seed -> column -> value
+
+
+def load_runs(study: Path) -> dict[Cell, Runs]:
+    """``table_runs.csv`` as cell -> method -> seed -> its numeric columns."""
+    path = study / "table_runs.csv"
+    if not path.is_file():
+        raise ValueError(f"{path} does not exist: run `deimos report {study}` first")
+    out: dict[Cell, Runs] = {}
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            try:
+                cell = (row["terrain"], float(row["goal_period"]))
+                values = {k: float(v) for k, v in row.items()
+                          if k == "crashes" or k.startswith("reward_")}
+                seed = int(row["seed"])
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"{path}: a row is damaged ({exc}): {row}") from None
+            out.setdefault(cell, {}).setdefault(row["method"], {})[seed] = values
+    return out
+
+
+def welch_p(x: Sequence[float], y: Sequence[float]) -> float:
+    """Two-sided Welch p-value of mean(x) = mean(y); nan where a spread is undefined."""
+    if len(x) < 2 or len(y) < 2:
+        return math.nan
+    return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+def fewer_verdict(x: Sequence[float], y: Sequence[float]) -> tuple[str, float]:
+    """Verdict on "x has fewer than y", with the Welch p-value.
+
+    It holds where the test rejects equality and x's mean is the lower, does not hold where it
+    rejects it and x's is the higher, and is inconclusive otherwise.
+    """
+    p = welch_p(x, y)
+    if p < ALPHA:
+        return ("holds" if sum(x) / len(x) < sum(y) / len(y) else "does not hold"), p
+    return "inconclusive", p
+
+
+def equivalence_verdict(x: Sequence[float], y: Sequence[float],
+                        margin: float = EQUIVALENCE_MARGIN) -> str:
+    """Verdict on "mean(x) is nearly mean(y)".
+
+    It holds where the 90 % Welch interval of the difference lies within ± ``margin`` · mean(y)
+    (two one-sided tests at :data:`ALPHA`), does not hold where the two-sided test rejects
+    equality, and is inconclusive otherwise.
+    """
+    if len(x) < 2 or len(y) < 2:
+        return "inconclusive"
+    (mx, sx), (my, sy) = mean_se(x), mean_se(y)
+    se = math.hypot(sx, sy)
+    if se == 0:
+        return "holds" if abs(mx - my) <= margin * abs(my) else "does not hold"
+    vx, vy = sx**4 / (len(x) - 1), sy**4 / (len(y) - 1)
+    dof = se**4 / (vx + vy) if vx + vy > 0 else math.inf
+    half = float(stats.t.ppf(1 - ALPHA, dof)) * se
+    if abs(mx - my) + half <= margin * abs(my):
+        return "holds"
+    return "does not hold" if welch_p(x, y) < ALPHA else "inconclusive"
+
+
+def results_block(study: str | Path, readme: str | Path) -> str:
+    """The README's Results block for a quad-arm study whose report tables are written."""
+    study, readme = Path(study), Path(readme)
+    _check_task(study)
+    runs = load_runs(study)
+    for method in ("uniform", "deimos"):
+        if len(runs.get(("medium", 2.0), {}).get(method, {})) < 2:
+            raise ValueError(f"{study}: the README block needs >= 2 runs of '{method}' at "
+                             "medium:2 (the paper's main cell)")
+
+    def values(cell: Cell, method: str, key: str = "crashes") -> list[float]:
+        return [r[key] for _, r in sorted(runs.get(cell, {}).get(method, {}).items())]
+
+    def mse(cell: Cell, method: str, key: str = "crashes", digits: int = 1) -> str:
+        return pm(*mean_se(values(cell, method, key)), digits)
+
+    med = ("medium", 2.0)
+    counts = {m: len(s) for m, s in runs[med].items()}
+    nu, nd = counts["uniform"], counts["deimos"]
+    others = sorted(m for m in counts if m not in ("uniform", "deimos"))
+    robust = _csv(study / "table_robust.csv")
+    lines = [f"{BEGIN} (generated by `deimos report {study} --readme {readme.name}`; edit the "
+             "code, `src/deimos/study/paper_claims.py`, not this block) -->", "",
+             f"So far **{nu} seeds of `uniform` and {nd} of `deimos`** have finished"
+             + (", and " + ", ".join(f"{counts[m]} of `{m}`" for m in others) if others else "")
+             + f" ([{_rel(study / 'report.md', readme)}]({_rel(study / 'report.md', readme)}) "
+             "has every number). Medium terrain, crashes as the paper aggregates them, "
+             "mean ± SE over seeds, beside the paper's Table 2:", "",
+             f"| T | uniform here (n = {nu}) | deimos here (n = {nd}) | uniform, paper (n = 30) "
+             "| deimos, paper (n = 30) |", "|---|---|---|---|---|"]
+    for period, paper in PAPER_MEDIUM.items():
+        cell = ("medium", period)
+        here = [mse(cell, m) if values(cell, m) else "-" for m in ("uniform", "deimos")]
+        lines.append(f"| {period:g} s | {here[0]} | {here[1]} | {pm(*paper['uniform'], 2)} | "
+                     f"{pm(*paper['deimos'], 2)} |")
+    boxplot = _rel(study / "crashes_boxplot.png", readme)
+    lines += ["", f"![Per cell, the paper aggregate of crashes per seed, one box per method]"
+                  f"({boxplot})", ""]
+
+    def iqm(method: str) -> str:
+        r = robust[("medium", 2.0, method)]
+        return (f"{float(r['iqm']):.1f} (95 % CI [{float(r['ci_low']):.1f}, "
+                f"{float(r['ci_high']):.1f}])")
+
+    def p_fewer(method: str) -> str:
+        return f"{probability_of_improvement(values(med, 'deimos'), values(med, method)):.2f}"
+
+    lines.append(f"Medium, T = 2 s: IQM deimos {iqm('deimos')}, uniform {iqm('uniform')}; "
+                 f"P(deimos has fewer crashes than uniform) = {p_fewer('uniform')}.")
+    if others:
+        lines += ["The other methods there: " + "; ".join(
+            f"`{m}` {mse(med, m)} (n = {counts[m]}; runs "
+            + ", ".join(f"{v:.1f}" for v in values(med, m))
+            + f"; P(deimos fewer) = {p_fewer(m)})" for m in others) + "."]
+    lines += ["", f"The paper's claims (verdicts: two-sided Welch test over runs at α = {ALPHA}; "
+                  f"\"nearly the same\": within ± {EQUIVALENCE_MARGIN:.0%} of Uniform's mean by "
+                  "two one-sided tests):"]
+    lines += _claims(runs, values, mse, nu, nd)
+    lines += _equal_tracking_lines(study)
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def _claims(runs: dict[Cell, Runs], values, mse, nu: int, nd: int) -> list[str]:
+    med, easy = ("medium", 2.0), ("easy", 2.0)
+    seeds = f"{nd} + {nu} seeds"
+    out = []
+    verdict, p = fewer_verdict(values(med, "deimos"), values(med, "uniform"))
+    (_, sd), (_, su) = mean_se(values(med, "deimos")), mean_se(values(med, "uniform"))
+    if verdict == "holds" and sd >= su:
+        verdict = "holds for the mean, not for the SE,"
+    out.append(
+        "- DEIMOS has fewer crashes than Uniform on medium terrain at T = 2 s, with a smaller SE: "
+        f"*{_verdict(verdict, seeds)}* (deimos {mse(med, 'deimos')}, uniform "
+        f"{mse(med, 'uniform')}, p = {p:.2f}; DEIMOS's SE is the "
+        f"{'smaller' if sd < su else 'larger'}; runs: deimos "
+        + ", ".join(f"{v:.0f}" for v in values(med, "deimos")) + "; uniform "
+        + ", ".join(f"{v:.0f}" for v in values(med, "uniform")) + ").")
+    claim = ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: uniform "
+             f"{pm(*PAPER_EASY_T2['uniform'], 2)}, deimos {pm(*PAPER_EASY_T2['deimos'], 2)}): ")
+    if min(len(values(easy, m)) for m in ("uniform", "deimos")) < 2:
+        out.append(claim + "*not evaluated* (it needs >= 2 runs of each at easy:2).")
+    else:
+        verdict, p = fewer_verdict(values(easy, "uniform"), values(easy, "deimos"))
+        n = f"{len(values(easy, 'deimos'))} + {len(values(easy, 'uniform'))} seeds"
+        out.append(claim + f"*{_verdict(verdict, n)}* (uniform {mse(easy, 'uniform')}, deimos "
+                   f"{mse(easy, 'deimos')}, p = {p:.2f}).")
+    out.append(_canonical_claim(runs))
+    groups = sorted(k.removeprefix("reward_") for k in
+                    next(iter(runs[med]["uniform"].values())) if k.startswith("reward_"))
+    verdicts = [equivalence_verdict(values(med, "deimos", f"reward_{g}"),
+                                    values(med, "uniform", f"reward_{g}")) for g in groups]
+    verdict = ("does not hold" if "does not hold" in verdicts else
+               "holds" if all(v == "holds" for v in verdicts) else "inconclusive")
+    out.append(
+        "- DEIMOS's goal rewards are nearly the same as Uniform's (medium, T = 2 s, 0 to 10): "
+        f"*{_verdict(verdict, seeds)}* (" + "; ".join(
+            f"{g}: deimos {mse(med, 'deimos', f'reward_{g}', 2)}, uniform "
+            f"{mse(med, 'uniform', f'reward_{g}', 2)}, {v}"
+            for g, v in zip(groups, verdicts, strict=True))
+        + ").")
+    return out
+
+
+def _canonical_claim(runs: dict[Cell, Runs]) -> str:
+    """"DEIMOS-canonical crashes more than every other method, in every cell"."""
+    name = "deimos-canonical"
+    if not any(name in r for r in runs.values()):
+        return f"- `{name}` crashes more than every other method: *not run yet*."
+    higher = lower = total = 0
+    for cell_runs in runs.values():
+        mine = [r["crashes"] for r in cell_runs.get(name, {}).values()]
+        for method, seeds in cell_runs.items():
+            theirs = [r["crashes"] for r in seeds.values()]
+            if method == name or len(theirs) < 2 or len(mine) < 2:
+                continue
+            total += 1
+            verdict, _ = fewer_verdict(theirs, mine)
+            higher += verdict == "holds"
+            lower += verdict == "does not hold"
+    verdict = ("does not hold" if lower else "holds" if total and higher == total
+               else "inconclusive")
+    n = min(len(r[name]) for r in runs.values() if name in r)
+    worst = max(r["crashes"] for c in runs.values() for r in c.get(name, {}).values())
+    return (f"- `{name}` crashes more than every other method in every cell (paper: ≈ 10 k "
+            f"crashes everywhere): *{_verdict(verdict, f'{n} seeds')}* (significantly more in "
+            f"{higher} of {total} method-and-cell comparisons, significantly fewer in {lower}; "
+            f"its highest run anywhere: {worst:.1f}).")
+
+
+def _equal_tracking_lines(study: Path) -> list[str]:
+    path = study / "table_equal_tracking.csv"
+    if not path.is_file():
+        return []
+    rows = [r for r in _csv(path).values() if r["method"] == "deimos"]
+    if not rows:
+        return []
+
+    def ci(r: dict) -> str:
+        return f"[{float(r['difference_ci_low']):+.1f}, {float(r['difference_ci_high']):+.1f}]"
+
+    med = next((r for r in rows if (r["terrain"], float(r["goal_period"])) == ("medium", 2.0)),
+               None)
+    excluding = [r for r in rows if float(r["difference_ci_low"]) > 0
+                 or float(r["difference_ci_high"]) < 0]
+    line = ("", "At equal tracking (report, \"Crashes at equal tracking\"; crashes per evaluation "
+                "against Uniform's line at the same goal rewards, bootstrap 95 % over runs):")
+    text = []
+    if med is not None:
+        text.append(f"medium, T = 2 s {float(med['difference']):+.1f} ± "
+                    f"{float(med['difference_se']):.1f} {ci(med)}, against a raw "
+                    f"{float(med['raw_difference']):+.1f} ± {float(med['raw_difference_se']):.1f}")
+    rest = [float(r["difference"]) for r in rows if r is not med]
+    if rest:
+        text.append(f"the other cells {min(rest):+.1f} to {max(rest):+.1f}")
+    text.append("intervals that exclude 0: " + (", ".join(
+        f"{r['terrain']}, T = {float(r['goal_period']):g} s {ci(r)}" for r in excluding)
+        if excluding else "none"))
+    return [*line, "; ".join(text) + ".", ""]
+
+
+def update_readme(study: str | Path, readme: str | Path) -> Path:
+    """Replace the README's Results block (between :data:`BEGIN` and :data:`END`)."""
+    readme = Path(readme)
+    if not readme.is_file():
+        raise ValueError(f"--readme {readme} does not exist")
+    text = readme.read_text()
+    start, end = text.find(BEGIN), text.find(END)
+    if start < 0 or end < start or text.count(BEGIN) != 1 or text.count(END) != 1:
+        raise ValueError(f"{readme} must hold one line starting '{BEGIN}' and, after it, one "
+                         f"'{END}'; the block is written between them")
+    block = results_block(study, readme)
+    write_text_atomic(readme, text[:start] + block + text[end + len(END):])
+    return readme
+
+
+def _verdict(verdict: str, seeds: str) -> str:
+    return f"{verdict} at {seeds}"
+
+
+def _rel(path: Path, readme: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), readme.resolve().parent)).as_posix()
+
+
+def _csv(path: Path) -> dict[tuple, dict[str, str]]:
+    if not path.is_file():
+        raise ValueError(f"{path} does not exist: run `deimos report {path.parent}` first")
+    with path.open(newline="") as f:
+        return {(r["terrain"], float(r["goal_period"]), r["method"]): r
+                for r in csv.DictReader(f)}
+
+
+def _check_task(study: Path) -> None:
+    configs = sorted(study.glob("*/seed*/config.json"))
+    if not configs:
+        raise ValueError(f"{study} holds no run's config.json (<method>/seed<k>/config.json)")
+    for config in configs:
+        try:
+            task = json.loads(config.read_text())["task"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{config}: cannot read the run's task ({exc})") from None
+        if task != "quad-arm":
+            raise ValueError(f"the README block compares with the paper's quad-arm tables; "
+                             f"{config} ran task '{task}'")

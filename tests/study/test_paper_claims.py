@@ -1,0 +1,144 @@
+"""The README's Results block: the paper's claims judged on a study's report tables."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from deimos.cli import main
+from deimos.study.paper_claims import (
+    BEGIN,
+    END,
+    equivalence_verdict,
+    fewer_verdict,
+    results_block,
+    update_readme,
+)
+from deimos.study.report import write_report
+
+FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
+
+
+def test_fewer_verdict_follows_welchs_test() -> None:
+    # 1,2,3 against 4,5,6: difference 3, SE sqrt(1/3 + 1/3) = 0.816, t = 3.674 on 4 degrees of
+    # freedom, which lies between the 2.776 (two-sided 5 %) and 3.747 (2 %) of a t table.
+    verdict, p = fewer_verdict([1, 2, 3], [4, 5, 6])
+    assert verdict == "holds" and 0.02 < p < 0.05
+    assert fewer_verdict([4, 5, 6], [1, 2, 3]) == ("does not hold", p)
+    # 1,2,3 against 2,3,4: t = 1.22, far from 2.776.
+    assert fewer_verdict([1, 2, 3], [2, 3, 4])[0] == "inconclusive"
+    verdict, p = fewer_verdict([1], [2, 3])  # one run has no spread
+    assert verdict == "inconclusive" and p != p
+
+
+def test_equivalence_needs_the_interval_inside_the_margin() -> None:
+    # Equal means, SE 0.129 on 2.9 degrees of freedom: the 90 % half-width, 2.37 x 0.129 =
+    # 0.31, lies inside 10 % of 10.
+    assert equivalence_verdict([10.0, 10.2, 9.8], [10.1, 9.9, 10.0]) == "holds"
+    # Half of Uniform's reward, with small spreads: a significant difference.
+    assert equivalence_verdict([5.0, 5.1, 4.9], [10.0, 10.1, 9.9]) == "does not hold"
+    # Equal means but SE 1.16: the half-width (≈ 3.4) is wider than the margin (1.0).
+    assert equivalence_verdict([8.0, 12.0, 10.0], [10.0, 10.1, 9.9]) == "inconclusive"
+    assert equivalence_verdict([10.0, 10.0], [10.0, 10.0]) == "holds"  # no spread at all
+    assert equivalence_verdict([10.0, 10.0], [5.0, 5.0]) == "does not hold"
+
+
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny study with its report written once for this module's tests."""
+    study = tmp_path_factory.mktemp("reported") / "tiny_study"
+    shutil.copytree(FIXTURE, study)
+    write_report(study)
+    return study
+
+
+@pytest.fixture
+def study(tmp_path: Path, reported: Path) -> Path:
+    """A copy of the reported tiny study under ``tmp_path/results``."""
+    return Path(shutil.copytree(reported, tmp_path / "results" / "tiny_study"))
+
+
+def test_the_tiny_studys_block_has_its_hand_computed_numbers(tmp_path: Path, study: Path) -> None:
+    block = results_block(study, tmp_path / "README.md").splitlines()
+    assert block[0].startswith(BEGIN) and block[-1] == END
+    text = "\n".join(block)
+    # medium, T = 2 s: uniform 30, 50 -> 40 ± 10; deimos 10, 20 -> 15 ± 5 (test_report's
+    # fixture). Welch: t = 25 / 11.18 = 2.24 on 1.47 degrees of freedom: not significant.
+    assert "**2 seeds of `uniform` and 2 of `deimos`** have finished (" in text
+    assert "| 2 s | 40.0 ± 10.0 | 15.0 ± 5.0 | 209.60 ± 33.72 | 120.65 ± 8.75 |" in text
+    assert "| 0.5 s | - | - | 218.69 ± 38.68 | 244.07 ± 39.48 |" in text  # not evaluated
+    assert "(results/tiny_study/crashes_boxplot.png)" in text
+    assert "P(deimos has fewer crashes than uniform) = 1.00." in text  # 10, 20 < 30, 50
+    (claim,) = [line for line in block if line.startswith("- DEIMOS has fewer crashes")]
+    assert "*inconclusive at 2 + 2 seeds* (deimos 15.0 ± 5.0, uniform 40.0 ± 10.0, p = 0." \
+        in claim and "DEIMOS's SE is the smaller; runs: deimos 10, 20; uniform 30, 50)" in claim
+    assert "on easy terrain (T = 2 s; paper: uniform 24.12 ± 2.53, deimos 54.27 ± 7.08): " \
+        "*not evaluated* (it needs >= 2 runs of each at easy:2)." in text
+    assert "- `deimos-canonical` crashes more than every other method: *not run yet*." in text
+    # Rewards (arm, base): uniform (4, 6), (5, 7); deimos (5, 8), (7, 9): neither group's
+    # difference is significant with two runs, and neither lies within 10 % of uniform's.
+    (rewards,) = [line for line in block if line.startswith("- DEIMOS's goal rewards")]
+    assert "*inconclusive at 2 + 2 seeds* (arm: deimos 6.00 ± 1.00, uniform 4.50 ± 0.50, " \
+        "inconclusive; base: deimos 8.50 ± 0.50, uniform 6.50 ± 0.50, inconclusive)" in rewards
+    # Two runs per method fit no equal-tracking line, so the block has none.
+    assert not (study / "table_equal_tracking.csv").exists()
+    assert not any("At equal tracking" in line for line in block)
+
+
+def test_equal_tracking_line_names_the_intervals_that_exclude_zero(
+        tmp_path: Path, study: Path) -> None:
+    columns = ["terrain", "goal_period", "method", "difference", "difference_se",
+               "difference_ci_low", "difference_ci_high", "raw_difference", "raw_difference_se"]
+    rows = [["medium", 2.0, "deimos", -2.6, 3.7, -9.0, 3.6, -10.9, 5.0],
+            ["medium", 10.0, "deimos", -4.2, 2.2, -8.0, -0.2, -12.7, 3.0],
+            ["easy", 2.0, "deimos", 1.5, 2.0, 0.5, 4.0, 2.0, 1.0],
+            ["medium", 2.0, "rnd", 9.0, 1.0, 7.0, 11.0, 9.0, 1.0]]  # another method: not shown
+    (study / "table_equal_tracking.csv").write_text("\n".join(
+        ",".join(map(str, r)) for r in [columns, *rows]) + "\n")
+    block = results_block(study, tmp_path / "README.md").splitlines()
+    line = block[block.index(next(x for x in block if x.startswith("At equal tracking"))) + 1]
+    assert line == ("medium, T = 2 s -2.6 ± 3.7 [-9.0, +3.6], against a raw -10.9 ± 5.0; the "
+                    "other cells -4.2 to +1.5; intervals that exclude 0: medium, T = 10 s "
+                    "[-8.0, -0.2], easy, T = 2 s [+0.5, +4.0].")
+
+
+def test_report_cli_rewrites_only_the_block_and_is_idempotent(
+        tmp_path: Path, study: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# Title\n\nbefore\n{BEGIN}stale -->\nold numbers\n{END}\nafter\n")
+    main(["report", str(study), "--readme", str(readme)])
+    assert "Results block rewritten in" in " ".join(capsys.readouterr().out.split())
+    text = readme.read_text()
+    assert text.startswith("# Title\n\nbefore\n" + BEGIN) and text.endswith(f"{END}\nafter\n")
+    assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 |" in text
+    assert f"`deimos report {study} --readme README.md`" in text
+    update_readme(study, readme)
+    assert readme.read_text() == text
+
+
+def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path) -> None:
+    readme = tmp_path / "README.md"
+    with pytest.raises(ValueError, match=r"--readme .*README\.md does not exist"):
+        update_readme(study, readme)
+    readme.write_text("no markers\n")
+    with pytest.raises(ValueError, match="must hold one line starting '<!-- results: begin"):
+        update_readme(study, readme)
+    readme.write_text(f"{END}\n{BEGIN} -->\n")  # the end before the beginning
+    with pytest.raises(ValueError, match="must hold one line"):
+        update_readme(study, readme)
+    assert readme.read_text() == f"{END}\n{BEGIN} -->\n"  # left as it was
+    config = study / "uniform" / "seed1" / "config.json"
+    config.write_text(json.dumps({**json.loads(config.read_text()), "task": "quad"}))
+    with pytest.raises(ValueError, match=r"quad-arm tables; .*seed1/config.json ran task 'quad'"):
+        results_block(study, readme)
+    shutil.rmtree(study / "deimos" / "seed1")
+    config.write_text(config.read_text().replace('"quad"', '"quad-arm"'))
+    write_report(study)
+    with pytest.raises(ValueError, match=">= 2 runs of 'deimos' at medium:2"):
+        results_block(study, readme)
+    (study / "table_runs.csv").unlink()
+    with pytest.raises(ValueError, match=r"table_runs\.csv does not exist: run `deimos report"):
+        results_block(study, readme)
