@@ -238,7 +238,6 @@ class ReportArgs:
 
 def run_report(args: ReportArgs) -> None:
     """Write the report and say where it is."""
-    from deimos.study.paper_claims import update_readme
     from deimos.study.report import write_report
 
     console = Console()
@@ -247,6 +246,8 @@ def run_report(args: ReportArgs) -> None:
                             min_points=args.min_points)
         console.print(f"report written to [bold]{path}[/]")
         if args.readme is not None:
+            from deimos.study.paper_claims import update_readme
+
             console.print(f"Results block rewritten in [bold]"
                           f"{update_readme(args.study_dir, args.readme)}[/]")
     except ValueError as exc:
