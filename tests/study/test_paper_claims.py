@@ -6,7 +6,9 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
+from scipy import stats
 
 from deimos.cli import main
 from deimos.study.paper_claims import (
@@ -68,21 +70,23 @@ def test_the_tiny_studys_block_has_its_hand_computed_numbers(tmp_path: Path, stu
     # medium, T = 2 s: uniform 30, 50 -> 40 ± 10; deimos 10, 20 -> 15 ± 5 (test_report's
     # fixture). Welch: t = 25 / 11.18 = 2.24 on 1.47 degrees of freedom: not significant.
     assert "**2 seeds of `uniform` and 2 of `deimos`** have finished (" in text
-    assert "| 2 s | 40.0 ± 10.0 | 15.0 ± 5.0 | 209.60 ± 33.72 | 120.65 ± 8.75 |" in text
+    assert "| 2 s | 40.0 ± 10.0 (2) | 15.0 ± 5.0 (2) | 209.60 ± 33.72 | 120.65 ± 8.75 |" in text
     assert "| 0.5 s | - | - | 218.69 ± 38.68 | 244.07 ± 39.48 |" in text  # not evaluated
     assert "(results/tiny_study/crashes_boxplot.png)" in text
     assert "P(deimos has fewer crashes than uniform) = 1.00." in text  # 10, 20 < 30, 50
     (claim,) = [line for line in block if line.startswith("- DEIMOS has fewer crashes")]
-    assert "*inconclusive at 2 + 2 seeds* (deimos 15.0 ± 5.0, uniform 40.0 ± 10.0, p = 0." \
-        in claim and "DEIMOS's SE is the smaller; runs: deimos 10, 20; uniform 30, 50)" in claim
+    assert "*inconclusive at 2 seeds of deimos, 2 of uniform* (deimos 15.0 ± 5.0, uniform " \
+        "40.0 ± 10.0, p = 0.20;" in claim
+    assert "DEIMOS's SE is the smaller; runs: deimos 10, 20; uniform 30, 50)" in claim
     assert "on easy terrain (T = 2 s; paper: uniform 24.12 ± 2.53, deimos 54.27 ± 7.08): " \
         "*not evaluated* (it needs >= 2 runs of each at easy:2)." in text
     assert "- `deimos-canonical` crashes more than every other method: *not run yet*." in text
     # Rewards (arm, base): uniform (4, 6), (5, 7); deimos (5, 8), (7, 9): neither group's
     # difference is significant with two runs, and neither lies within 10 % of uniform's.
     (rewards,) = [line for line in block if line.startswith("- DEIMOS's goal rewards")]
-    assert "*inconclusive at 2 + 2 seeds* (arm: deimos 6.00 ± 1.00, uniform 4.50 ± 0.50, " \
-        "inconclusive; base: deimos 8.50 ± 0.50, uniform 6.50 ± 0.50, inconclusive)" in rewards
+    assert "*inconclusive at 2 seeds of deimos, 2 of uniform* (arm: deimos 6.00 ± 1.00, " \
+        "uniform 4.50 ± 0.50, inconclusive; base: deimos 8.50 ± 0.50, uniform 6.50 ± 0.50, " \
+        "inconclusive)" in rewards
     # Two runs per method fit no equal-tracking line, so the block has none.
     assert not (study / "table_equal_tracking.csv").exists()
     assert not any("At equal tracking" in line for line in block)
@@ -113,8 +117,8 @@ def test_report_cli_rewrites_only_the_block_and_is_idempotent(
     assert "Results block rewritten in" in " ".join(capsys.readouterr().out.split())
     text = readme.read_text()
     assert text.startswith("# Title\n\nbefore\n" + BEGIN) and text.endswith(f"{END}\nafter\n")
-    assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 |" in text
-    assert f"`deimos report {study} --readme README.md`" in text
+    assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 (2) |" in text
+    assert "`deimos report results/tiny_study --readme README.md` in the README's" in text
     update_readme(study, readme)
     assert readme.read_text() == text
 
@@ -124,10 +128,10 @@ def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path
     with pytest.raises(ValueError, match=r"--readme .*README\.md does not exist"):
         update_readme(study, readme)
     readme.write_text("no markers\n")
-    with pytest.raises(ValueError, match="must hold one line starting '<!-- results: begin"):
+    with pytest.raises(ValueError, match="one line starting '<!-- results: begin' and after it"):
         update_readme(study, readme)
     readme.write_text(f"{END}\n{BEGIN} -->\n")  # the end before the beginning
-    with pytest.raises(ValueError, match="must hold one line"):
+    with pytest.raises(ValueError, match=r"must hold, outside code fences, .*found 1 and 1"):
         update_readme(study, readme)
     assert readme.read_text() == f"{END}\n{BEGIN} -->\n"  # left as it was
     config = study / "uniform" / "seed1" / "config.json"
@@ -142,3 +146,114 @@ def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path
     (study / "table_runs.csv").unlink()
     with pytest.raises(ValueError, match=r"table_runs\.csv does not exist: run `deimos report"):
         results_block(study, readme)
+
+
+def test_equivalence_agrees_with_scipys_one_sided_welch_tests() -> None:
+    # TOST: near when both one-sided tests of |difference| < m reject; not near when the
+    # one-sided test of |difference| > m rejects. scipy's Welch tests on shifted samples.
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(300):
+        n, k = rng.integers(2, 8, size=2)
+        y = rng.normal(10.0, rng.uniform(0.1, 2.0), size=k)
+        x = rng.normal(10.0 + rng.uniform(-3, 3), rng.uniform(0.1, 2.0), size=n)
+        m = 0.10 * abs(y.mean())
+
+        def p(a: np.ndarray, side: str, y: np.ndarray = y) -> float:
+            return stats.ttest_ind(a, y, equal_var=False, alternative=side).pvalue
+
+        near = p(x + m, "greater") < 0.05 and p(x - m, "less") < 0.05
+        far = p(x - m, "greater") < 0.05 or p(x + m, "less") < 0.05
+        want = "holds" if near else "does not hold" if far else "inconclusive"
+        assert equivalence_verdict(x.tolist(), y.tolist()) == want
+        seen.add(want)
+    assert seen == {"holds", "does not hold", "inconclusive"}
+
+
+COLUMNS = "terrain,goal_period,method,seed,crashes,reward_arm,reward_base"
+
+
+def _synthetic(tmp_path: Path, crashes: dict[tuple[str, str], list[float]]) -> Path:
+    """A study with only the tables and configs the block reads."""
+    study = tmp_path / "study"
+    rows, robust = [COLUMNS], ["terrain,goal_period,method,iqm,ci_low,ci_high,p_improvement"]
+    for (cell, method), values in crashes.items():
+        terrain, period = cell.split(":")
+        for seed, c in enumerate(values):
+            rows.append(f"{terrain},{float(period)},{method},{seed},{c},5.0,{5.0 + seed / 20}")
+            config = study / method / f"seed{seed}" / "config.json"
+            config.parent.mkdir(parents=True, exist_ok=True)
+            config.write_text(json.dumps({"task": "quad-arm"}))
+        robust.append(f"{terrain},{float(period)},{method},1.0,0.5,1.5,")
+    (study / "table_runs.csv").write_text("\n".join(rows) + "\n")
+    (study / "table_robust.csv").write_text("\n".join(robust) + "\n")
+    return study
+
+
+GRID = {("medium:2", "uniform"): [100, 110, 120], ("medium:2", "deimos"): [10, 15, 20],
+        ("easy:2", "uniform"): [10, 20, 30], ("easy:2", "deimos"): [100, 110, 120],
+        ("medium:2", "rnd"): [500, 510, 520], ("easy:2", "rnd"): [500, 505, 515],
+        ("medium:2", "deimos-canonical"): [1000, 1010, 1020],
+        ("easy:2", "deimos-canonical"): [1000, 1010, 1020]}
+
+
+def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> None:
+    text = results_block(_synthetic(tmp_path / "a", GRID), tmp_path / "README.md")
+    # deimos 15 ± 2.9 against 110 ± 5.8: t = 14.7 on 2.9 degrees of freedom; smaller SE.
+    assert "Uniform on medium terrain at T = 2 s, with a smaller SE: *holds at 3 seeds of " \
+        "deimos, 3 of uniform* (deimos 15.0 ± 2.9, uniform 110.0 ± 5.8, p = 0.00; DEIMOS's SE " \
+        "is the smaller;" in text
+    assert "deimos 54.27 ± 7.08): *holds at 3 seeds of deimos, 3 of uniform* (uniform 20.0 ± " \
+        "5.8, deimos 110.0 ± 5.8, p = 0.00)." in text
+    # canonical against uniform, deimos and rnd in two cells: 6 comparisons, all far above.
+    assert "every cell (paper: ≈ 10 k crashes everywhere): *holds at 3 seeds* (significantly " \
+        "more in 6 of 6 method-and-cell comparisons, significantly fewer in 0 (Bonferroni " \
+        "over the 6); its highest run anywhere: 1020.0)." in text
+    # The same rewards for both (arm 5; base 5, 5.05, 5.1): no spread in arm, equal base.
+    assert "(arm: deimos 5.00 ± 0.00, uniform 5.00 ± 0.00, holds; base: deimos 5.05 ± 0.03, " \
+        "uniform 5.05 ± 0.03, holds)" in text
+    assert "The other methods there: `deimos-canonical` 1010.0 ± 5.8 (n = 3; runs 1000.0, " \
+        "1010.0, 1020.0; P(deimos fewer) = 1.00); `rnd` 510.0 ± 5.8" in text
+    # canonical at 0, 1, 2 on easy: far below deimos (t = 19, p = 0.003 < 0.05 / 6) and rnd,
+    # not significantly below uniform's 10, 20, 30 (p = 0.08).
+    low = {**GRID, ("easy:2", "deimos-canonical"): [0, 1, 2]}
+    text = results_block(_synthetic(tmp_path / "b", low), tmp_path / "README.md")
+    assert "*does not hold at 3 seeds* (significantly more in 3 of 6 method-and-cell " \
+        "comparisons, significantly fewer in 2 (Bonferroni over the 6)" in text
+
+
+def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:
+    study = _synthetic(tmp_path, GRID)
+    table = study / "table_runs.csv"
+    good = table.read_text()
+    table.write_text(good.replace("medium,2.0,rnd,1,510,", "medium,2.0,rnd,1,nan,"))
+    with pytest.raises(ValueError, match=r"table_runs\.csv:\d+: crashes not finite \(rnd seed 1"):
+        results_block(study, tmp_path / "README.md")
+    table.write_text(good + "medium,2.0,rnd,1,510,5.0,5.0\n")
+    with pytest.raises(ValueError, match="rnd seed 1 at medium:2 appears twice"):
+        results_block(study, tmp_path / "README.md")
+    table.write_text(good.replace(",crashes,", ",crash_count,"))
+    with pytest.raises(ValueError, match=r"columns \['crashes'\] are missing"):
+        results_block(study, tmp_path / "README.md")
+    table.write_text(good)
+    robust = study / "table_robust.csv"
+    robust.write_text("\n".join(line for line in robust.read_text().splitlines()
+                                if not line.startswith("medium,2.0,deimos,")) + "\n")
+    with pytest.raises(ValueError, match="no row for 'deimos' at medium:2"):
+        results_block(study, tmp_path / "README.md")
+
+
+def test_markers_in_a_fence_or_mid_line_do_not_count_and_crlf_is_kept(tmp_path: Path) -> None:
+    study = _synthetic(tmp_path, GRID)
+    readme = tmp_path / "README.md"
+    fenced = f"Use `{BEGIN}` and `{END}`.\n```\n{BEGIN} -->\n{END}\n```\n"
+    readme.write_text(fenced)
+    with pytest.raises(ValueError, match=r"outside code fences.*\(found 0 and 0\)"):
+        update_readme(study, readme)
+    readme.write_bytes((fenced + f"{BEGIN} -->\nstale numbers\n{END}\nafter\n").replace(
+        "\n", "\r\n").encode())
+    update_readme(study, readme)
+    data = readme.read_bytes().decode()
+    assert data.startswith(fenced.replace("\n", "\r\n")) and data.endswith(f"{END}\r\nafter\r\n")
+    assert "stale numbers" not in data and "\n" not in data.replace("\r\n", "")
+    assert "| 2 s | 110.0 ± 5.8 (3) | 15.0 ± 2.9 (3) |" in data
