@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import statistics
 from pathlib import Path
 
 from deimos.cli_types import parse_cells
+from deimos.study.stats import detectable_difference, power_for
 
 ALPHA = 0.05
 POWER = 0.8
@@ -65,8 +65,6 @@ def main() -> None:
     other = cell_crashes(rows, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
-    z = statistics.NormalDist()
-    z_alpha = z.inv_cdf(1 - ALPHA / 2)
     effect = args.effect * mean_base
     print(f"{args.cell}: {args.baseline} {mean_base:.1f} crashes (SD {sd_base:.1f}, "
           f"n = {len(base)}), {args.method} {statistics.fmean(other):.1f} "
@@ -74,9 +72,8 @@ def main() -> None:
     print(f"seeds per method | smallest difference found with {POWER:.0%} power "
           f"| power for {args.effect:.0%} ({effect:.0f} crashes)")
     for n in seeds:
-        se = math.sqrt((sd_base**2 + sd_other**2) / n)
-        detectable = (z_alpha + z.inv_cdf(POWER)) * se
-        power = z.cdf(effect / se - z_alpha)
+        detectable = detectable_difference(sd_base, sd_other, n, ALPHA, POWER)
+        power = power_for(effect, sd_base, sd_other, n, ALPHA)
         print(f"{n:16d} | {detectable:6.0f} ({detectable / mean_base:4.0%} of "
               f"{args.baseline}'s mean) | {power:.0%}")
 

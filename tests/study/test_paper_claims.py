@@ -20,6 +20,7 @@ from deimos.study.paper_claims import (
     update_readme,
 )
 from deimos.study.report import write_report
+from deimos.study.stats import detectable_difference, power_for
 
 FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
 
@@ -34,6 +35,16 @@ def test_fewer_verdict_follows_welchs_test() -> None:
     assert fewer_verdict([1, 2, 3], [2, 3, 4])[0] == "inconclusive"
     verdict, p = fewer_verdict([1], [2, 3])  # one run has no spread
     assert verdict == "inconclusive" and p != p
+
+
+def test_power_follows_the_normal_formula() -> None:
+    # SDs 70.71 and 141.42, 10 runs each: SE sqrt(25 000 / 10) = 50, so the difference found
+    # with 80 % power is (1.95996 + 0.84162) x 50 = 140.08; the power for 75 is
+    # Phi(75 / 50 - 1.95996) = Phi(-0.46) = 0.323.
+    sd_a, sd_b = 50 * 2**0.5, 100 * 2**0.5
+    assert detectable_difference(sd_a, sd_b, 10) == pytest.approx(140.08, abs=0.01)
+    assert power_for(75, sd_a, sd_b, 10) == pytest.approx(0.323, abs=0.001)
+    assert power_for(-75, sd_a, sd_b, 10) == power_for(75, sd_a, sd_b, 10)
 
 
 def test_equivalence_needs_the_interval_inside_the_margin() -> None:
@@ -212,6 +223,12 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
     # The same rewards for both (arm 5; base 5, 5.05, 5.1): no spread in arm, equal base.
     assert "(arm: deimos 5.00 ± 0.00, uniform 5.00 ± 0.00, holds; base: deimos 5.05 ± 0.03, " \
         "uniform 5.05 ± 0.03, holds)" in text
+    # Power: SDs 10 (uniform) and 5 (deimos): SE sqrt(125 / 5) = 5 at 5 seeds, so 2.80 x 5 =
+    # 14 crashes (13 % of 110); the paper's -42 % of 110 is 46.7 crashes, far beyond it.
+    assert "SD 10 for uniform over 3 runs, 5 for deimos over 3): 5 seeds each find a " \
+        "difference of 14 crashes (13 % of uniform's 110) with 80 % power, 10 seeds each 10 " \
+        "(9 %); the paper's relative difference (−42 %, 47 crashes here) is found with 100 % " \
+        "power at 5 seeds and 100 % at 10 (`python bench/study_power.py a/study` for" in text
     assert "The other methods there: `deimos-canonical` 1010.0 ± 5.8 (n = 3; runs 1000.0, " \
         "1010.0, 1020.0; P(deimos fewer) = 1.00); `rnd` 510.0 ± 5.8" in text
     # canonical at 0, 1, 2 on easy: far below deimos (t = 19, p = 0.003 < 0.05 / 6) and rnd,

@@ -13,13 +13,19 @@ import csv
 import json
 import math
 import os
+import statistics
 from collections.abc import Sequence
 from pathlib import Path
 
 from scipy import stats
 
 from deimos.atomic import write_text_atomic
-from deimos.study.stats import mean_se, probability_of_improvement
+from deimos.study.stats import (
+    detectable_difference,
+    mean_se,
+    power_for,
+    probability_of_improvement,
+)
 from deimos.study.tables import pm
 
 ALPHA = 0.05
@@ -182,6 +188,7 @@ def results_block(study: str | Path, readme: str | Path) -> str:
                   f"\"nearly the same\": within ± {EQUIVALENCE_MARGIN:.0%} of Uniform's mean by "
                   "two one-sided tests):"]
     lines += _claims(runs, values, mse, nu, nd)
+    lines += ["", _power_line(values(med, "uniform"), values(med, "deimos"), study, readme)]
     lines += _equal_tracking_lines(study)
     lines.append(END)
     return "\n".join(lines)
@@ -227,6 +234,24 @@ def _claims(runs: dict[Cell, Runs], values, mse, nu: int, nd: int) -> list[str]:
             for g, v in zip(groups, verdicts, strict=True))
         + ").")
     return out
+
+
+def _power_line(uniform: list[float], deimos: list[float], study: Path, readme: Path) -> str:
+    """How large a difference at medium, T = 2 s the runs' spreads let 5 and 10 seeds find."""
+    sd_u, sd_d = statistics.stdev(uniform), statistics.stdev(deimos)
+    mean_u = statistics.fmean(uniform)
+    paper = 1 - PAPER_MEDIUM[2.0]["deimos"][0] / PAPER_MEDIUM[2.0]["uniform"][0]
+    found = {n: detectable_difference(sd_u, sd_d, n, ALPHA) for n in (5, 10)}
+    power = {n: power_for(paper * mean_u, sd_u, sd_d, n, ALPHA) for n in (5, 10)}
+    pct = {n: 100 * found[n] / mean_u for n in found}
+    return (f"Power at medium, T = 2 s (normal approximation, two-sided α = {ALPHA}, with the "
+            f"spreads so far: SD {sd_u:.0f} for uniform over {len(uniform)} runs, {sd_d:.0f} "
+            f"for deimos over {len(deimos)}): 5 seeds each find a difference of "
+            f"{found[5]:.0f} crashes ({pct[5]:.0f} % of uniform's {mean_u:.0f}) with 80 % "
+            f"power, 10 seeds each {found[10]:.0f} ({pct[10]:.0f} %); the paper's relative "
+            f"difference (−{100 * paper:.0f} %, {paper * mean_u:.0f} crashes here) is found "
+            f"with {100 * power[5]:.0f} % power at 5 seeds and {100 * power[10]:.0f} % at 10 "
+            f"(`python bench/study_power.py {_rel(study, readme)}` for other counts).")
 
 
 def _canonical_claim(runs: dict[Cell, Runs]) -> str:

@@ -7,11 +7,13 @@ then mean ± standard error over seeds (SE = sample std / sqrt(n)).
 Beyond the paper, with rliable's definitions (Agarwal et al., 2021) computed with numpy (rliable
 itself pins old numpy/arch versions): the interquartile mean (IQM), its percentile-bootstrap
 confidence interval over seeds, and the probability of improvement between two methods' runs.
+And, to size a study, the difference two methods' spreads let it detect (normal approximation).
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -19,10 +21,12 @@ import numpy as np
 __all__ = [
     "PAPER_POINTS",
     "bootstrap_ci",
+    "detectable_difference",
     "iqm",
     "mean_se",
     "nan_mean_se",
     "paper_aggregate",
+    "power_for",
     "probability_of_improvement",
 ]
 
@@ -87,3 +91,20 @@ def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
     a = np.asarray(x, dtype=float)[:, None]
     b = np.asarray(y, dtype=float)[None, :]
     return float(((a < b) + 0.5 * (a == b)).mean())
+
+
+def detectable_difference(sd_a: float, sd_b: float, n: int, alpha: float = 0.05,
+                          power: float = 0.8) -> float:
+    """The smallest difference of means that a two-sided test at ``alpha`` finds with ``power``.
+
+    With ``n`` runs of each method whose runs spread by ``sd_a`` and ``sd_b``; normal
+    approximation, so with few runs a t-test needs somewhat more.
+    """
+    z = statistics.NormalDist()
+    return (z.inv_cdf(1 - alpha / 2) + z.inv_cdf(power)) * math.sqrt((sd_a**2 + sd_b**2) / n)
+
+
+def power_for(difference: float, sd_a: float, sd_b: float, n: int, alpha: float = 0.05) -> float:
+    """The power of that test for a true ``difference`` (the far tail left out)."""
+    z = statistics.NormalDist()
+    return z.cdf(abs(difference) / math.sqrt((sd_a**2 + sd_b**2) / n) - z.inv_cdf(1 - alpha / 2))
