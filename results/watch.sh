@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Keeps a session's finished study runs safe: every 2 minutes, collects the runs that finished
+# in ../study-runs/quad-arm into results/quad-arm, regenerates the report and commits results/
+# only, naming each run and the commit it ran from (its config.json, "code"). Where README.md
+# has no uncommitted edits, it also rewrites and commits README's generated Results block
+# (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
+#
+#   nohup bash results/watch.sh > ../study-runs/watch.out 2>&1 &   # from the main checkout
+#   WATCH_ONCE=1 bash results/watch.sh                              # one pass, then stop
+#
+# It runs at normal priority: beside two study processes a `nice`d report takes ten times longer.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+runs="$(dirname "$PWD")/study-runs/quad-arm"
+command -v deimos > /dev/null || { echo "error: no deimos on PATH (activate the venv)" >&2; exit 1; }
+
+say() { echo "$(date -u '+%F %T') $*"; }
+
+once() {
+    local out collected names readme=()
+    out=$(deimos collect "$runs" --out results/quad-arm 2>&1) || { say "collect failed: $out"; return; }
+    collected=$(awk '/^collected/ {sub(":", "", $2); print $2}' <<< "$out")
+    [[ -n "$collected" ]] || return 0
+    names=$(while read -r run; do
+        sha=$(python -c "import json, sys; print(json.load(open(sys.argv[1]))['code']['git_commit'][:7])" \
+            "results/quad-arm/$run/config.json")
+        printf '%s (%s) ' "$run" "$sha"
+    done <<< "$collected")
+    if git diff --quiet -- README.md; then
+        deimos report results/quad-arm --readme README.md
+        readme=(README.md)
+    else
+        say "README.md has uncommitted edits: its Results block is left for you"
+        deimos report results/quad-arm
+    fi
+    git add -- results/quad-arm
+    git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); report regenerated" \
+        -- results/quad-arm "${readme[@]}"
+    say "committed ${names% }"
+}
+
+while true; do
+    once
+    [[ -n "${WATCH_ONCE:-}" ]] && break
+    sleep 120
+done
