@@ -112,17 +112,13 @@ def equivalence_verdict(x: Sequence[float], y: Sequence[float],
     """
     if len(x) < 2 or len(y) < 2:
         return "inconclusive"
-    (mx, sx), (my, sy) = mean_se(x), mean_se(y)
-    gap, m = abs(mx - my), margin * abs(my)
-    se = math.hypot(sx, sy)
-    if se == 0:
-        return "holds" if gap <= m else "does not hold"
-    vx, vy = sx**4 / (len(x) - 1), sy**4 / (len(y) - 1)
-    dof = se**4 / (vx + vy) if vx + vy > 0 else math.inf
-    half = float(stats.t.ppf(1 - ALPHA, dof)) * se
-    if gap + half <= m:
+    m = margin * abs(statistics.fmean(y))
+    if statistics.stdev(x) == statistics.stdev(y) == 0:  # no interval: the means decide
+        return "holds" if abs(statistics.fmean(x) - statistics.fmean(y)) <= m else "does not hold"
+    low, high = stats.ttest_ind(x, y, equal_var=False).confidence_interval(1 - 2 * ALPHA)
+    if -m <= low and high <= m:
         return "holds"
-    return "does not hold" if gap - half > m else "inconclusive"
+    return "does not hold" if low > m or high < -m else "inconclusive"
 
 
 def results_block(study: str | Path, readme: str | Path) -> str:
