@@ -138,5 +138,6 @@ def test_report_section_averages_each_runs_tail_then_seeds(tmp_path: Path) -> No
     # A τ sweep's runs, collected as their own method, get their own table.
     write(0, {100: Rescored({0.3: (0.5, 0.25, 0.5)}, 0.6)}, method="deimos-tau0.3")
     lines = report_section(tmp_path)
-    assert "`deimos-tau0.3` (1 seed; state share of the fear's variance 0.60 ± 0.00):" in lines
-    assert "| 0.3 | 0.50 ± 0.00 | 0.25 ± 0.00 | 0.50 ± 0.00 |" in lines
+    # One seed has no SE: the means alone.
+    assert "`deimos-tau0.3` (1 seed; state share of the fear's variance 0.60):" in lines
+    assert "| 0.3 | 0.50 | 0.25 | 0.50 |" in lines

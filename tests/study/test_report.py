@@ -19,6 +19,7 @@ from deimos.study.report import (
     probability_of_improvement,
     write_report,
 )
+from deimos.study.tables import pm
 from deimos.study.training_logs import fear_methods, stack, tail_mean_se, training_curves
 from deimos.study.training_sections import PRESET_LEVELS, fear_figure, training_figure
 
@@ -34,10 +35,21 @@ def test_paper_aggregate_is_rolling_5_then_sum_of_last_10() -> None:
         paper_aggregate([])
 
 
+def test_pm_formats_mean_and_se_and_leaves_out_what_is_missing() -> None:
+    nan = float("nan")
+    assert pm(2.344, 0.5, 2) == "2.34 ± 0.50"
+    assert pm(3.0, nan, 1) == "3.0"  # a single run: the mean alone
+    assert pm(nan, 0.5, 1) == "-"
+    assert pm(1.5, 0.25, 1, sign=True) == "+1.5 ± 0.2"  # round half to even
+    assert pm(-0.004, nan, 2, sign=True) == "+0.00"  # a rounding -0 shows as +0
+    assert pm(-2.0, 1.0, 0, sign=True) == "-2 ± 1"
+
+
 def test_mean_se_iqm_and_improvement_by_hand() -> None:
     m, se = mean_se([1.0, 2.0, 3.0, 4.0])
     assert m == 2.5 and se == pytest.approx(math.sqrt(5 / 3) / 2)  # std(ddof=1) = 1.29
-    assert mean_se([7.0]) == (7.0, 0.0)
+    m, se = mean_se([7.0])  # one value has no SE
+    assert m == 7.0 and math.isnan(se)
     # IQM of 8 values drops 2 per side: mean(3, 4, 5, 6) = 4.5; agrees with scipy's trim_mean.
     x = [1, 2, 3, 4, 5, 6, 7, 100]
     assert iqm(x) == 4.5 == pytest.approx(stats.trim_mean(x, 0.25))
@@ -274,8 +286,8 @@ def test_final_table_counts_only_runs_with_final_eval(tmp_path: Path) -> None:
     study = _copy_fixture(tmp_path)
     (study / "uniform" / "seed1" / "final_eval.jsonl").unlink()
     text = write_report(study).read_text()
-    # uniform seed 0 alone: medium crashes 12, arm 0.5, base 0.7, SE 0.
-    assert "| medium | 2.0 | uniform | 1 | 12.00 ± 0.00 | 0.500 ± 0.000 | 0.700 ± 0.000 |" in text
+    # uniform seed 0 alone: medium crashes 12, arm 0.5, base 0.7, and no SE.
+    assert "| medium | 2.0 | uniform | 1 | 12.00 | 0.500 | 0.700 |" in text
 
 
 def test_figures_plot_mean_and_se_over_seeds_per_iteration() -> None:

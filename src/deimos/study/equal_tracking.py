@@ -27,7 +27,7 @@ import numpy as np
 
 from deimos.study.evaluations import Cell, Run, by_iteration, number
 from deimos.study.stats import mean_se
-from deimos.study.tables import write_csv
+from deimos.study.tables import pm, write_csv
 
 __all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "difference_interval", "difference_table",
            "fit_line", "report_section"]
@@ -102,12 +102,12 @@ def report_section(study: str | Path, rows: Iterable[dict], groups: Sequence[str
                          "determine the line | - | - | - | - |")
             continue
         shown = ["-", "-", "-"] if r["method"] == baseline else [
-            f"{_signed(r['difference'])} ± {r['difference_se']:.2f}",
+            pm(r["difference"], r["difference_se"], 2, sign=True),
             "-" if math.isnan(r["difference_ci_low"])
             else f"[{_signed(r['difference_ci_low'])}, {_signed(r['difference_ci_high'])}]",
-            f"{_signed(r['raw_difference'])} ± {r['raw_difference_se']:.2f}"]
+            pm(r["raw_difference"], r["raw_difference_se"], 2, sign=True)]
         lines.append(f"| {cell[0]} | {cell[1]} | {r['method']} | {r['runs']} | "
-                     f"{_signed(r['residual_mean'])} ± {r['residual_se']:.2f} | "
+                     f"{pm(r['residual_mean'], r['residual_se'], 2, sign=True)} | "
                      + " | ".join(shown) + f" | {r['inside_range']:.2f} |")
     write_csv(Path(study) / "table_equal_tracking.csv", table)
     return [*lines, ""]
@@ -247,7 +247,7 @@ def _difference(values: Sequence[float], reference: Sequence[float]) -> tuple[fl
 
 def _signed(value: float) -> str:
     """``value`` with a sign and 2 decimals; a rounding -0.00 shows as +0.00."""
-    return f"{round(value, 2) + 0.0:+.2f}"
+    return pm(value, math.nan, 2, sign=True)
 
 
 def _points(rows: Iterable[dict], groups: Sequence[str]) -> Points:

@@ -26,6 +26,7 @@ import torch
 
 from deimos.atomic import write_text_atomic
 from deimos.study.stats import mean_se
+from deimos.study.tables import pm
 
 __all__ = ["CSV_NAME", "FEAR_SAMPLERS", "THRESHOLDS", "ChoosingCheckpoint", "Rescored",
            "choosing_checkpoints", "fractions", "read_threshold_csv", "report_section", "rescore",
@@ -211,13 +212,13 @@ def report_section(study: str | Path) -> list[str]:
         share = mean_se([s for _, s in tails])
         seeds = f"{len(tails)} seed{'s' if len(tails) != 1 else ''}"
         lines += [f"`{variant}` ({seeds}; state share of the fear's variance "
-                  f"{share[0]:.2f} ± {share[1]:.2f}):", "",
+                  f"{pm(*share, 2)}):", "",
                   "| τ | pass | fallback | mixed |", "|---|---|---|---|"]
         for t in tails[0][0]:
             cells = []
             for k in range(3):
                 m, se = mean_se([f[t][k] for f, _ in tails if t in f])
-                cells.append(f"{m:.2f} ± {se:.2f}")
+                cells.append(pm(m, se, 2))
             lines.append(f"| {t:g} | " + " | ".join(cells) + " |")
         lines.append("")
     if not lines:

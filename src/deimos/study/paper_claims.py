@@ -297,9 +297,11 @@ def _equal_tracking_lines(study: Path) -> list[str]:
                 "against Uniform's line at the same goal rewards, bootstrap 95 % over runs):")
     text = []
     if med is not None:
-        text.append(f"medium, T = 2 s {float(med['difference']):+.1f} ± "
-                    f"{float(med['difference_se']):.1f} {ci(med)}, against a raw "
-                    f"{float(med['raw_difference']):+.1f} ± {float(med['raw_difference_se']):.1f}")
+        def diff(key: str) -> str:
+            return pm(float(med[key]), float(med[f"{key}_se"]), 1, sign=True)
+
+        text.append(f"medium, T = 2 s {diff('difference')} {ci(med)}, against a raw "
+                    f"{diff('raw_difference')}")
     rest = [float(r["difference"]) for r in rows if r is not med]
     if rest:
         text.append(f"the other cells {min(rest):+.1f} to {max(rest):+.1f}")

@@ -47,11 +47,11 @@ def paper_aggregate(series: Sequence[float], window: int = 5, last: int = 10) ->
 
 
 def mean_se(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and standard error (sample std / sqrt(n); 0 for a single value)."""
+    """Mean and standard error (sample std / sqrt(n); NaN for a single value, which has none)."""
     x = np.asarray(values, dtype=float)
     if x.size == 0:
         raise ValueError("mean_se: no values")
-    se = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else 0.0
+    se = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
     return float(x.mean()), se
 
 

@@ -23,6 +23,13 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     write_atomic(path, lambda p: p.write_text(buf.getvalue(), newline=""))
 
 
-def pm(mean: float, se: float, digits: int) -> str:
-    """``"mean ± se"`` with ``digits`` decimals; ``"-"`` for a missing (NaN) value."""
-    return "-" if math.isnan(mean) else f"{mean:.{digits}f} ± {se:.{digits}f}"
+def pm(mean: float, se: float, digits: int, sign: bool = False) -> str:
+    """``"mean ± se"`` with ``digits`` decimals (``sign``: with the mean's sign, -0 as +0).
+
+    ``"-"`` for a missing (NaN) mean; the mean alone where the SE is NaN (a single run has
+    none).
+    """
+    if math.isnan(mean):
+        return "-"
+    head = f"{round(mean, digits) + 0.0:+.{digits}f}" if sign else f"{mean:.{digits}f}"
+    return head if math.isnan(se) else f"{head} ± {se:.{digits}f}"
