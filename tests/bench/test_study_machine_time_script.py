@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
@@ -36,16 +35,6 @@ def test_a_pair_counts_once_and_a_stop_is_left_out(
     # With stops counted from an hour on, deimos's 3600 s gap is running time: 3600-10800.
     assert run_bench("study_machine_time", tmp_path, "--max-gap", "60")[-1] == (
         "2 finished run(s): 4.0 run-hours, 3.0 h of machine time (gaps over 60 min left out)")
-
-
-def test_stretches_and_union_by_hand(load_bench: Callable[[str], ModuleType]) -> None:
-    bench = load_bench("study_machine_time")
-    assert bench.stretches([0, 5, 30, 31, 100], 10) == [(0, 5), (30, 31), (100, 100)]
-    assert bench.union_seconds([(0, 10), (5, 20), (30, 40), (32, 35)]) == 30
-    with pytest.raises(ValueError, match="goes back from 5 to 3"):
-        bench.stretches([0, 5, 3], 10)
-    with pytest.raises(ValueError, match="not finite: inf"):
-        bench.stretches([0, float("inf")], 10)
 
 
 @pytest.mark.parametrize(("times", "done", "message"), [

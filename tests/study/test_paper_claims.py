@@ -101,6 +101,9 @@ def test_the_tiny_studys_block_has_its_hand_computed_numbers(tmp_path: Path, stu
     # Two runs per method fit no equal-tracking line, so the block has none.
     assert not (study / "table_equal_tracking.csv").exists()
     assert not any("At equal tracking" in line for line in block)
+    # Then how the runs trained (tests/study/test_training_claims.py), the machine time last.
+    assert any(line.startswith("How the runs trained") for line in block)
+    assert block[-3].startswith("Machine time: the 4 finished runs took")
 
 
 def test_equal_tracking_line_names_the_intervals_that_exclude_zero(

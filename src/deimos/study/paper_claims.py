@@ -27,6 +27,7 @@ from deimos.study.stats import (
     probability_of_improvement,
 )
 from deimos.study.tables import pm
+from deimos.study.training_claims import training_lines
 
 ALPHA = 0.05
 """Significance level of every verdict."""
@@ -186,6 +187,7 @@ def results_block(study: str | Path, readme: str | Path) -> str:
     lines += _claims(runs, values, mse, nu, nd)
     lines += ["", _power_line(values(med, "uniform"), values(med, "deimos"), study, readme)]
     lines += _equal_tracking_lines(study)
+    lines += training_lines(study, readme)
     lines.append(END)
     return "\n".join(lines)
 

@@ -1,18 +1,20 @@
 """The report's sections from the runs' training logs: training curves, terrain level, fear.
 
 Each is a figure of mean ± SE bands over seeds per iteration and, where it says more, a table of
-each run's mean over its last 10 % of iterations (mean ± SE over seeds). Columns an older run
+each run's mean over its last 10 % of iterations (mean ± SE over seeds), also written as CSV
+(``table_terrain.csv``, ``table_fear.csv``) for the README's block. Columns an older run
 lacks are skipped; a section without data gives no lines.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from deimos.study.figures import Curve, colours, image, panel_figure, save
 from deimos.study.stats import mean_se
-from deimos.study.tables import pm
+from deimos.study.tables import pm, write_csv
 from deimos.study.training_logs import Runs, fear_methods, lowest_level_iteration, tail_mean_se
 
 if TYPE_CHECKING:
@@ -66,12 +68,19 @@ def terrain_section(study: Path, curves: dict[str, Runs]) -> list[str]:
              "walk.", "",
              "| method | seeds | terrain level, last 10 % ± SE | iteration of the lowest level "
              "± SE |", "|---|---|---|---|"]
+    table = []
     for s in sorted(curves):
         tail = tail_mean_se(curves[s], "train/terrain_level")
         turns = [t for run in curves[s] if (t := lowest_level_iteration(run)) is not None]
         if tail is not None:
-            turn = pm(*mean_se(turns), 1) if turns else "-"
-            lines.append(f"| {s} | {tail[2]} | {pm(tail[0], tail[1], 2)} | {turn} |")
+            turn = mean_se(turns) if turns else (math.nan, math.nan)
+            lines.append(f"| {s} | {tail[2]} | {pm(tail[0], tail[1], 2)} | {pm(*turn, 1)} |")
+            table.append({"method": s, "seeds": tail[2], "terrain_level_mean": tail[0],
+                          "terrain_level_se": tail[1], "turned_runs": len(turns),
+                          "turn_mean": turn[0], "turn_se": turn[1],
+                          "turn_min": min(turns, default=math.nan),
+                          "turn_max": max(turns, default=math.nan)})
+    write_csv(study / "table_terrain.csv", table)
     return [*lines, "", image(save(fig, study / "terrain_levels.png")), ""]
 
 
@@ -100,9 +109,16 @@ def fear_section(study: Path, curves: dict[str, Runs]) -> list[str]:
              "iterations, then mean ± SE over seeds.", "",
              "| method | seeds | " + " | ".join(label for _, label in shown) + " |",
              "|---|---|" + "---|" * len(shown)]
+    table = []
     for s in methods:
         cells = ["-" if (t := tails[s][key]) is None else pm(t[0], t[1], 3) for key, _ in shown]
         lines.append(f"| {s} | {len(curves[s])} | " + " | ".join(cells) + " |")
+        row: dict[str, object] = {"method": s, "seeds": len(curves[s])}
+        for key, _ in shown:
+            t = tails[s][key] or (math.nan, math.nan, 0)
+            row[f"{key}_mean"], row[f"{key}_se"] = t[0], t[1]
+        table.append(row)
+    write_csv(study / "table_fear.csv", table)
     return [*lines, "", image(save(fig, study / "fear_diagnostics.png")), ""]
 
 

@@ -1,0 +1,81 @@
+"""The README block's training lines: curriculum, fear diagnostics, correlations, machine time."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from deimos.study.report import write_report
+from deimos.study.training_claims import training_lines
+
+FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
+
+
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny study with its report written once for this module's tests."""
+    study = tmp_path_factory.mktemp("reported") / "tiny_study"
+    shutil.copytree(FIXTURE, study)
+    write_report(study)
+    return study
+
+
+def _write(path: Path, rows: list[list[object]]) -> None:
+    path.write_text("\n".join(",".join(map(str, r)) for r in rows) + "\n")
+
+
+def test_the_tiny_studys_training_lines_by_hand(reported: Path) -> None:
+    lines = training_lines(reported, reported.parent / "README.md")
+    # Terrain level over the last 10 % (iterations 18, 19): uniform 4.1 and 4.5, deimos 5.1 and
+    # 5.6; held-out AUC 0.65 and 0.55 (seed 1's 19 is empty), pass 0.4 and 0.2, fallback 0.1
+    # and 0.3. Every level ramps up from iteration 0, so each run's lowest level is at 0.
+    assert "| uniform | 2 | 0.0 ± 0.0 | 4.30 ± 0.20 | - | - | - |" in lines
+    assert "| deimos | 2 | 0.0 ± 0.0 | 5.35 ± 0.25 | 0.60 ± 0.05 | 0.30 ± 0.10 | 0.20 ± 0.10 |" \
+        in lines
+    # Two runs give r = ±1 or none (their rewards are constant here): no correlation line.
+    assert not any(line.startswith("Per run, how crashes follow") for line in lines)
+    # Each run ticks 10 s for 190 s and finishes 60 s later: 4 x 250 s = 0.28 run-hours; the
+    # two pairs run 1000-1250 and 1400-1650: 500 s = 0.14 h.
+    (machine,) = [line for line in lines if line.startswith("Machine time")]
+    assert machine.startswith("Machine time: the 4 finished runs took 0.1 h (0.3 run-hours; "
+                              "`python bench/study_machine_time.py tiny_study`")
+
+
+def test_turn_ranges_unturned_runs_and_correlation_ranges(tmp_path: Path) -> None:
+    study = tmp_path / "study"
+    study.mkdir()
+    _write(study / "table_terrain.csv", [
+        ["method", "seeds", "terrain_level_mean", "terrain_level_se", "turned_runs", "turn_mean",
+         "turn_se", "turn_min", "turn_max"],
+        ["rnd", 3, 1.0, 0.1, 2, 130.0, 10.0, 120, 140],  # one run still falling
+        ["deimos", 1, 0.5, "nan", 1, 160.0, "nan", 160, 160],  # one run: no SE, no range
+        ["uniform", 2, 0.8, 0.05, 0, "nan", "nan", "nan", "nan"]])  # none turned
+    _write(study / "table_correlations.csv", [
+        ["method", "group", "terrain", "goal_period", "runs", "pearson_r"],
+        ["deimos", "base", "medium", 2.0, 3, 0.5], ["deimos", "base", "easy", 2.0, 3, 0.9],
+        ["deimos", "base", "hard", 2.0, 3, "nan"], ["uniform", "base", "medium", 2.0, 3, -0.25],
+        ["rnd", "base", "medium", 2.0, 3, 0.99]])  # other methods: not shown
+    lines = training_lines(study, tmp_path / "README.md")
+    rows = [line for line in lines if line.startswith("| ") and "method" not in line]
+    assert rows == ["| uniform | 2 | - (0 of 2 turned) | 0.80 ± 0.05 | - | - | - |",
+                    "| deimos | 1 | 160.0 | 0.50 | - | - | - |",
+                    "| rnd | 3 | 130.0 ± 10.0 (120–140; 2 of 3 turned) | 1.00 ± 0.10 | - | - | - |"]
+    assert ("Pearson r over a method's runs, lowest to highest over the cells): against base "
+            "tracking deimos +0.50 to +0.90, uniform -0.25 to -0.25.") in " ".join(lines)
+    assert not any(line.startswith("Machine time") for line in lines)  # no run has finished
+
+
+def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:
+    _write(tmp_path / "table_terrain.csv", [["method", "seeds"], ["uniform", 2]])
+    with pytest.raises(ValueError, match=r"table_terrain\.csv has no 'turn_mean' column"):
+        training_lines(tmp_path, tmp_path / "README.md")
+    _write(tmp_path / "table_terrain.csv", [
+        ["method", "seeds", "terrain_level_mean", "terrain_level_se", "turned_runs", "turn_mean",
+         "turn_se", "turn_min", "turn_max"], ["uniform", 2, "high", 0.1, 2, 1, 1, 1, 1]])
+    with pytest.raises(ValueError, match=r"'terrain_level_mean' of uniform is not a number"):
+        training_lines(tmp_path, tmp_path / "README.md")
+    _write(tmp_path / "table_terrain.csv", [["seeds"], [2]])
+    with pytest.raises(ValueError, match="has no 'method' column"):
+        training_lines(tmp_path, tmp_path / "README.md")
