@@ -14,22 +14,28 @@ needs somewhat more.
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 from pathlib import Path
 
 from deimos.cli_types import parse_cells
+from deimos.study.paper_claims import load_runs
 from deimos.study.stats import detectable_difference, power_for
 
 ALPHA = 0.05
 POWER = 0.8
 
 
-def cell_crashes(rows: list[dict[str, str]], terrain: str, period: float,
-                 method: str) -> list[float]:
-    """The per-seed crashes of ``method`` in one cell of ``table_runs.csv``'s rows."""
-    crashes = [float(r["crashes"]) for r in rows if r["method"] == method
-               and r["terrain"] == terrain and float(r["goal_period"]) == period]
+def cell_crashes(study: Path, terrain: str, period: float, method: str) -> list[float]:
+    """The per-seed crashes of ``method`` in one cell of the study's ``table_runs.csv``.
+
+    Read by :func:`deimos.study.paper_claims.load_runs`, which refuses damaged tables by line.
+    """
+    try:
+        runs = load_runs(study)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    seeds = runs.get((terrain, period), {}).get(method, {})
+    crashes = [r["crashes"] for _, r in sorted(seeds.items())]
     if len(crashes) < 2:
         raise SystemExit(f"error: table_runs.csv has {len(crashes)} run(s) of {method!r} at "
                          f"{terrain}:{period:g}; a spread needs at least 2")
@@ -47,9 +53,6 @@ def main() -> None:
                         help="relative difference to find, as a fraction of the baseline's mean")
     parser.add_argument("--seeds", default="5,10,15,20", help="seeds per method, comma-separated")
     args = parser.parse_args()
-    table = args.study / "table_runs.csv"
-    if not table.is_file():
-        raise SystemExit(f"error: {table} does not exist; run `deimos report {args.study}`")
     try:
         cells = parse_cells(args.cell)
         seeds = [int(n) for n in args.seeds.split(",")]
@@ -59,10 +62,8 @@ def main() -> None:
         raise SystemExit(f"error: give one --cell (got {args.cell!r}) and seed counts >= 1 "
                          f"(got {args.seeds!r})")
     ((terrain, period),) = cells
-    with table.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    base = cell_crashes(rows, terrain, period, args.baseline)
-    other = cell_crashes(rows, terrain, period, args.method)
+    base = cell_crashes(args.study, terrain, period, args.baseline)
+    other = cell_crashes(args.study, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
     effect = args.effect * mean_base

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-COLUMNS = ["terrain", "goal_period", "method", "seed", "crashes"]
+COLUMNS = ["terrain", "goal_period", "method", "seed", "crashes", "reward_base"]
 
 
 def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
@@ -17,7 +17,7 @@ def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
         writer = csv.writer(f)
         writer.writerow(COLUMNS)
         for seed, (terrain, method, period, crashes) in enumerate(runs):
-            writer.writerow([terrain, period, method, seed, crashes])
+            writer.writerow([terrain, period, method, seed, crashes, 5.0])
 
 
 def test_detectable_difference_and_power_match_the_normal_formula(
@@ -50,3 +50,8 @@ def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
         run_bench("study_power", tmp_path, "--cell", "medium")
     with pytest.raises(SystemExit, match=r"seed counts >= 1 \(got '0,5'\)"):
         run_bench("study_power", tmp_path, "--seeds", "0,5")
+    # A damaged table is refused by line, as the README block refuses it.
+    _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, float("nan")),
+                      ("medium", "deimos", 2.0, 100)])
+    with pytest.raises(SystemExit, match=r"table_runs\.csv:3: crashes not finite"):
+        run_bench("study_power", tmp_path)
