@@ -4,6 +4,7 @@
 # only, naming each run and the commit it ran from (its config.json, "code"). Where README.md
 # has no uncommitted edits, it also rewrites and commits README's generated Results block
 # (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
+# Where the report fails, the collected runs are committed all the same.
 #
 #   nohup bash results/watch.sh > ../study-runs/watch.out 2>&1 &   # from the main checkout
 #   WATCH_ONCE=1 bash results/watch.sh                              # one pass, then stop
@@ -26,12 +27,15 @@ once() {
             "results/quad-arm/$run/config.json")
         printf '%s (%s) ' "$run" "$sha"
     done <<< "$collected")
-    if git diff --quiet -- README.md; then
-        deimos report results/quad-arm --readme README.md
+    # A report that fails (a block the runs cannot fill yet, a damaged file) must not keep the
+    # collected runs from their commit, nor stop the watcher: it says so and commits them.
+    if ! git diff --quiet -- README.md; then
+        say "README.md has uncommitted edits: its Results block is left for you"
+        deimos report results/quad-arm || say "the report failed (above): committing the runs only"
+    elif deimos report results/quad-arm --readme README.md; then
         readme=(README.md)
     else
-        say "README.md has uncommitted edits: its Results block is left for you"
-        deimos report results/quad-arm
+        say "the report or README's block failed (above): committing the runs without the block"
     fi
     git add -- results/quad-arm
     git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); report regenerated" \

@@ -1,0 +1,88 @@
+"""results/watch.sh collects a session's finished study runs and commits them, README aside."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+FIXTURE = ROOT / "tests" / "study" / "fixtures" / "tiny_study"
+README = "# x\n\n<!-- results: begin -->\nold numbers\n<!-- results: end -->\n\nhand text\n"
+
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True,
+                          text=True).stdout
+
+
+@pytest.fixture
+def layout(tmp_path: Path) -> tuple[Path, Path, dict[str, str]]:
+    """A checkout ``main/`` with ``results/watch.sh`` and ``../study-runs/quad-arm`` beside it."""
+    main = tmp_path / "main"
+    (main / "results" / "quad-arm").mkdir(parents=True)
+    shutil.copy(ROOT / "results" / "watch.sh", main / "results" / "watch.sh")
+    (main / "README.md").write_text(README)
+    env = {**os.environ, "WATCH_ONCE": "1",
+           "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+           "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t"}
+    subprocess.run(["git", "init", "-q", str(main)], check=True)
+    _git(main, "add", ".")
+    _git(main, "commit", "-q", "-m", "start")
+    runs = tmp_path / "study-runs" / "quad-arm"
+    runs.mkdir(parents=True)
+    return main, runs, env
+
+
+def _watch(main: Path, env: dict[str, str]) -> str:
+    done = subprocess.run(["bash", "results/watch.sh"], cwd=main, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def _log(main: Path) -> list[str]:
+    return _git(main, "log", "--format=%s").splitlines()
+
+
+def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_can(
+        layout: tuple[Path, Path, dict[str, str]]) -> None:
+    main, runs, env = layout
+    for name in ("uniform/seed0", "uniform/seed1", "deimos/seed0", "deimos/seed1"):
+        shutil.copytree(FIXTURE / name, runs / name, ignore=shutil.ignore_patterns("done.json"))
+    for name in ("uniform/seed0", "uniform/seed1", "deimos/seed0"):  # deimos/seed1 still runs
+        shutil.copy(FIXTURE / name / "done.json", runs / name / "done.json")
+    # One deimos run cannot fill the block (it needs 2 at medium:2): the runs are committed all
+    # the same, with the commit each ran from (the fixture's 000...), and README is left alone.
+    out = _watch(main, env)
+    assert "the report or README's block failed" in out
+    assert _log(main)[0] == ("Study: deimos/seed0 (0000000) uniform/seed0 (0000000) "
+                             "uniform/seed1 (0000000) finished (collected by results/watch.sh); "
+                             "report regenerated")
+    assert (main / "README.md").read_text() == README
+    assert "results/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
+    assert _git(main, "status", "--short") == ""
+    # Once it finishes, the next pass commits it and README's block, and nothing else of README.
+    shutil.copy(FIXTURE / "deimos/seed1/done.json", runs / "deimos/seed1/done.json")
+    _watch(main, env)
+    assert _log(main)[0].startswith("Study: deimos/seed1 (0000000) finished")
+    text = (main / "README.md").read_text()
+    assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 (2) | 15.0 ± 5.0 (2) |" in text
+    assert text.startswith("# x\n\n<!-- results: begin") and text.endswith("end -->\n\nhand text\n")
+    assert _git(main, "status", "--short") == ""
+    # Nothing new: no commit.
+    _watch(main, env)
+    assert len(_log(main)) == 3
+    # A hand edit of README is neither overwritten nor committed with a new run.
+    shutil.copytree(FIXTURE / "uniform/seed0", runs / "rnd/seed0")
+    (main / "README.md").write_text(text + "a hand edit\n")
+    out = _watch(main, env)
+    assert "README.md has uncommitted edits" in out
+    assert _log(main)[0].startswith("Study: rnd/seed0 (0000000) finished")
+    assert _git(main, "status", "--short") == " M README.md\n"
+    assert (main / "README.md").read_text() == text + "a hand edit\n"
