@@ -22,6 +22,7 @@ import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -188,48 +189,63 @@ def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_r
     baseline run drawn every time) are drawn again, up to ``reps`` more. Returns the interval
     and the resamples it rests on; NaN, NaN, 0 if none is left.
     """
-    moments = {run: _Moments(runs[run]) for run in {*base_runs, *method_runs}}
     rng = np.random.default_rng(seed)
-    diffs: list[float] = []
-    for _ in range(2 * reps):
-        if len(diffs) == reps:
-            break
-        drawn = [base_runs[i] for i in rng.integers(0, len(base_runs), len(base_runs))]
-        own = [method_runs[i] for i in rng.integers(0, len(method_runs), len(method_runs))]
-        coef = _Moments.fit([moments[r] for r in drawn])
-        left_out = {r: _Moments.fit([moments[o] for o in drawn if o != r]) for r in set(drawn)}
-        if coef is None or any(c is None for c in left_out.values()):
-            continue
-        base = np.mean([moments[r].residual(left_out[r]) for r in drawn])  # type: ignore[arg-type]
-        diffs.append(float(np.mean([moments[r].residual(coef) for r in own]) - base))
-    if not diffs:
+    nb, nm = len(base_runs), len(method_runs)
+    # All draws up front, in the order a loop drawing again on failure would take them.
+    draws = [(rng.integers(0, nb, nb), rng.integers(0, nm, nm)) for _ in range(2 * reps)]
+    kb = np.stack([np.bincount(b, minlength=nb) for b, _ in draws]).astype(float)
+    km = np.stack([np.bincount(m, minlength=nm) for _, m in draws]).astype(float)
+    base, own = _Moments.stack([runs[r] for r in base_runs]), _Moments.stack(
+        [runs[r] for r in method_runs])
+    # The drawn baseline runs' sums (R resamples), and those sums less each run's copies.
+    xtx = np.einsum("ri,ijk->rjk", kb, base.xtx)
+    xty, n = kb @ base.xty, kb @ base.n
+    coef, ok = _solve(xtx, xty, n)
+    left_coef, left_ok = _solve(xtx[:, None] - kb[..., None, None] * base.xtx,
+                                xty[:, None] - kb[..., None] * base.xty, n[:, None] - kb * base.n)
+    drawn = kb > 0
+    valid = ok & np.all(left_ok | ~drawn, axis=1)
+    base_resid = base.y_mean - np.einsum("ij,rij->ri", base.x_mean, left_coef)
+    ref = np.where(drawn, kb * base_resid, 0.0).sum(axis=1) / nb
+    mine = (km * (own.y_mean - coef @ own.x_mean.T)).sum(axis=1) / nm
+    diffs = (mine - ref)[valid][:reps]
+    if not diffs.size:
         return math.nan, math.nan, 0
     return (float(np.quantile(diffs, alpha / 2)), float(np.quantile(diffs, 1 - alpha / 2)),
-            len(diffs))
+            int(diffs.size))
 
 
-class _Moments:
-    """One run's points reduced to what a least-squares fit and its mean residual need."""
+class _Moments(NamedTuple):
+    """Runs' points reduced to what least-squares fits and mean residuals need, one row each."""
 
-    def __init__(self, points: list[tuple[list[float], float]]) -> None:
-        x = np.column_stack([np.ones(len(points)), np.asarray([p[0] for p in points], float)])
-        y = np.asarray([p[1] for p in points], dtype=float)
-        self.n, self.xtx, self.xty = len(points), x.T @ x, x.T @ y
-        self.x_mean, self.y_mean = x.mean(axis=0), float(y.mean())
+    n: np.ndarray  # (runs,) points per run
+    xtx: np.ndarray  # (runs, d, d) with the intercept's column of ones
+    xty: np.ndarray  # (runs, d)
+    x_mean: np.ndarray  # (runs, d)
+    y_mean: np.ndarray  # (runs,)
 
-    def residual(self, coef: np.ndarray) -> float:
-        """The run's mean residual against the line ``coef``."""
-        return self.y_mean - float(self.x_mean @ coef)
+    @classmethod
+    def stack(cls, runs: list[list[tuple[list[float], float]]]) -> _Moments:
+        """The moments of each run's points."""
+        xs = [np.column_stack([np.ones(len(p)), np.asarray([q[0] for q in p], float)])
+              for p in runs]
+        ys = [np.asarray([q[1] for q in p], dtype=float) for p in runs]
+        return cls(np.asarray([len(p) for p in runs], dtype=float),
+                   np.stack([x.T @ x for x in xs]),
+                   np.stack([x.T @ y for x, y in zip(xs, ys, strict=True)]),
+                   np.stack([x.mean(axis=0) for x in xs]), np.asarray([y.mean() for y in ys]))
 
-    @staticmethod
-    def fit(drawn: list[_Moments]) -> np.ndarray | None:
-        """The least-squares line over the drawn runs' points; None as :func:`fit_line` gives."""
-        if not drawn:
-            return None
-        xtx = sum(m.xtx for m in drawn)
-        if sum(m.n for m in drawn) <= xtx.shape[0] or np.linalg.matrix_rank(xtx) < xtx.shape[0]:
-            return None
-        return np.linalg.solve(xtx, sum(m.xty for m in drawn))
+
+def _solve(xtx: np.ndarray, xty: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched least-squares lines from sums of moments, and where the points determine them.
+
+    A line is determined, as :func:`fit_line` has it, by more points than coefficients and a
+    full-rank ``xtx``; elsewhere the coefficients are those of an identity system (unused).
+    """
+    d = xtx.shape[-1]
+    ok = (n > d) & (np.linalg.matrix_rank(xtx) == d)
+    safe = np.where(ok[..., None, None], xtx, np.eye(d))
+    return np.linalg.solve(safe, xty[..., None])[..., 0], ok
 
 
 def _fit(runs: dict[Run, list[tuple[list[float], float]]], fitted: list[Run],
