@@ -20,6 +20,7 @@ from pathlib import Path
 
 from deimos.study import equal_tracking
 from deimos.study.evaluations import goal_groups, load_evals
+from deimos.study.tables import pm
 
 FORMS = ("linear", "squares", "quadratic")
 """The line's forms: the rewards; plus their squares; plus every pair's product."""
@@ -76,7 +77,7 @@ def main() -> None:
                 continue
             ci = "" if math.isnan(r["difference_ci_low"]) else \
                 f" [{r['difference_ci_low']:+.1f}, {r['difference_ci_high']:+.1f}]"
-            cells.append(f"{r['difference']:+.1f} ± {r['difference_se']:.1f}{ci}")
+            cells.append(pm(r["difference"], r["difference_se"], 1, sign=True) + ci)
         print(f"| {key[0]} | {key[1]} | {key[2]} | {tables['linear'][key]['runs']} | "
               + " | ".join(cells) + " |")
 
