@@ -67,6 +67,26 @@ def test_turn_ranges_unturned_runs_and_correlation_ranges(tmp_path: Path) -> Non
     assert not any(line.startswith("Machine time") for line in lines)  # no run has finished
 
 
+def test_the_early_evaluations_median_and_range_per_iteration(tmp_path: Path) -> None:
+    columns = ["terrain", "goal_period", "method", "seed", "iteration", "crashes", "reward_arm",
+               "reward_base"]
+    _write(tmp_path / "table_early.csv", [
+        columns,
+        ["medium", 2.0, "uniform", 0, 47, 1, 0.4, 0.30],
+        ["medium", 2.0, "uniform", 1, 47, 3, 0.4, 0.34],
+        ["medium", 2.0, "uniform", 2, 47, 8, 0.4, 0.32],
+        ["medium", 2.0, "deimos", 0, 47, 0, 0.4, 0.31],
+        ["medium", 2.0, "deimos", 0, 95, 5, 0.4, 0.40],
+        ["easy", 2.0, "deimos", 0, 47, 99, 0.4, 0.99],  # another cell
+        ["medium", 2.0, "rnd", 0, 47, 99, 0.4, 0.99]])  # another method
+    lines = training_lines(tmp_path, tmp_path / "README.md")
+    assert "| iteration | uniform base reward | deimos base reward | uniform crashes | " \
+        "deimos crashes |" in lines
+    # uniform at 47: base 0.30, 0.32, 0.34 -> median 0.32; crashes 1, 3, 8 -> median 3.
+    assert "| 47 | 0.32 (0.30–0.34) | 0.31 (0.31–0.31) | 3 (1–8) | 0 (0–0) |" in lines
+    assert "| 95 | - | 0.40 (0.40–0.40) | - | 5 (5–5) |" in lines
+
+
 def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:
     _write(tmp_path / "table_terrain.csv", [["method", "seeds"], ["uniform", 2]])
     with pytest.raises(ValueError, match=r"table_terrain\.csv has no 'turn_mean' column"):

@@ -1,7 +1,8 @@
 """The README block's lines on how a study's runs trained, beside the paper's claims.
 
 The curriculum turn and training terrain level (``table_terrain.csv``), the fear network's
-held-out AUC and threshold shares (``table_fear.csv``), how crashes follow tracking per run
+held-out AUC and threshold shares (``table_fear.csv``), the evaluations before the tail that
+say when the runs began to walk (``table_early.csv``), how crashes follow tracking per run
 (``table_correlations.csv``) and the machine time the runs took (:mod:`deimos.study.machine_time`).
 With these a verdict comes with the reasons a reader checks first: did the methods learn to
 walk at the same time, does the fear rank, does the threshold pass anything.
@@ -12,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import statistics
 from pathlib import Path
 
 from deimos.study.machine_time import MAX_GAP_MIN, machine_time
@@ -61,9 +63,46 @@ def training_lines(study: Path, readme: Path) -> list[str]:
                          f"{pm(t('terrain_level_mean'), t('terrain_level_se'), 2)} | "
                          + " | ".join(cells) + " |")
         lines.append("")
+    lines += _early_lines(study)
     lines += _correlation_lines(study)
     lines += _machine_time_lines(study, readme)
     return lines
+
+
+def _early_lines(study: Path, cell: tuple[str, float] = ("medium", 2.0)) -> list[str]:
+    """Uniform's and DEIMOS's base reward and crashes at each evaluation before the tail."""
+    path = study / "table_early.csv"
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    found: dict[int, dict[str, list[tuple[float, float]]]] = {}
+    for r in rows:
+        if r.get("method") in ("uniform", "deimos") and (
+                r.get("terrain"), _num(r, "goal_period", path)) == cell:
+            it = int(_num(r, "iteration", path))
+            found.setdefault(it, {}).setdefault(r["method"], []).append(
+                (_num(r, "reward_base", path), _num(r, "crashes", path)))
+    if not found:
+        return []
+
+    def spread(values: list[float], digits: int) -> str:
+        return (f"{statistics.median(values):.{digits}f} "
+                f"({min(values):.{digits}f}–{max(values):.{digits}f})")
+
+    methods = [m for m in ("uniform", "deimos") if any(m in v for v in found.values())]
+    lines = [f"Before the tail (report, \"Before the tail\"; {cell[0]}, T = {cell[1]:g} s): the "
+             "runs' base reward (0 to 1) and crashes at each earlier evaluation, median (lowest–"
+             "highest); a policy that still stands has a low reward and few crashes:", "",
+             "| iteration | " + " | ".join(f"{m} base reward" for m in methods) + " | "
+             + " | ".join(f"{m} crashes" for m in methods) + " |",
+             "|---|" + "---|" * 2 * len(methods)]
+    for it in sorted(found):
+        at = found[it]
+        cells = [spread([b for b, _ in at[m]], 2) if m in at else "-" for m in methods]
+        cells += [spread([c for _, c in at[m]], 0) if m in at else "-" for m in methods]
+        lines.append(f"| {it} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _correlation_lines(study: Path) -> list[str]:
