@@ -104,6 +104,45 @@ def test_the_bootstrap_refits_the_line_with_each_resample_of_runs(tmp_path: Path
     assert float(row["difference_ci_low"]) < float(row["difference"])
 
 
+def test_a_baseline_run_that_alone_fixes_no_line_is_never_left_alone(tmp_path: Path) -> None:
+    # uniform seed 1 has one constant reward: a resample that leaves it alone (seed 0 or 2 left
+    # out, seed 1 all that is left) has no line and is drawn again. Seeds 0 and 2 span rewards
+    # 0-100, so a left-out sum formed by subtracting from the total would keep rounding error
+    # that passes for rank; the interval must match the brute force that refits each line.
+    rng = np.random.default_rng(7)
+    rows = [_row("uniform", k, i, b, 10 + 100 * b + rng.normal(0, 4))
+            for k in (0, 2) for i, b in enumerate(rng.uniform(0, 100, 30))]
+    rows += [_row("uniform", 1, i, 0.1, 20 + rng.normal(0, 4)) for i in range(6)]
+    rows += [_row("deimos", k, i, b, 5 + 100 * b + rng.normal(0, 4))
+             for k in (0, 1) for i, b in enumerate(rng.uniform(0, 1, 6))]
+    runs = _points(rows, ["base"])[("medium", 2.0)]
+    base = [r for r in runs if r[0] == "uniform"]
+    own = [r for r in runs if r[0] == "deimos"]
+    low, high, kept = difference_interval(runs, base, own, reps=200, seed=1)
+
+    def line(fitted: list[tuple[str, int]]) -> np.ndarray | None:
+        pts = [p for f in fitted for p in runs[f]]
+        return fit_line([p[0] for p in pts], [p[1] for p in pts]) if pts else None
+
+    def resid(run: tuple[str, int], coef: np.ndarray) -> float:
+        return float(np.mean([c - coef[0] - coef[1] * r[0] for r, c in runs[run]]))
+
+    draws, brute = np.random.default_rng(1), []
+    for _ in range(400):
+        drawn = [base[i] for i in draws.integers(0, 3, 3)]
+        mine = [own[i] for i in draws.integers(0, 2, 2)]
+        coef = line(drawn)
+        left = {r: line([o for o in drawn if o != r]) for r in set(drawn)}
+        if len(brute) == 200 or coef is None or any(c is None for c in left.values()):
+            continue
+        ref = np.mean([resid(r, left[r]) for r in drawn])  # type: ignore[arg-type]
+        brute.append(np.mean([resid(r, coef) for r in mine]) - ref)
+    # Fewer than 200 of the 400 draws have every line: the interval rests on those.
+    assert kept == len(brute) and 100 < kept < 200
+    assert (low, high) == pytest.approx(tuple(np.quantile(brute, [0.025, 0.975])))
+    assert -15 < low < high < 5  # deimos sits 5 below the line
+
+
 def test_each_baseline_run_is_measured_against_the_others_line(tmp_path: Path) -> None:
     # Three uniform runs at rewards 0.1, 0.2, 0.3, offset +2, -2 and 0 from 10 + 100 base. The
     # line of two runs with the same rewards is the base line plus their mean offset, so the

@@ -197,12 +197,13 @@ def difference_interval(runs: dict[Run, list[tuple[list[float], float]]], base_r
     km = np.stack([np.bincount(m, minlength=nm) for _, m in draws]).astype(float)
     base, own = _Moments.stack([runs[r] for r in base_runs]), _Moments.stack(
         [runs[r] for r in method_runs])
-    # The drawn baseline runs' sums (R resamples), and those sums less each run's copies.
-    xtx = np.einsum("ri,ijk->rjk", kb, base.xtx)
-    xty, n = kb @ base.xty, kb @ base.n
-    coef, ok = _solve(xtx, xty, n)
-    left_coef, left_ok = _solve(xtx[:, None] - kb[..., None, None] * base.xtx,
-                                xty[:, None] - kb[..., None] * base.xty, n[:, None] - kb * base.n)
+    # The drawn baseline runs' sums (R resamples), and for each run the sums of the others,
+    # added up afresh: subtracting its copies from the total would leave rounding error that
+    # can make a rank-deficient rest look full rank.
+    coef, ok = _solve(np.einsum("ri,ijk->rjk", kb, base.xtx), kb @ base.xty, kb @ base.n)
+    others = kb[:, None, :] * (1 - np.eye(nb))  # (R, left-out run, counted run)
+    left_coef, left_ok = _solve(np.einsum("rij,jkl->rikl", others, base.xtx),
+                                others @ base.xty, others @ base.n)
     drawn = kb > 0
     valid = ok & np.all(left_ok | ~drawn, axis=1)
     base_resid = base.y_mean - np.einsum("ij,rij->ri", base.x_mean, left_coef)
@@ -256,7 +257,10 @@ def _fit(runs: dict[Run, list[tuple[list[float], float]]], fitted: list[Run],
 
 
 def _difference(values: Sequence[float], reference: Sequence[float]) -> tuple[float, float]:
-    """Mean of ``values`` minus mean of ``reference``, and the two SEs combined."""
+    """Mean of ``values`` minus mean of ``reference``, and the two SEs combined.
+
+    The SE is NaN where either side has a single run, which has no SE.
+    """
     (m, se), (m_ref, se_ref) = mean_se(values), mean_se(reference)
     return m - m_ref, math.hypot(se, se_ref)
 
