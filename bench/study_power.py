@@ -25,20 +25,13 @@ ALPHA = 0.05
 POWER = 0.8
 
 
-def cell_crashes(study: Path, terrain: str, period: float, method: str) -> list[float]:
-    """The per-seed crashes of ``method`` in one cell of the study's ``table_runs.csv``.
-
-    Read by :func:`deimos.study.paper_claims.load_runs`, which refuses damaged tables by line.
-    """
-    try:
-        runs = load_runs(study)
-    except ValueError as exc:
-        raise SystemExit(f"error: {exc}") from None
+def cell_crashes(runs: dict, study: Path, terrain: str, period: float, method: str) -> list[float]:
+    """The per-seed crashes of ``method`` in one cell of ``runs`` (:func:`load_runs`'s)."""
     seeds = runs.get((terrain, period), {}).get(method, {})
     crashes = [r["crashes"] for _, r in sorted(seeds.items())]
     if len(crashes) < 2:
-        raise SystemExit(f"error: table_runs.csv has {len(crashes)} run(s) of {method!r} at "
-                         f"{terrain}:{period:g}; a spread needs at least 2")
+        raise SystemExit(f"error: {study / 'table_runs.csv'} has {len(crashes)} run(s) of "
+                         f"{method!r} at {terrain}:{period:g}; a spread needs at least 2")
     return crashes
 
 
@@ -62,8 +55,12 @@ def main() -> None:
         raise SystemExit(f"error: give one --cell (got {args.cell!r}) and seed counts >= 1 "
                          f"(got {args.seeds!r})")
     ((terrain, period),) = cells
-    base = cell_crashes(args.study, terrain, period, args.baseline)
-    other = cell_crashes(args.study, terrain, period, args.method)
+    try:  # refuses a damaged table by line, as the README block does
+        runs = load_runs(args.study)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    base = cell_crashes(runs, args.study, terrain, period, args.baseline)
+    other = cell_crashes(runs, args.study, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
     effect = args.effect * mean_base

@@ -18,7 +18,7 @@ command -v deimos > /dev/null || { echo "error: no deimos on PATH (activate the 
 say() { echo "$(date -u '+%F %T') $*"; }
 
 once() {
-    local out collected names readme=()
+    local out collected names readme=() report="report regenerated"
     out=$(deimos collect "$runs" --out results/quad-arm 2>&1) || { say "collect failed: $out"; return; }
     collected=$(awk '/^collected/ {sub(":", "", $2); print $2}' <<< "$out")
     [[ -n "$collected" ]] || return 0
@@ -31,14 +31,16 @@ once() {
     # collected runs from their commit, nor stop the watcher: it says so and commits them.
     if ! git diff --quiet -- README.md; then
         say "README.md has uncommitted edits: its Results block is left for you"
-        deimos report results/quad-arm || say "the report failed (above): committing the runs only"
+        deimos report results/quad-arm ||
+            { report="the report failed"; say "the report failed (above): committing the runs only"; }
     elif deimos report results/quad-arm --readme README.md; then
         readme=(README.md)
     else
+        report="the report or README's block failed"
         say "the report or README's block failed (above): committing the runs without the block"
     fi
     git add -- results/quad-arm
-    git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); report regenerated" \
+    git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); $report" \
         -- results/quad-arm "${readme[@]}"
     say "committed ${names% }"
 }

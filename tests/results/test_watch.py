@@ -63,14 +63,15 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
     assert "the report or README's block failed" in out
     assert _log(main)[0] == ("Study: deimos/seed0 (0000000) uniform/seed0 (0000000) "
                              "uniform/seed1 (0000000) finished (collected by results/watch.sh); "
-                             "report regenerated")
+                             "the report or README's block failed")
     assert (main / "README.md").read_text() == README
     assert "results/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
     assert _git(main, "status", "--short") == ""
     # Once it finishes, the next pass commits it and README's block, and nothing else of README.
     shutil.copy(FIXTURE / "deimos/seed1/done.json", runs / "deimos/seed1/done.json")
     _watch(main, env)
-    assert _log(main)[0].startswith("Study: deimos/seed1 (0000000) finished")
+    assert _log(main)[0] == ("Study: deimos/seed1 (0000000) finished (collected by "
+                             "results/watch.sh); report regenerated")
     text = (main / "README.md").read_text()
     assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 (2) | 15.0 ± 5.0 (2) |" in text
     assert text.startswith("# x\n\n<!-- results: begin") and text.endswith("end -->\n\nhand text\n")
@@ -86,3 +87,11 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
     assert _log(main)[0].startswith("Study: rnd/seed0 (0000000) finished")
     assert _git(main, "status", "--short") == " M README.md\n"
     assert (main / "README.md").read_text() == text + "a hand edit\n"
+    # With README edited and the report failing (a damaged run), the runs are still committed.
+    shutil.copytree(FIXTURE / "uniform/seed1", runs / "rnd/seed1")
+    (runs / "rnd/seed1/progress.csv").write_text("iteration,time,train/terrain_level\n0,1,high\n")
+    out = _watch(main, env)
+    assert "the report failed" in out
+    assert _log(main)[0].endswith("rnd/seed1 (0000000) finished (collected by results/watch.sh); "
+                                  "the report failed")
+    assert _git(main, "status", "--short") == " M README.md\n"

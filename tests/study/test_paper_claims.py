@@ -121,6 +121,13 @@ def test_equal_tracking_line_names_the_intervals_that_exclude_zero(
     assert line == ("medium, T = 2 s -2.6 ± 3.7 [-9.0, +3.6], against a raw -10.9 ± 5.0; the "
                     "other cells -4.2 to +1.5; intervals that exclude 0: medium, T = 10 s "
                     "[-8.0, -0.2], easy, T = 2 s [+0.5, +4.0].")
+    # With fewer than 3 baseline runs the report has a difference but no interval.
+    rows[0][5:7] = ["nan", "nan"]
+    (study / "table_equal_tracking.csv").write_text("\n".join(
+        ",".join(map(str, r)) for r in [columns, *rows]) + "\n")
+    block = results_block(study, tmp_path / "README.md").splitlines()
+    line = block[block.index(next(x for x in block if x.startswith("At equal tracking"))) + 1]
+    assert line.startswith("medium, T = 2 s -2.6 ± 3.7 (no bootstrap interval), against a raw")
 
 
 def test_report_cli_rewrites_only_the_block_and_is_idempotent(

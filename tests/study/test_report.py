@@ -342,6 +342,8 @@ def test_tail_mean_is_last_tenth_of_each_run_then_mean_se_over_runs() -> None:
 
 def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) -> None:
     study = _copy_fixture(tmp_path)
+    write_report(study)  # a report of the full runs first: its tables must not outlive them
+    assert (study / "table_terrain.csv").exists() and (study / "table_final.csv").exists()
     new = {"sampler/heldout_auc", "sampler/mean_candidate_score", "sampler/pass_fraction",
            "sampler/fallback_fraction", "train/crashes_per_1k_steps", "train/crash_share",
            "train/terrain_level"}
@@ -358,7 +360,7 @@ def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) 
     text = write_report(study).read_text()
     assert "| uniform | 2 | 40.00 ± 10.00 |" in text  # the paper table is as before
     assert "Final policy" not in text and not (study / "table_final.csv").exists()
-    assert "Training terrain level" not in text and not (study / "terrain_levels.png").exists()
+    assert "Training terrain level" not in text and not (study / "table_terrain.csv").exists()
     fear = _section(text, "Fear-network diagnostics")
     assert "| method | seeds | buffer AUC | fear of chosen goals | crash fraction of chosen |" \
         in fear

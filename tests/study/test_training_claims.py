@@ -77,6 +77,7 @@ def test_the_early_evaluations_median_and_range_per_iteration(tmp_path: Path) ->
         ["medium", 2.0, "uniform", 2, 47, 8, 0.4, 0.32],
         ["medium", 2.0, "deimos", 0, 47, 0, 0.4, 0.31],
         ["medium", 2.0, "deimos", 0, 95, 5, 0.4, 0.40],
+        ["medium", 2.0, "deimos", 1, 95, 9, 0.4, "nan"],  # no base reward: left out of its range
         ["easy", 2.0, "deimos", 0, 47, 99, 0.4, 0.99],  # another cell
         ["medium", 2.0, "rnd", 0, 47, 99, 0.4, 0.99]])  # another method
     lines = training_lines(tmp_path, tmp_path / "README.md")
@@ -84,7 +85,7 @@ def test_the_early_evaluations_median_and_range_per_iteration(tmp_path: Path) ->
         "deimos crashes |" in lines
     # uniform at 47: base 0.30, 0.32, 0.34 -> median 0.32; crashes 1, 3, 8 -> median 3.
     assert "| 47 | 0.32 (0.30–0.34) | 0.31 (0.31–0.31) | 3 (1–8) | 0 (0–0) |" in lines
-    assert "| 95 | - | 0.40 (0.40–0.40) | - | 5 (5–5) |" in lines
+    assert "| 95 | - | 0.40 (0.40–0.40) | - | 7 (5–9) |" in lines
 
 
 def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:
@@ -96,6 +97,15 @@ def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:
          "turn_se", "turn_min", "turn_max"], ["uniform", 2, "high", 0.1, 2, 1, 1, 1, 1]])
     with pytest.raises(ValueError, match=r"'terrain_level_mean' of uniform is not a number"):
         training_lines(tmp_path, tmp_path / "README.md")
+    _write(tmp_path / "table_terrain.csv", [
+        ["method", "seeds", "terrain_level_mean", "terrain_level_se", "turned_runs", "turn_mean",
+         "turn_se", "turn_min", "turn_max"], ["uniform", 2, 0.5, 0.1, "", 1, 1, 1, 1]])
+    with pytest.raises(ValueError, match=r"'turned_runs' of uniform is not a whole number"):
+        training_lines(tmp_path, tmp_path / "README.md")
     _write(tmp_path / "table_terrain.csv", [["seeds"], [2]])
     with pytest.raises(ValueError, match="has no 'method' column"):
+        training_lines(tmp_path, tmp_path / "README.md")
+    (tmp_path / "table_terrain.csv").unlink()
+    _write(tmp_path / "table_correlations.csv", [["method", "pearson_r"], ["deimos", 0.5]])
+    with pytest.raises(ValueError, match=r"table_correlations\.csv has no 'group' column"):
         training_lines(tmp_path, tmp_path / "README.md")

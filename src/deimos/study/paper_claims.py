@@ -289,7 +289,10 @@ def _equal_tracking_lines(study: Path) -> list[str]:
         return []
 
     def ci(r: dict) -> str:
-        return f"[{float(r['difference_ci_low']):+.1f}, {float(r['difference_ci_high']):+.1f}]"
+        low, high = float(r["difference_ci_low"]), float(r["difference_ci_high"])
+        if math.isnan(low) or math.isnan(high):  # too few runs to resample (report's section)
+            return "(no bootstrap interval)"
+        return f"[{low:+.1f}, {high:+.1f}]"
 
     med = next((r for r in rows if (r["terrain"], float(r["goal_period"])) == ("medium", 2.0)),
                None)

@@ -54,6 +54,9 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     printed to standard error.
     """
     study = Path(study)
+    # Tables from an earlier report that this one does not rewrite (a section without data
+    # now) are removed at the end, so that no reader (the README block) takes them for new.
+    earlier = {p: _identity(p) for p in study.glob("table_*.csv")}
     warnings: list[str] = []
     rows = load_evals(study, warnings=warnings)
     if not rows:
@@ -135,7 +138,16 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     lines += fear_thresholds_section(study)
     lines += _fear_map_section(study)
     write_text_atomic(study / "report.md", "\n".join(lines).rstrip("\n") + "\n")
+    for path, identity in earlier.items():
+        if path.exists() and _identity(path) == identity:  # written atomically: a new inode
+            path.unlink()
     return study / "report.md"
+
+
+def _identity(path: Path) -> tuple[int, int]:
+    """A file's inode and modification time: an atomic rewrite changes both."""
+    st = path.stat()
+    return st.st_ino, st.st_mtime_ns
 
 
 def _final_section(study: Path) -> list[str]:

@@ -56,7 +56,11 @@ def mean_se(values: Sequence[float]) -> tuple[float, float]:
 
 
 def nan_mean_se(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and standard error over axis 0, ignoring NaN (NaN where no run has a value)."""
+    """Mean and standard error over axis 0, ignoring NaN (NaN where no run has a value).
+
+    Where one run has a value its SE is 0, not :func:`mean_se`'s NaN: a figure's band then
+    closes on the line instead of breaking it.
+    """
     count = np.sum(~np.isnan(arr), axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.nansum(arr, axis=0) / np.where(count > 0, count, np.nan)

@@ -51,7 +51,8 @@ def training_lines(study: Path, readme: Path) -> list[str]:
                 return _num(r, key, tpath)
 
             turn = pm(t("turn_mean"), t("turn_se"), 1)
-            turned, seeds = int(t("turned_runs")), int(t("seeds"))
+            turned, seeds = _count(terrain[method], "turned_runs", tpath), _count(
+                terrain[method], "seeds", tpath)
             low, high = t("turn_min"), t("turn_max")
             notes = [f"{low:.0f}–{high:.0f}"] if turned > 1 and low != high else []
             notes += [f"{turned} of {seeds} turned"] if turned < seeds else []
@@ -59,7 +60,7 @@ def training_lines(study: Path, readme: Path) -> list[str]:
             f = fear.get(method, {})
             cells = [pm(_num(f, f"{k}_mean", fpath), _num(f, f"{k}_se", fpath), 2)
                      if f"{k}_mean" in f else "-" for k, _ in FEAR_COLUMNS]
-            lines.append(f"| {method} | {t('seeds'):.0f} | {turn} | "
+            lines.append(f"| {method} | {seeds} | {turn} | "
                          f"{pm(t('terrain_level_mean'), t('terrain_level_se'), 2)} | "
                          + " | ".join(cells) + " |")
         lines.append("")
@@ -72,21 +73,22 @@ def training_lines(study: Path, readme: Path) -> list[str]:
 def _early_lines(study: Path, cell: tuple[str, float] = ("medium", 2.0)) -> list[str]:
     """Uniform's and DEIMOS's base reward and crashes at each evaluation before the tail."""
     path = study / "table_early.csv"
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = _read(path, ("terrain", "goal_period", "method", "iteration", "crashes",
+                        "reward_base"))
     found: dict[int, dict[str, list[tuple[float, float]]]] = {}
     for r in rows:
         if r.get("method") in ("uniform", "deimos") and (
                 r.get("terrain"), _num(r, "goal_period", path)) == cell:
-            it = int(_num(r, "iteration", path))
+            it = _count(r, "iteration", path)
             found.setdefault(it, {}).setdefault(r["method"], []).append(
                 (_num(r, "reward_base", path), _num(r, "crashes", path)))
     if not found:
         return []
 
     def spread(values: list[float], digits: int) -> str:
+        values = [v for v in values if not math.isnan(v)]  # a run not evaluated there
+        if not values:
+            return "-"
         return (f"{statistics.median(values):.{digits}f} "
                 f"({min(values):.{digits}f}–{max(values):.{digits}f})")
 
@@ -107,10 +109,7 @@ def _early_lines(study: Path, cell: tuple[str, float] = ("medium", 2.0)) -> list
 
 def _correlation_lines(study: Path) -> list[str]:
     path = study / "table_correlations.csv"
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = _read(path, ("method", "group", "pearson_r"))
     ranges: dict[str, dict[str, list[float]]] = {}
     for r in rows:
         if r.get("method") in ("uniform", "deimos"):
@@ -143,14 +142,22 @@ def _ordered(rows: dict[str, dict[str, str]]) -> list[str]:
     return first + sorted(m for m in rows if m not in first)
 
 
-def _rows(path: Path) -> dict[str, dict[str, str]]:
+def _read(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
+    """A report table's rows (none where it is absent); ValueError naming a missing column."""
     if not path.is_file():
-        return {}
+        return []
     with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    if rows and "method" not in rows[0]:
-        raise ValueError(f"{path} has no 'method' column; rerun `deimos report {path.parent}`")
-    return {r["method"]: r for r in rows}
+        reader = csv.DictReader(f)
+        missing = [c for c in columns if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"{path} has no {', '.join(repr(c) for c in missing)} column; "
+                             f"rerun `deimos report {path.parent}`")
+        return list(reader)
+
+
+def _rows(path: Path) -> dict[str, dict[str, str]]:
+    """A per-method table (``table_terrain.csv``, ``table_fear.csv``) by method."""
+    return {r["method"]: r for r in _read(path, ("method", "seeds"))}
 
 
 def _num(row: dict[str, str], key: str, path: Path) -> float:
@@ -162,3 +169,12 @@ def _num(row: dict[str, str], key: str, path: Path) -> float:
     except ValueError:
         raise ValueError(f"{path}: '{key}' of {row.get('method')} is not a number "
                          f"({row[key]!r})") from None
+
+
+def _count(row: dict[str, str], key: str, path: Path) -> int:
+    """``row[key]`` as a whole number >= 0 (runs, an iteration); ValueError naming ``path``."""
+    value = _num(row, key, path)
+    if not (value >= 0 and value == int(value)):
+        raise ValueError(f"{path}: '{key}' of {row.get('method')} is not a whole number >= 0 "
+                         f"({row[key]!r})")
+    return int(value)
