@@ -94,11 +94,13 @@ def test_correlation_table_per_method_group_and_cell(tmp_path: Path) -> None:
     assert table[("uniform", "hard")]["pearson_r"] == "nan"
 
 
-def test_a_run_still_falling_at_its_end_has_no_lowest_level_iteration(tmp_path: Path) -> None:
+def test_a_run_still_falling_or_stuck_at_its_lowest_has_no_turn(tmp_path: Path) -> None:
     _progress(tmp_path / "deimos" / "seed0", [3.0, 2.0, 1.0, 1.5])  # turned at iteration 2
     _progress(tmp_path / "deimos" / "seed1", [3.0, 2.0, 1.5, 1.0])  # lowest at its last row
-    crashes = {MEDIUM: {("deimos", 0): 10.0, ("deimos", 1): 20.0}}
-    rewards = {"base": {MEDIUM: {("deimos", 0): 4.0, ("deimos", 1): 5.0}}}
+    _progress(tmp_path / "deimos" / "seed2", [3.0, 0.0, 0.0, 0.0])  # stuck at 0 since 1
+    crashes = {MEDIUM: {("deimos", 0): 10.0, ("deimos", 1): 20.0, ("deimos", 2): 1.0}}
+    rewards = {"base": {MEDIUM: {("deimos", 0): 4.0, ("deimos", 1): 5.0, ("deimos", 2): 3.0}}}
     lines = report_section(tmp_path, crashes, rewards)
     assert "| deimos | 0 | 10.0 | 4.00 | 1.50 | 2 |" in lines
     assert "| deimos | 1 | 20.0 | 5.00 | 1.00 | - |" in lines
+    assert "| deimos | 2 | 1.0 | 3.00 | 0.00 | - |" in lines

@@ -93,14 +93,14 @@ def tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
 def lowest_level_iteration(run: dict[str, np.ndarray]) -> int | None:
     """The iteration of the run's lowest training terrain level (the first, if tied).
 
-    None where the run did not log the level, or where the level is lowest at the run's last
-    logged iteration (still falling: the run has not turned).
+    None where the run did not log the level, or where its last logged level is still the
+    lowest (still falling, or stuck at its lowest since: the run has not turned).
     """
     level = run.get("train/terrain_level")
     if level is None or np.isnan(level).all():
         return None
     lowest = int(np.nanargmin(level))
-    return None if lowest == int(np.flatnonzero(~np.isnan(level))[-1]) else lowest
+    return None if level[np.flatnonzero(~np.isnan(level))[-1]] <= level[lowest] else lowest
 
 
 def terrain_level(run_dir: Path) -> tuple[float, int | None]:
