@@ -257,7 +257,7 @@ def test_short_or_unequal_series_are_warned_about_and_can_be_left_out(
     assert "uniform seed 1 (1)" in capsys.readouterr().err
     assert "| uniform | 2 | 12.00 ± 8.00 |" in text  # 10 x 2 = 20 and one rolled point, 4
     text = write_report(study, min_points=14).read_text()
-    assert "| uniform | 1 | 20.00 ± 0.00 |" in text
+    assert "| uniform | 1 | 20.00 |" in text
     main(["report", str(study), "--min-points", "14"])
 
 
