@@ -5,11 +5,12 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from pathlib import Path
 
 from deimos.atomic import write_atomic
 
-__all__ = ["pm", "write_csv"]
+__all__ = ["pm", "readme_path", "write_csv"]
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -33,3 +34,8 @@ def pm(mean: float, se: float, digits: int, sign: bool = False) -> str:
         return "-"
     head = f"{round(mean, digits) + 0.0:+.{digits}f}" if sign else f"{mean:.{digits}f}"
     return head if math.isnan(se) else f"{head} ± {se:.{digits}f}"
+
+
+def readme_path(path: Path, readme: Path) -> str:
+    """``path`` relative to the folder of ``readme``, with ``/``: how a README links or runs it."""
+    return Path(os.path.relpath(path.resolve(), readme.resolve().parent)).as_posix()

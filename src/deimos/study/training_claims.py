@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import statistics
 from pathlib import Path
 
 from deimos.study.machine_time import MAX_GAP_MIN, machine_time
-from deimos.study.tables import pm
+from deimos.study.tables import pm, readme_path
 from deimos.study.training_sections import PRESET_LEVELS
 
 __all__ = ["training_lines"]
@@ -129,8 +128,7 @@ def _machine_time_lines(study: Path, readme: Path) -> list[str]:
     if not any(study.glob("*/seed*/done.json")):
         return []
     found = machine_time(study)
-    command = (f"python bench/study_machine_time.py "
-               f"{Path(os.path.relpath(study.resolve(), readme.resolve().parent)).as_posix()}")
+    command = f"python bench/study_machine_time.py {readme_path(study, readme)}"
     return [f"Machine time: the {len(found.spans)} finished runs took "
             f"{found.machine_hours:.1f} h ({found.run_hours:.1f} run-hours; `{command}`: each "
             f"run's own clock, a pair of runs at once counted once, stops over "
