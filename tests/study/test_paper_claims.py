@@ -22,8 +22,6 @@ from deimos.study.paper_claims import (
 from deimos.study.report import write_report
 from deimos.study.stats import detectable_difference, power_for
 
-FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
-
 
 def test_fewer_verdict_follows_welchs_test() -> None:
     # 1,2,3 against 4,5,6: difference 3, SE sqrt(1/3 + 1/3) = 0.816, t = 3.674 on 4 degrees of
@@ -57,15 +55,6 @@ def test_equivalence_needs_the_interval_inside_the_margin() -> None:
     assert equivalence_verdict([8.0, 12.0, 10.0], [10.0, 10.1, 9.9]) == "inconclusive"
     assert equivalence_verdict([10.0, 10.0], [10.0, 10.0]) == "holds"  # no spread at all
     assert equivalence_verdict([10.0, 10.0], [5.0, 5.0]) == "does not hold"
-
-
-@pytest.fixture(scope="module")
-def reported(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The tiny study with its report written once for this module's tests."""
-    study = tmp_path_factory.mktemp("reported") / "tiny_study"
-    shutil.copytree(FIXTURE, study)
-    write_report(study)
-    return study
 
 
 @pytest.fixture

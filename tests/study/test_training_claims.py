@@ -2,24 +2,11 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
 
-from deimos.study.report import write_report
 from deimos.study.training_claims import training_lines
-
-FIXTURE = Path(__file__).parent / "fixtures" / "tiny_study"
-
-
-@pytest.fixture(scope="module")
-def reported(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The tiny study with its report written once for this module's tests."""
-    study = tmp_path_factory.mktemp("reported") / "tiny_study"
-    shutil.copytree(FIXTURE, study)
-    write_report(study)
-    return study
 
 
 def _write(path: Path, rows: list[list[object]]) -> None:
