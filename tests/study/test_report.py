@@ -344,6 +344,8 @@ def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) 
     study = _copy_fixture(tmp_path)
     write_report(study)  # a report of the full runs first: its tables must not outlive them
     assert (study / "table_terrain.csv").exists() and (study / "table_final.csv").exists()
+    assert (study / "terrain_levels.png").exists()
+    (study / "notes.png").write_bytes(b"a user's own file")  # not a report's: it stays
     new = {"sampler/heldout_auc", "sampler/mean_candidate_score", "sampler/pass_fraction",
            "sampler/fallback_fraction", "train/crashes_per_1k_steps", "train/crash_share",
            "train/terrain_level"}
@@ -361,6 +363,7 @@ def test_report_of_older_runs_without_new_columns_or_final_eval(tmp_path: Path) 
     assert "| uniform | 2 | 40.00 ± 10.00 |" in text  # the paper table is as before
     assert "Final policy" not in text and not (study / "table_final.csv").exists()
     assert "Training terrain level" not in text and not (study / "table_terrain.csv").exists()
+    assert not (study / "terrain_levels.png").exists() and (study / "notes.png").exists()
     fear = _section(text, "Fear-network diagnostics")
     assert "| method | seeds | buffer AUC | fear of chosen goals | crash fraction of chosen |" \
         in fear

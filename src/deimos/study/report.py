@@ -46,6 +46,13 @@ __all__ = [
 ]
 
 
+REPORT_OUTPUTS = ("table_*.csv", "crashes_boxplot.png", "crashes_vs_reward.png",
+                  "training_curves.png", "terrain_levels.png", "fear_diagnostics.png",
+                  "fear_maps_*.png")
+"""Glob patterns of the files a report writes beside ``report.md``; any it does not rewrite
+this time are an earlier report's and are removed."""
+
+
 def write_report(study: str | Path, reference: str = "deimos", min_points: int = 0) -> Path:
     """Write ``report.md``, CSV tables and PNG figures into the study directory.
 
@@ -54,9 +61,10 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     printed to standard error.
     """
     study = Path(study)
-    # Tables from an earlier report that this one does not rewrite (a section without data
-    # now) are removed at the end, so that no reader (the README block) takes them for new.
-    earlier = {p: _identity(p) for p in study.glob("table_*.csv")}
+    # Tables and figures from an earlier report that this one does not rewrite (a section
+    # without data now) are removed at the end, so that no reader (the README block, someone
+    # browsing the folder) takes them for new.
+    earlier = {p: _identity(p) for pattern in REPORT_OUTPUTS for p in study.glob(pattern)}
     warnings: list[str] = []
     rows = load_evals(study, warnings=warnings)
     if not rows:
