@@ -183,8 +183,12 @@ def test_equivalence_agrees_with_scipys_one_sided_welch_tests() -> None:
 COLUMNS = "terrain,goal_period,method,seed,crashes,reward_arm,reward_base"
 
 
-def _synthetic(tmp_path: Path, crashes: dict[tuple[str, str], list[float]]) -> Path:
-    """A study with only the tables and configs the block reads."""
+def _synthetic(tmp_path: Path, crashes: dict[tuple[str, str], list[float]],
+               configs: dict[str, dict] | None = None) -> Path:
+    """A study with only the tables and configs the block reads.
+
+    Each run's config names its method as its sampler unless ``configs[method]`` says else.
+    """
     study = tmp_path / "study"
     rows, robust = [COLUMNS], ["terrain,goal_period,method,iqm,ci_low,ci_high,p_improvement"]
     for (cell, method), values in crashes.items():
@@ -193,7 +197,8 @@ def _synthetic(tmp_path: Path, crashes: dict[tuple[str, str], list[float]]) -> P
             rows.append(f"{terrain},{float(period)},{method},{seed},{c},5.0,{5.0 + seed / 20}")
             config = study / method / f"seed{seed}" / "config.json"
             config.parent.mkdir(parents=True, exist_ok=True)
-            config.write_text(json.dumps({"task": "quad-arm"}))
+            config.write_text(json.dumps({"task": "quad-arm", "sampler": method,
+                                          **(configs or {}).get(method, {})}))
         robust.append(f"{terrain},{float(period)},{method},1.0,0.5,1.5,")
     (study / "table_runs.csv").write_text("\n".join(rows) + "\n")
     (study / "table_robust.csv").write_text("\n".join(robust) + "\n")
@@ -236,6 +241,49 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
     text = results_block(_synthetic(tmp_path / "b", low), tmp_path / "README.md")
     assert "*does not hold at 3 seeds* (significantly more in 3 of 6 method-and-cell " \
         "comparisons, significantly fewer in 2 (Bonferroni over the 6)" in text
+
+
+def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Path) -> None:
+    assert "τ sweep" not in results_block(_synthetic(tmp_path / "a", GRID), tmp_path / "R.md")
+    grid = {**GRID, ("medium:2", "deimos-tau0.3"): [200, 210, 220],
+            ("medium:2", "deimos-tau0.1"): [100, 130, 100], ("medium:2", "deimos-tau0.9"): [40],
+            ("medium:2", "deimos-warm60"): [300, 310]}
+    configs = {f"deimos-tau{t}": {"sampler": "deimos", "sampler_kwargs": {"threshold": float(t)}}
+               for t in ("0.1", "0.3", "0.9")}
+    configs["deimos-warm60"] = {"sampler": "deimos", "sampler_kwargs": {"warmup_updates": 60}}
+    text = results_block(_synthetic(tmp_path / "b", grid, configs), tmp_path / "README.md")
+    (line,) = [x for x in text.splitlines() if x.startswith("The τ sweep")]
+    assert "`deimos-tau0.3` 210" not in text.replace(line, "")  # not among "the other methods"
+    assert "`deimos-canonical` 1010.0 ± 5.8" in text and "`deimos-warm60` 305.0 ± 5.0" in text
+    # deimos (the sampler's default τ, 0.5) 15 ± 2.9 and τ = 0.3's 210 ± 5.8 against uniform's
+    # 110 ± 5.8: t = 14.7 and 12.2, both p < 0.005. τ = 0.1's 110 ± 10 has uniform's mean
+    # (t = 0). canonical is another rule: not a point of the sweep.
+    assert line == (
+        "The τ sweep (DEIMOS's rule at each threshold tried; medium, T = 2 s, against uniform's "
+        "110.0 ± 5.8, two-sided Welch at α = 0.05): τ = 0.1 (`deimos-tau0.1`) 110.0 ± 10.0 "
+        "(n = 3; runs 100.0, 130.0, 100.0; p = 1.00, no significant difference); τ = 0.3 "
+        "(`deimos-tau0.3`) 210.0 ± 5.8 (n = 3; runs 200.0, 210.0, 220.0; p = 0.00, more); τ = "
+        "0.5 (`deimos`) 15.0 ± 2.9 (n = 3; runs 10.0, 15.0, 20.0; p = 0.00, fewer); "
+        "τ = 0.9 (`deimos-tau0.9`) 40.0 (n = 1; one run: no test). Significantly fewer crashes "
+        "than uniform at 1 of 4 thresholds, more at 1.")
+    study = _synthetic(tmp_path / "c", grid, configs)
+    config = study / "deimos-tau0.3" / "seed1" / "config.json"
+    good = config.read_text()
+    config.write_text(good.replace("0.3", "0.35"))
+    with pytest.raises(ValueError, match=r"deimos-tau0\.3: its runs differ in sampler or thr"):
+        results_block(study, tmp_path / "README.md")
+    config.write_text(good.replace("0.3", '"high"'))
+    with pytest.raises(ValueError, match=r"seed1/config\.json: threshold 'high' is not a numb"):
+        results_block(study, tmp_path / "README.md")
+    config.write_text(good.replace("0.3", "1.5"))
+    with pytest.raises(ValueError, match=r"seed1/config\.json: threshold 1\.5 is outside"):
+        results_block(study, tmp_path / "README.md")
+    config.write_text(json.dumps({"task": "quad-arm"}))
+    with pytest.raises(ValueError, match=r"seed1/config\.json is damaged or has no 'sampler'"):
+        results_block(study, tmp_path / "README.md")
+    config.unlink()
+    with pytest.raises(ValueError, match=r"seed1/config\.json does not exist"):
+        results_block(study, tmp_path / "README.md")
 
 
 def test_damaged_tables_are_refused_by_name(tmp_path: Path) -> None:

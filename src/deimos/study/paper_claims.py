@@ -26,6 +26,7 @@ from deimos.study.stats import (
     probability_of_improvement,
 )
 from deimos.study.tables import pm, readme_path
+from deimos.study.threshold_sweep import sweep_line, thresholds
 from deimos.study.training_claims import training_lines
 
 ALPHA = 0.05
@@ -176,15 +177,21 @@ def results_block(study: str | Path, readme: str | Path) -> str:
 
     lines.append(f"Medium, T = 2 s: IQM deimos {iqm('deimos')}, uniform {iqm('uniform')}; "
                  f"P(deimos has fewer crashes than uniform) = {p_fewer('uniform')}.")
-    if others:
+    # The τ sweep's methods have their own line below, against Uniform.
+    taus = thresholds(study, {m: sorted(runs[med][m]) for m in [*others, "deimos"]})
+    sweep = sweep_line(taus, lambda m: values(med, m), fewer_verdict, ALPHA)
+    listed = [m for m in others if not (sweep and m in taus)]
+    if listed:
         lines += ["The other methods there: " + "; ".join(
             f"`{m}` {mse(med, m)} (n = {counts[m]}; runs "
             + ", ".join(f"{v:.1f}" for v in values(med, m))
-            + f"; P(deimos fewer) = {p_fewer(m)})" for m in others) + "."]
+            + f"; P(deimos fewer) = {p_fewer(m)})" for m in listed) + "."]
     lines += ["", f"The paper's claims (verdicts: two-sided Welch test over runs at α = {ALPHA}; "
                   f"\"nearly the same\": within ± {EQUIVALENCE_MARGIN:.0%} of Uniform's mean by "
                   "two one-sided tests):"]
     lines += _claims(runs, values, mse, nu, nd)
+    if sweep:
+        lines += ["", sweep]
     lines += ["", _power_line(values(med, "uniform"), values(med, "deimos"), study, readme)]
     lines += _equal_tracking_lines(study)
     lines += training_lines(study, readme)
