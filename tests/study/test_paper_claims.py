@@ -260,10 +260,10 @@ def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Pat
     # (t = 0). canonical is another rule: not a point of the sweep.
     assert line == (
         "The τ sweep (DEIMOS's rule at each threshold tried; medium, T = 2 s, against uniform's "
-        "110.0 ± 5.8, two-sided Welch at α = 0.05): τ = 0.1 (`deimos-tau0.1`) 110.0 ± 10.0 "
-        "(n = 3; runs 100.0, 130.0, 100.0; p = 1.00, no significant difference); τ = 0.3 "
-        "(`deimos-tau0.3`) 210.0 ± 5.8 (n = 3; runs 200.0, 210.0, 220.0; p = 0.00, more); τ = "
-        "0.5 (`deimos`) 15.0 ± 2.9 (n = 3; runs 10.0, 15.0, 20.0; p = 0.00, fewer); "
+        "110.0 ± 5.8, two-sided Welch at α = 0.05 each, uncorrected): τ = 0.1 (`deimos-tau0.1`) "
+        "110.0 ± 10.0 (n = 3; runs 100.0, 130.0, 100.0; p = 1.00, no significant difference); "
+        "τ = 0.3 (`deimos-tau0.3`) 210.0 ± 5.8 (n = 3; runs 200.0, 210.0, 220.0; p = 0.00, "
+        "more); τ = 0.5 (`deimos`) 15.0 ± 2.9 (n = 3; runs 10.0, 15.0, 20.0; p = 0.00, fewer); "
         "τ = 0.9 (`deimos-tau0.9`) 40.0 (n = 1; one run: no test). Significantly fewer crashes "
         "than uniform at 1 of 4 thresholds, more at 1.")
     study = _synthetic(tmp_path / "c", grid, configs)

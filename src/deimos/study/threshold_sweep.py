@@ -98,6 +98,6 @@ def sweep_line(taus: Mapping[str, float], crashes: Callable[[str], list[float]],
         parts.append(f"τ = {tau:g} (`{method}`) {pm(*mean_se(values), 1)} "
                      f"(n = {len(values)}{runs}; {judged})")
     return (f"The τ sweep (DEIMOS's rule at each threshold tried; medium, T = 2 s, against "
-            f"uniform's {pm(*mean_se(uniform), 1)}, two-sided Welch at α = {alpha}): "
-            + "; ".join(parts) + f". Significantly fewer crashes than uniform at {fewer} of "
-            f"{len(parts)} thresholds, more at {more}.")
+            f"uniform's {pm(*mean_se(uniform), 1)}, two-sided Welch at α = {alpha} each, "
+            "uncorrected): " + "; ".join(parts) + ". Significantly fewer crashes than "
+            f"uniform at {fewer} of {len(parts)} thresholds, more at {more}.")
