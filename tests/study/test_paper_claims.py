@@ -245,6 +245,11 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
 
 def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Path) -> None:
     assert "τ sweep" not in results_block(_synthetic(tmp_path / "a", GRID), tmp_path / "R.md")
+    # A second method at deimos's own τ is no sweep: it stays among the other methods.
+    same = {**GRID, ("medium:2", "deimos-again"): [20, 30]}
+    text = results_block(_synthetic(tmp_path / "s", same, {"deimos-again": {
+        "sampler": "deimos", "sampler_kwargs": {"threshold": 0.5}}}), tmp_path / "R.md")
+    assert "τ sweep" not in text and "`deimos-again` 25.0 ± 5.0 (n = 2;" in text
     grid = {**GRID, ("medium:2", "deimos-tau0.3"): [200, 210, 220],
             ("medium:2", "deimos-tau0.1"): [100, 130, 100], ("medium:2", "deimos-tau0.9"): [40],
             ("medium:2", "deimos-warm60"): [300, 310]}
@@ -265,7 +270,7 @@ def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Pat
         "τ = 0.3 (`deimos-tau0.3`) 210.0 ± 5.8 (n = 3; runs 200.0, 210.0, 220.0; p = 0.00, "
         "more); τ = 0.5 (`deimos`) 15.0 ± 2.9 (n = 3; runs 10.0, 15.0, 20.0; p = 0.00, fewer); "
         "τ = 0.9 (`deimos-tau0.9`) 40.0 (n = 1; one run: no test). Significantly fewer crashes "
-        "than uniform at 1 of 4 thresholds, more at 1.")
+        "than uniform at 1 of the 3 tested, more at 1.")
     study = _synthetic(tmp_path / "c", grid, configs)
     config = study / "deimos-tau0.3" / "seed1" / "config.json"
     good = config.read_text()
@@ -278,9 +283,11 @@ def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Pat
     config.write_text(good.replace("0.3", "1.5"))
     with pytest.raises(ValueError, match=r"seed1/config\.json: threshold 1\.5 is outside"):
         results_block(study, tmp_path / "README.md")
-    config.write_text(json.dumps({"task": "quad-arm"}))
-    with pytest.raises(ValueError, match=r"seed1/config\.json is damaged or has no 'sampler'"):
-        results_block(study, tmp_path / "README.md")
+    for bad in ({"task": "quad-arm"}, {"task": "quad-arm", "sampler": ["deimos"]},
+                {"task": "quad-arm", "sampler": "deimos", "sampler_kwargs": "x"}):
+        config.write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=r"seed1/config\.json is damaged or has no 'sam"):
+            results_block(study, tmp_path / "README.md")
     config.unlink()
     with pytest.raises(ValueError, match=r"seed1/config\.json does not exist"):
         results_block(study, tmp_path / "README.md")

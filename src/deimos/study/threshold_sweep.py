@@ -3,7 +3,8 @@
 The paper does not give τ, so a verdict on DEIMOS must not hang on one value. Every method of
 a study whose runs use the ``deimos`` sampler (``deimos`` itself, ``deimos-tau0.3=deimos``...)
 is one point of the sweep; its τ comes from the runs' ``config.json`` (``sampler_kwargs``,
-else the sampler's default), so a label cannot misstate it.
+else the sampler's default), so a label cannot misstate it. Runs that took the default record
+no τ, so the default read is today's: a test pins it (``test_registry_and_inputs``).
 """
 
 from __future__ import annotations
@@ -45,12 +46,13 @@ def thresholds(study: Path, seeds: Mapping[str, list[int]]) -> dict[str, float]:
             path = study / method / f"seed{seed}" / "config.json"
             try:
                 config = json.loads(path.read_text())
-                sampler = config["sampler"]
-                kwargs = dict(config.get("sampler_kwargs") or {})
+                sampler, kwargs = config["sampler"], config.get("sampler_kwargs") or {}
+                if not isinstance(sampler, str) or not isinstance(kwargs, dict):
+                    raise TypeError("'sampler' must be a name and 'sampler_kwargs' a mapping")
             except FileNotFoundError:
                 raise ValueError(f"{path} does not exist: the τ sweep reads each run's "
                                  "sampler from it") from None
-            except (json.JSONDecodeError, KeyError, AttributeError, TypeError) as exc:
+            except (ValueError, KeyError, AttributeError, TypeError) as exc:
                 raise ValueError(f"{path} is damaged or has no 'sampler' ({exc!r})") from None
             tau = None
             if sampler == SWEPT_SAMPLER and set(kwargs) <= {"threshold"}:
@@ -82,15 +84,16 @@ def sweep_line(taus: Mapping[str, float], crashes: Callable[[str], list[float]],
     if len(set(taus.values())) < 2:
         return None
     uniform = crashes("uniform")
-    parts, fewer, more = [], 0, 0
+    parts, tested, fewer, more = [], 0, 0, 0
     for method, tau in sorted(taus.items(), key=lambda kv: (kv[1], kv[0])):
         values = crashes(method)
         word, p = verdict(values, uniform)
         if math.isnan(p):
-            judged = "one run: no test" if len(values) < 2 else "no test"
+            judged = "one run: no test" if len(values) < 2 else "no spread: no test"
         else:
             judged = f"p = {p:.2f}, " + {"holds": "fewer", "does not hold": "more"}.get(
                 word, "no significant difference")
+            tested += 1
             fewer += word == "holds"
             more += word == "does not hold"
         runs = ("; runs " + ", ".join(f"{v:.1f}" for v in values)
@@ -100,4 +103,4 @@ def sweep_line(taus: Mapping[str, float], crashes: Callable[[str], list[float]],
     return (f"The τ sweep (DEIMOS's rule at each threshold tried; medium, T = 2 s, against "
             f"uniform's {pm(*mean_se(uniform), 1)}, two-sided Welch at α = {alpha} each, "
             "uncorrected): " + "; ".join(parts) + ". Significantly fewer crashes than "
-            f"uniform at {fewer} of {len(parts)} thresholds, more at {more}.")
+            f"uniform at {fewer} of the {tested} tested, more at {more}.")
