@@ -49,8 +49,10 @@ exec {python} "$@"
 
 
 def _git(repo: Path, *args: str) -> str:
+    env = {k: v for k, v in os.environ.items() if k not in ("GIT_DIR", "GIT_INDEX_FILE",
+                                                             "GIT_WORK_TREE")}
     return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True,
-                          text=True).stdout
+                          text=True, env=env).stdout
 
 
 @pytest.fixture
@@ -63,11 +65,14 @@ def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t",
            "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t",
            "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    env.pop("FAKE_FAIL", None)
-    subprocess.run(["git", "init", "-q", str(main)], check=True)
+    for name in ("FAKE_FAIL", "QUEUE_STOP_AT", "QUEUE_PAIR_MINUTES", "QUEUE_DRY_RUN", "GIT_DIR",
+                 "GIT_INDEX_FILE", "GIT_WORK_TREE"):  # neither the caller's queue nor its repo
+        env.pop(name, None)
+    subprocess.run(["git", "init", "-q", str(main)], check=True, env=env)
     _git(main, "add", ".")
-    subprocess.run(["git", "-C", str(main), "commit", "-q", "-m", "start"], check=True, env=env)
-    for commit in (OLD, NEW):
+    for commit in (OLD, NEW):  # two commits, so that a swapped worktree shows
+        subprocess.run(["git", "-C", str(main), "-c", "commit.gpgsign=false", "commit", "-q",
+                        "--allow-empty", "-m", commit], check=True, env=env)
         _git(main, "tag", commit)
         bin_ = tmp_path / VENVS[commit] / "bin"
         bin_.mkdir(parents=True)
@@ -98,25 +103,38 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
         tmp_path: Path, layout: tuple[Path, dict[str, str]]) -> None:
     main, env = layout
     runs = tmp_path / "study-runs" / "quad-arm"
-    # Every run finished but the last four; the committed ones only in results/, one more
-    # (uniform seed 0) also already in the study directory.
-    _finish(main / "results" / "quad-arm", QUEUE[:-4])
+    # Every run finished but seed 9 of uniform and deimos (813c5b8's) and the last four
+    # (d3f0293's); the committed ones only in results/, one more (uniform seed 0) also already
+    # in the study directory, with a checkpoint before its last rows that must stay.
+    old = [r for r in QUEUE if r.seed == 9 and r.name in ("uniform", "deimos")]
+    _finish(main / "results" / "quad-arm", [r for r in QUEUE[:-4] if r not in old])
     _finish(runs, [r for r in QUEUE if (r.name, r.seed) == ("uniform", 0)])
+    kept = runs / "uniform" / "seed0"
+    (kept / "checkpoints").mkdir()
+    (kept / "checkpoints" / "model_2.pt").write_bytes(b"")
+    rows = "iteration,time\n" + "".join(f"{i},{100 + i}\n" for i in range(5))
+    (kept / "progress.csv").write_text(rows)
     # deimos-warm60 seed 3 was cut off at iteration 4 with its newest checkpoint at 2.
     cut = runs / "deimos-warm60" / "seed3"
     (cut / "checkpoints").mkdir(parents=True)
     (cut / "checkpoints" / "model_2.pt").write_bytes(b"")
-    (cut / "progress.csv").write_text("iteration,time\n" + "".join(
-        f"{i},{100 + i}\n" for i in range(5)))
+    (cut / "progress.csv").write_text(rows)
     done = _queue(main, env)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.count("copied the finished run") == len(QUEUE) - 4 - 1
-    assert f"{cut}: cut back to model_2.pt" in done.stdout
+    assert done.stdout.count("copied the finished run") == len(QUEUE) - 4 - 2 - 1
+    assert f"{cut}: cut back to model_2.pt" in done.stdout and "cut back" not in \
+        done.stdout.replace(f"{cut}: cut back", "")
     assert (cut / "progress.csv").read_text() == "iteration,time\n0,100\n1,101\n2,102\n"
+    assert (kept / "progress.csv").read_text() == rows  # a finished run is never cut back
     assert done.stdout.rstrip().endswith("queue done")
     assert not [r for r in QUEUE if not (r.directory(runs) / "done.json").exists()]
-    # The four left are two pairs of one d3f0293 grid each: one process per seed.
-    studies = _studies(tmp_path)
+    # The seed-9 pair is one 813c5b8 grid, from its worktree with its CLI; the four left are
+    # two pairs of one d3f0293 grid each: one process per seed.
+    first, *studies = _studies(tmp_path)
+    assert first["venv"] == "venv-study" and first["cwd"] == str(tmp_path / "study-wt")
+    assert " ".join(first["args"]).startswith(
+        "study --task quad-arm --steps 13e6 --cells medium:0.5,medium:2,medium:10,easy:2,hard:2 "
+        f"--samplers uniform,deimos --seeds 9 --workers 2 --out {runs}")
     assert [s["venv"] for s in studies] == ["venv-study2"] * 2
     assert {s["cwd"] for s in studies} == {str(tmp_path / "study-wt2")}
     for seed, study in zip((3, 4), studies, strict=True):
@@ -132,7 +150,7 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
                 "rsl-rl-lib") in (tmp_path / "python.log").read_text()
     again = _queue(main, env)  # nothing is left: no study, and nothing copied again
     assert again.returncode == 0 and "copied" not in again.stdout
-    assert len(_studies(tmp_path)) == 2
+    assert len(_studies(tmp_path)) == 3
 
 
 def test_the_queue_stops_when_a_unit_finishes_nothing(
