@@ -181,6 +181,7 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     """Load the checkpoint's policy, run the protocol, print a table."""
     from pathlib import Path
 
+    from deimos.tasks import run_settings
     from deimos.train.checkpoints import checkpoint_config, load_policy
     from deimos.train.evaluate import EvalConfig, evaluate
 
@@ -190,7 +191,8 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
     try:
         eval_cfg = EvalConfig(env_steps=args.env_steps, num_envs=args.num_envs)
         config = checkpoint_config(ckpt)
-        records = evaluate(load_policy(ckpt), config["task"], eval_cfg, cells)
+        records = evaluate(load_policy(ckpt), config["task"], eval_cfg, cells,
+                           env_settings=run_settings(config))
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")

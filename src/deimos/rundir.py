@@ -36,6 +36,10 @@ progress, the thread count and how the directory is spelt. Any other difference 
 unless ``override``."""
 
 
+ABSENT_MEANS = {"task_version": "v1", "task_settings": {}}
+"""What a config.json written before a TrainConfig field existed meant by its absence: runs
+made before task versions trained on task v1, with no task settings."""
+
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
 
@@ -117,13 +121,13 @@ def differing_fields(saved: dict[str, Any], requested: dict[str, Any],
                      may_differ: Collection[str]) -> list[str]:
     """The fields, other than ``may_differ`` and ``code``, where two run configs differ.
 
-    Values compare as JSON, so a tuple equals the list that ``config.json`` holds.
+    Values compare as JSON, so a tuple equals the list that ``config.json`` holds; a field
+    that one of them lacks has its :data:`ABSENT_MEANS` value.
     """
-    def norm(value: Any) -> Any:
-        return json.loads(json.dumps(value, default=str))
+    def norm(config: dict[str, Any], key: str) -> Any:
+        return json.loads(json.dumps(config.get(key, ABSENT_MEANS.get(key)), default=str))
     return sorted(k for k in set(saved) | set(requested)
-                  if k not in may_differ and k != "code"
-                  and norm(saved.get(k)) != norm(requested.get(k)))
+                  if k not in may_differ and k != "code" and norm(saved, k) != norm(requested, k))
 
 
 def check_resume(saved: dict[str, Any], requested: dict[str, Any], override: bool) -> list[str]:

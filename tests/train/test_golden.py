@@ -23,7 +23,9 @@ GROUPS = {"quad": ("base",), "quad-arm": ("base", "arm")}
 
 def _added_since_813c5b8(task: str) -> set[str]:
     """Columns later code logs that the fixture's code did not; every fixture column must match."""
-    return {f"director/goal_{stat}/{group}" for stat in ("size", "jump") for group in GROUPS[task]}
+    return ({f"director/goal_{stat}/{group}" for stat in ("size", "jump")
+             for group in GROUPS[task]}
+            | {f"train/{group}_tracking" for group in GROUPS[task]})
 
 
 def _make_golden():

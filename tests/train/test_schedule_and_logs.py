@@ -84,19 +84,23 @@ def test_a_run_evaluates_every_cell_at_least_14_times_and_the_final_policy_once(
 def test_progress_csv_holds_the_fear_diagnostics_and_training_crash_rates(
         tmp_path: Path) -> None:
     out = tmp_path / "run"
-    train(tiny(out, 12, eval_every=0, eval_tail=0, final_eval_factor=0))
+    # A 20-degree tilt limit makes crashes common enough for the fear network to warm up.
+    train(tiny(out, 12, eval_every=0, eval_tail=0, final_eval_factor=0,
+               task_settings={"max_tilt_deg": 20.0}))
     with (out / "progress.csv").open() as f:
         rows = list(csv.DictReader(f))
     header = set(rows[0])
     assert {"sampler/pass_fraction", "sampler/fallback_fraction", "sampler/heldout_auc",
             "sampler/buffer_auc", "sampler/mean_candidate_score", "director/mean_chosen_score",
-            "train/crashes_per_1k_steps", "train/crash_share", "train/terrain_level"} <= header
+            "train/crashes_per_1k_steps", "train/crash_share", "train/terrain_level",
+            "train/base_tracking"} <= header
     warm = [r for r in rows if r["sampler/warm"] == "1.0"]
     assert warm, "the sampler never became warm in 12 iterations at T = 5 steps"
     later = warm[1:]  # the iteration after warming up is the first to choose with the fear
     assert later and all(0.0 <= float(r["sampler/pass_fraction"]) <= 1.0 for r in later)
     assert all(float(r["train/terrain_level"]) >= 0.0 for r in rows)
     assert all(float(r["train/crashes_per_1k_steps"]) >= 0.0 for r in rows)
+    assert all(0.0 <= float(r["train/base_tracking"]) <= 1.0 for r in rows)
 
 
 def test_config_records_the_code_that_ran(tmp_path: Path) -> None:

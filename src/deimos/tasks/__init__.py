@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields, replace
 from typing import Any
 
 import torch
 
-from deimos.tasks.config import EnvConfig, NoiseConfig, RandomizationConfig
+from deimos.tasks.config import (
+    TASK_VERSION,
+    EnvConfig,
+    NoiseConfig,
+    PhysicsConfig,
+    RandomizationConfig,
+    task_settings,
+)
 from deimos.tasks.env import GoalTrackingEnv
 
-__all__ = ["EnvConfig", "GoalTrackingEnv", "NoiseConfig", "RandomizationConfig", "make_env"]
+__all__ = ["TASK_VERSION", "EnvConfig", "GoalTrackingEnv", "NoiseConfig", "PhysicsConfig",
+           "RandomizationConfig", "evaluation_overrides", "make_env", "run_settings",
+           "task_settings"]
 
 TASKS = ("quad", "quad-arm")
 
@@ -33,7 +43,8 @@ def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
         seed: Seeds the terrain, the env's randomness and the sampler.
         device: Torch device of observations and rewards (physics runs on the CPU).
         **overrides: Any other :class:`~deimos.tasks.config.EnvConfig` field, e.g.
-            ``episode_length_s=20.0`` or ``randomization=RandomizationConfig(push_robots=False)``.
+            ``episode_length_s=20.0`` or ``randomization=RandomizationConfig(push_robots=False)``;
+            ``version="v1"`` starts from that task version's settings instead of the newest's.
 
     Returns:
         An ``rsl_rl.env.VecEnv`` with ``director``, ``goal_space``, ``mj_model`` and ``cfg``.
@@ -47,7 +58,9 @@ def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
     if unknown:
         raise ValueError(f"make_env: unknown config field(s) {unknown}; EnvConfig has: "
                          f"{', '.join(sorted(known))}")
-    cfg = replace(EnvConfig(), task=task, num_envs=num_envs, terrain=terrain,
+    version = overrides.pop("version", TASK_VERSION)
+    base = replace(EnvConfig(), **task_settings(version))
+    cfg = replace(base, task=task, num_envs=num_envs, terrain=terrain,
                   goal_period=goal_period, seed=seed, **overrides)
     return GoalTrackingEnv(cfg, sampler=sampler, sampler_kwargs=sampler_kwargs, device=device)
 
@@ -57,3 +70,15 @@ def evaluation_overrides() -> dict[str, Any]:
     return {"noise": NoiseConfig(enabled=False),
             "randomization": RandomizationConfig(init_state=False, friction=False,
                                                  push_robots=False)}
+
+
+def run_settings(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The :class:`EnvConfig` fields of a training run, from its ``TrainConfig`` as a dict.
+
+    Its ``task_version`` (absent: ``"v1"``, the runs made before versions existed), its
+    ``task_settings`` on top, and its ``reward_scales`` over the version's scales: what the
+    run trained on, and so what its evaluation, videos and fear maps must use too.
+    """
+    out = task_settings(config.get("task_version", "v1"), config.get("task_settings") or {})
+    out["reward_scales"] = {**out["reward_scales"], **(config.get("reward_scales") or {})}
+    return out

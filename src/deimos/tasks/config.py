@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from typing import Any
+
+from deimos.tasks.terrain import LEGGED_GYM_HEIGHTS, TerrainConfig
 
 __all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
-           "EnvConfig", "NoiseConfig", "RandomizationConfig", "env_config_problems"]
+           "TASK_REWARD_SCALES", "TASK_VERSION", "TASK_VERSIONS", "EnvConfig", "NoiseConfig",
+           "PhysicsConfig", "RandomizationConfig", "env_config_problems", "task_settings"]
 
 PAPER_REWARD_SCALES: dict[str, float] = {
     "action_rate": -0.01,
@@ -48,6 +52,14 @@ ratio, and so the base goal-reward fraction, unchanged): with ``only_positive_re
 exploration penalties as large as the tracking reward made a struggling robot worth as little
 alive as crashed. Measurements: docs/measurements.md."""
 
+TASK_REWARD_SCALES: dict[str, float] = {**CPU_REWARD_SCALES, "collision": 0.0,
+                                        "feet_air_time": 0.01}
+"""Task v2's default scales: :data:`CPU_REWARD_SCALES` with Isaac Lab's Go1 rough choices for
+the gait terms. ``feet_air_time`` pays only swings longer than 0.5 s, so at the paper's weight 1
+a short first step costs more than it earns; Isaac Lab weighs it 0.01 (mjlab: 0). The per-body
+``collision`` penalty, absent from both, made a stumbling leg cost as much as a step's full
+tracking reward. The goal-matching terms are the paper's definitions at v1's weights."""
+
 
 @dataclass(frozen=True)
 class NoiseConfig:
@@ -76,8 +88,45 @@ class RandomizationConfig:
     """Per-env ground friction (legged_gym's range)."""
     push_robots: bool = True
     push_interval_s: float = 15.0
-    max_push_vel_xy: float = 1.0
-    """A push sets the base's horizontal velocity to ``U(-max, max)`` m/s per axis."""
+    max_push_vel_xy: float = 0.5
+    """A push sets the base's horizontal velocity to ``U(-max, max)`` m/s per axis: mjlab's
+    0.5 for its Go1 (legged_gym's 1.0 is sized for larger robots)."""
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """The legs' PD gains and MuJoCo's contact solver; the arm keeps its own gains.
+
+    legged_gym's A1 values (Kp 20, Kd 0.5) and MuJoCo's defaults (pyramidal cone, no noslip
+    pass), task v1's, are ``PhysicsConfig(leg_kp=20, leg_kd=0.5, noslip_iterations=0)``.
+    """
+
+    leg_kp: float = 40.0
+    """Leg joints' stiffness (N·m/rad): 20 lets the arm's weight sag the trunk to 0.7 of its
+    standing height (docs/measurements.md)."""
+    leg_kd: float = 2.0
+    """Leg joints' damping (N·m·s/rad)."""
+    noslip_iterations: int = 10
+    """MuJoCo's noslip post-pass: removes the slow creep of loaded feet that soft contacts
+    allow (0: off)."""
+    cone: str = "pyramidal"
+    """Friction cone, ``"pyramidal"`` or ``"elliptic"``."""
+    impratio: float = 1.0
+    """Frictional-to-normal impedance ratio (> 1 makes friction harder; elliptic cones)."""
+
+
+def physics_problems(p: PhysicsConfig) -> list[str]:
+    """What is wrong with a :class:`PhysicsConfig`, one phrase per problem, naming the field."""
+    problems = []
+    for name in ("leg_kp", "leg_kd", "impratio"):
+        v = getattr(p, name)
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            problems.append(f"physics.{name}={v!r} (a finite number > 0)")
+    if not (isinstance(p.noslip_iterations, int) and p.noslip_iterations >= 0):
+        problems.append(f"physics.noslip_iterations={p.noslip_iterations!r} (an int >= 0)")
+    if p.cone not in ("pyramidal", "elliptic"):
+        problems.append(f"physics.cone={p.cone!r} (known: 'pyramidal', 'elliptic')")
+    return problems
 
 
 @dataclass(frozen=True)
@@ -86,6 +135,9 @@ class EnvConfig:
 
     task: str = "quad"
     """``"quad"`` or ``"quad-arm"``."""
+    version: str = "v2"
+    """The task version whose settings these are (:data:`TASK_VERSIONS`); a checkpoint of
+    another version is refused. :func:`task_settings` gives a version's settings."""
     num_envs: int = 1024
     terrain: str = "curriculum"
     """``"curriculum"`` (training, 10 levels) or ``"flat" | "easy" | "medium" | "hard"``."""
@@ -118,9 +170,11 @@ class EnvConfig:
     Not in the paper: it makes a periodic gait one linear read-out away (walk-these-ways feeds
     such clocks too), so a gait appears sooner on a CPU budget (docs/measurements.md)."""
     # rewards
-    reward_scales: dict[str, float] = field(default_factory=lambda: dict(CPU_REWARD_SCALES))
+    reward_scales: dict[str, float] = field(default_factory=lambda: dict(TASK_REWARD_SCALES))
     tracking_sigma: float = 0.25
     ee_tracking_sigma: float = 0.05
+    feet_air_time_threshold: float = 0.5
+    """Swing time (s) above which ``feet_air_time`` pays (legged_gym's 0.5)."""
     soft_dof_pos_limit: float = 0.9
     base_height_target: float = 0.30
     only_positive_rewards: bool = True
@@ -132,10 +186,20 @@ class EnvConfig:
     contact)."""
     # terrain curriculum
     max_init_terrain_level: int = 5
+    demote_on_timeout: bool = False
+    """Whether a robot that lived out its episode can move down a level (legged_gym: yes). A
+    standing robot then sinks to level 0 before it walks; without it only a crash that walked
+    under half its commanded distance demotes."""
+    random_level_share: float = 0.2
+    """Share of the envs (the last ones) that respawn on a uniformly random level at every
+    reset, as in legged_gym's random mode, so that hard tiles are seen from the start."""
+    terrain_heights: TerrainConfig = field(default_factory=TerrainConfig)
+    """The terrain map's geometry and its noise and obstacle heights."""
     height_scan_x: tuple[float, ...] = tuple(round(-0.8 + 0.1 * i, 1) for i in range(17))
     height_scan_y: tuple[float, ...] = tuple(round(-0.5 + 0.1 * i, 1) for i in range(11))
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     nthread: int = 0
     """Physics threads (0: all CPUs)."""
 
@@ -176,9 +240,72 @@ def env_config_problems(cfg: EnvConfig) -> list[str]:
             valid = [f"{n * cfg.control_dt:g}" for n in (below, above) if n >= 1]
             problems.append(f"goal_period={cfg.goal_period!r} is not a whole number of "
                             f"{cfg.control_dt:g} s control steps (nearest: {' or '.join(valid)})")
+    if cfg.version not in TASK_VERSIONS:
+        problems.append(f"version={cfg.version!r} (known: {', '.join(map(repr, TASK_VERSIONS))})")
+    if not (isinstance(cfg.random_level_share, int | float)
+            and 0.0 <= cfg.random_level_share <= 1.0):
+        problems.append(f"random_level_share={cfg.random_level_share!r} (in [0, 1])")
+    if not (cfg.feet_air_time_threshold >= 0 and math.isfinite(cfg.feet_air_time_threshold)):
+        problems.append(f"feet_air_time_threshold={cfg.feet_air_time_threshold!r} (>= 0 s)")
     if not (cfg.gait_clock_hz >= 0 and math.isfinite(cfg.gait_clock_hz)):
         problems.append(f"gait_clock_hz={cfg.gait_clock_hz!r} (>= 0; 0 for no clock)")
     if not cfg.episode_length_s >= cfg.control_dt:
         problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
     problems += reward_scale_problems(cfg.reward_scales)
+    problems += physics_problems(cfg.physics)
     return problems
+
+
+TASK_VERSION = "v2"
+"""The task version a new run trains on."""
+
+TASK_VERSIONS: dict[str, dict[str, Any]] = {
+    "v2": {},
+    "v1": {"physics": PhysicsConfig(leg_kp=20.0, leg_kd=0.5, noslip_iterations=0),
+           "reward_scales": dict(CPU_REWARD_SCALES),
+           "randomization": RandomizationConfig(max_push_vel_xy=1.0),
+           "demote_on_timeout": True, "random_level_share": 0.0,
+           "terrain_heights": TerrainConfig(**LEGGED_GYM_HEIGHTS)},
+}
+"""Each task version's :class:`EnvConfig` fields that differ from the defaults (v2's). v1 is
+the task of the committed study ``results/v1``: legged_gym's gains, rewards, pushes, terrain
+heights and curriculum."""
+
+
+def task_settings(version: str = TASK_VERSION,
+                  settings: dict[str, Any] | None = None) -> dict[str, Any]:
+    """:class:`EnvConfig` fields of task ``version``, with ``settings`` applied on top.
+
+    ``settings`` names fields, dotted into nested configs (``{"physics.leg_kp": 30,
+    "only_positive_rewards": False}``). Always holds ``version`` and ``reward_scales``.
+
+    Raises:
+        ValueError: For an unknown version or field, naming it and the known ones.
+
+    """
+    if version not in TASK_VERSIONS:
+        raise ValueError(f"unknown task version {version!r} (known: "
+                         f"{', '.join(map(repr, TASK_VERSIONS))})")
+    base = replace(EnvConfig(), **TASK_VERSIONS[version])
+    out: dict[str, Any] = {"version": version, **TASK_VERSIONS[version],
+                           "reward_scales": dict(base.reward_scales)}
+    for key, value in (settings or {}).items():
+        head, _, rest = key.partition(".")
+        known = {f.name for f in fields(EnvConfig)} - {"task", "version"}
+        if head not in known:
+            raise ValueError(f"task setting {key!r}: EnvConfig has no field {head!r} (known: "
+                             f"{', '.join(sorted(known))})")
+        current = out.get(head, getattr(base, head))
+        out[head] = _set_nested(current, rest, value, key) if rest else value
+    return out
+
+
+def _set_nested(obj: Any, path: str, value: Any, key: str) -> Any:
+    """``obj`` (a frozen dataclass) with its dotted field ``path`` set to ``value``."""
+    head, _, rest = path.partition(".")
+    if not is_dataclass(obj) or head not in {f.name for f in fields(obj)}:
+        known = ", ".join(f.name for f in fields(obj)) if is_dataclass(obj) else "none"
+        raise ValueError(f"task setting {key!r}: {type(obj).__name__} has no field {head!r} "
+                         f"(known: {known})")
+    return replace(obj, **{head: _set_nested(getattr(obj, head), rest, value, key)
+                           if rest else value})

@@ -67,9 +67,9 @@ class GoalTrackingEnv(VecEnv):
         self.cfg = cfg
         self.device = dev = torch.device(device)
         self.num_envs = e = cfg.num_envs
-        self.terrain = make_terrain(cfg.terrain, seed=cfg.seed)
+        self.terrain = make_terrain(cfg.terrain, cfg.terrain_heights, seed=cfg.seed)
         self.mj_model, self.spec = build_model(cfg.task, self.terrain.heights,
-                                               self.terrain.horizontal_scale)
+                                               self.terrain.horizontal_scale, cfg.physics)
         spec, m = self.spec, self.mj_model
         self.num_actions = nj = spec.num_joints
         self.max_episode_length = cfg.max_episode_length
@@ -100,7 +100,8 @@ class GoalTrackingEnv(VecEnv):
         self.rewards = RewardLedger(cfg.reward_scales, self.goal_space.group_names,
                                     cfg.control_dt, e, dev)
         self._reward_params = RewardParams(cfg.control_dt, cfg.tracking_sigma,
-                                           cfg.ee_tracking_sigma, cfg.base_height_target)
+                                           cfg.ee_tracking_sigma, cfg.base_height_target,
+                                           cfg.feet_air_time_threshold)
 
         # --- the director; a sampler that judges goal rewards (cl) gets the task's true
         # per-step maximum unless it was given one: its default of 1.0 is never reached.
@@ -116,9 +117,12 @@ class GoalTrackingEnv(VecEnv):
                                      cfg.control_dt)
         self.terminations = Terminations(self.terrain, cfg.max_tilt_deg, dev)
         self.counts = EpisodeEndCounts()
+        self._tracking_sum = torch.zeros(self.goal_space.n_groups, device=dev)
+        self._tracking_rows = 0
         self.pushes = Pushes(cfg.randomization, cfg.control_dt, e, self.gen)
         self.curriculum = TerrainCurriculum(self.terrain, e, cfg.terrain == "curriculum",
-                                            cfg.max_init_terrain_level, self.gen, dev)
+                                            cfg.max_init_terrain_level, self.gen, dev,
+                                            cfg.demote_on_timeout, cfg.random_level_share)
         self.state: dict[str, Tensor] = {}
         """The last :meth:`~deimos.tasks.sim.BatchSim.read_state` of every env."""
         self.obs = torch.zeros(e, self.num_obs, device=dev)
@@ -171,6 +175,8 @@ class GoalTrackingEnv(VecEnv):
                                                 cfg.only_positive_rewards)
         self.history.advance(st, self.actions)
         self.last_goal_reward = goal_reward
+        self._tracking_sum += goal_reward.sum(dim=0)
+        self._tracking_rows += goal_reward.shape[0]
         """(E, n_groups) goal-matching reward of the last step (tracking terms x scale x dt)."""
         self.curriculum.record_walk(commands, st["base_lin_vel"], cfg.control_dt)
         self.state = st
@@ -186,7 +192,7 @@ class GoalTrackingEnv(VecEnv):
         if bool(done.any()):
             ids = done.nonzero().flatten()
             extras["log"] = self._episode_log(ids, crashed)
-            self.reset_envs(ids.cpu())
+            self.reset_envs(ids.cpu(), crashed=crashed[ids])
         return self.get_observations(), reward, done, extras
 
     # ================================================================== director
@@ -194,16 +200,25 @@ class GoalTrackingEnv(VecEnv):
         """Train the sampler (once per PPO iteration) and return its statistics.
 
         Besides the director's statistics: ``train/crashes_per_1k_steps`` and
-        ``train/crash_share`` (crashes among episode ends) since the last call, and
-        ``train/terrain_level`` (the curriculum's mean level now).
+        ``train/crash_share`` (crashes among episode ends) since the last call,
+        ``train/<group>_tracking`` (the group's goal reward over its maximum, in [0, 1], over
+        every env-step since the last call) and ``train/terrain_level`` (the curriculum's mean
+        level now).
         """
         stats = {**self.director.update(), **self.counts.statistics()}
+        if self._tracking_rows:
+            fraction = self._tracking_sum / self._tracking_rows / self.max_goal_reward
+            for group, value in zip(self.goal_space.group_names, fraction.tolist(), strict=True):
+                stats[f"train/{group}_tracking"] = value
+        self._tracking_sum.zero_()
+        self._tracking_rows = 0
         stats["train/terrain_level"] = self.curriculum.mean_level
         return stats
 
     def statistic_names(self) -> tuple[str, ...]:
         """Every key :meth:`update_director` can return: the director's and ``train/*``."""
         return (*self.director.statistic_names(), *EpisodeEndCounts.NAMES,
+                *(f"train/{g}_tracking" for g in self.goal_space.group_names),
                 "train/terrain_level")
 
     @property
@@ -227,26 +242,40 @@ class GoalTrackingEnv(VecEnv):
 
     # ================================================================== checkpoints
     def state_dict(self) -> dict[str, Any]:
-        """What a checkpoint needs to continue: director, curriculum levels, the env's RNG."""
+        """What a checkpoint needs to continue: director, levels, RNG and the task version."""
         return {"director": self.director.state_dict(), **self.curriculum.state_dict(),
-                "env_rng": self.gen.get_state()}
+                "env_rng": self.gen.get_state(), "task_version": self.cfg.version}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` output (checkpoints of any version so far) and respawn.
 
         The sampler, the levels and the RNG are restored; the envs respawn on their levels
         (no curriculum step) and draw first goals, as a fresh run's do.
+
+        Raises:
+            ValueError: For a checkpoint of another task version (one without the key is v1's).
+
         """
+        version = state.get("task_version", "v1")
+        if version != self.cfg.version:
+            raise ValueError(f"the checkpoint is of task {version}, this env is task "
+                             f"{self.cfg.version}: a policy trained on one task does not "
+                             f"continue on the other (train with --task-version {version} to "
+                             "continue it)")
         self.director.sampler.load_state_dict(state["director"]["sampler"])
         self.curriculum.load_state_dict(state)
         self.gen.set_state(state["env_rng"])
         self.reset_envs(torch.arange(self.num_envs), first=True)
 
     # ================================================================== resets
-    def reset_envs(self, ids: Tensor, first: bool = False) -> None:
-        """Start new episodes in envs ``ids``: curriculum step (unless ``first``), spawn, goals."""
+    def reset_envs(self, ids: Tensor, first: bool = False,
+                   crashed: Tensor | None = None) -> None:
+        """Start new episodes in envs ``ids``: curriculum step (unless ``first``), spawn, goals.
+
+        ``crashed`` says which of them ended in a crash (the curriculum's demotion reads it).
+        """
         if not first:
-            self.curriculum.update(ids)
+            self.curriculum.update(ids, crashed)
         rnd = self.cfg.randomization
         origins = self.curriculum.origins[ids].cpu().numpy().astype(np.float64)
         qpos, qvel = spawn_states(origins, self.mj_model, self.spec, self.terrain, rnd, self.gen)

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from deimos.tasks.config import PhysicsConfig
+
 __all__ = ["LEG_NAMES", "RobotSpec", "build_model", "robot_spec"]
 
 LEG_NAMES = ("FL", "FR", "RL", "RR")
@@ -60,8 +62,8 @@ class RobotSpec:
         return len(self.joint_names)
 
 
-def robot_spec(task: str) -> RobotSpec:
-    """The :class:`RobotSpec` of ``"quad"`` or ``"quad-arm"``."""
+def robot_spec(task: str, leg_kp: float = 20.0, leg_kd: float = 0.5) -> RobotSpec:
+    """The :class:`RobotSpec` of ``"quad"`` or ``"quad-arm"``, with the legs' PD gains."""
     if task not in ("quad", "quad-arm"):
         raise ValueError(f"unknown task {task!r}; known tasks: 'quad', 'quad-arm'")
     legs = [f"{leg}_{j}" for leg in LEG_NAMES for j in ("hip", "thigh", "calf")]
@@ -73,12 +75,14 @@ def robot_spec(task: str) -> RobotSpec:
     if task == "quad":
         return RobotSpec(
             joint_names=tuple(legs), default_pos=np.array(q0_leg),
-            kp=np.full(12, 20.0), kd=np.full(12, 0.5), torque_limit=np.array(tau_leg),
+            kp=np.full(12, float(leg_kp)), kd=np.full(12, float(leg_kd)),
+            torque_limit=np.array(tau_leg),
             action_scale=0.25, leg_joints=12, trunk_height=_standing_height(q0_leg))
     arm = ("arm_yaw", "arm_shoulder", "arm_elbow")
     return RobotSpec(
         joint_names=(*legs, *arm), default_pos=np.array([*q0_leg, 0.0, 0.6, -1.2]),
-        kp=np.array([20.0] * 12 + [40.0] * 3), kd=np.array([0.5] * 12 + [1.0] * 3),
+        kp=np.array([float(leg_kp)] * 12 + [40.0] * 3),
+        kd=np.array([float(leg_kd)] * 12 + [1.0] * 3),
         torque_limit=np.array([*tau_leg, 15.0, 15.0, 10.0]), action_scale=0.25, leg_joints=12,
         trunk_height=_standing_height(q0_leg),
         crash_bodies=("trunk", "arm_base", "arm_upper", "arm_lower"), has_arm=True)
@@ -151,7 +155,7 @@ _ARM_XML = """
 
 
 def _xml(spec: RobotSpec, hfield_shape: tuple[int, int], hfield_size: tuple[float, ...],
-         terrain_z: float) -> str:
+         terrain_z: float, solver: str) -> str:
     nrow, ncol = hfield_shape
     sx, sy, sz, base = hfield_size
     legs = "".join(_leg_xml(leg) for leg in LEG_NAMES)
@@ -170,7 +174,7 @@ def _xml(spec: RobotSpec, hfield_shape: tuple[int, int], hfield_size: tuple[floa
     return f"""<mujoco model="deimos_{'quad_arm' if spec.has_arm else 'quad'}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.005" integrator="Euler" iterations="4" ls_iterations="8"
-          cone="pyramidal"/>
+          {solver}/>
   <size memory="2M"/>
   <asset>
     <hfield name="terrain" nrow="{nrow}" ncol="{ncol}" size="{sx} {sy} {sz} {base}"/>
@@ -198,7 +202,7 @@ def _xml(spec: RobotSpec, hfield_shape: tuple[int, int], hfield_size: tuple[floa
 
 
 def build_model(task: str, heights: np.ndarray | None = None, horizontal_scale: float = 0.1,
-                ) -> tuple[mujoco.MjModel, RobotSpec]:
+                physics: PhysicsConfig | None = None) -> tuple[mujoco.MjModel, RobotSpec]:
     """Compile the MJCF of ``task`` on a heightfield.
 
     Args:
@@ -206,12 +210,14 @@ def build_model(task: str, heights: np.ndarray | None = None, horizontal_scale: 
         heights: ``(rows, cols)`` terrain heights in metres, row = x, col = y, centred on the
             world origin; ``None`` gives a flat 10 m × 10 m patch.
         horizontal_scale: Metres between heightfield samples.
+        physics: The legs' gains and the contact solver (default: :class:`PhysicsConfig`'s).
 
     Returns:
         The compiled model and the robot's :class:`RobotSpec`.
 
     """
-    spec = robot_spec(task)
+    physics = physics or PhysicsConfig()
+    spec = robot_spec(task, physics.leg_kp, physics.leg_kd)
     if heights is None:
         heights = np.zeros((101, 101))
     heights = np.asarray(heights, dtype=np.float64)
@@ -225,6 +231,11 @@ def build_model(task: str, heights: np.ndarray | None = None, horizontal_scale: 
     # its nrow runs along y and ncol along x. The geom sits at z = lo (static geom poses are
     # fixed at compile time, so the offset goes into the MJCF).
     size = ((rows - 1) * horizontal_scale / 2, (cols - 1) * horizontal_scale / 2, span, 0.1)
-    model = mujoco.MjModel.from_xml_string(_xml(spec, (cols, rows), size, lo))
+    solver = f'cone="{physics.cone}"'
+    if physics.cone != "pyramidal" or physics.impratio != 1.0:
+        solver += f' impratio="{physics.impratio}"'
+    if physics.noslip_iterations:
+        solver += f' noslip_iterations="{physics.noslip_iterations}"'
+    model = mujoco.MjModel.from_xml_string(_xml(spec, (cols, rows), size, lo, solver))
     model.hfield_data[:] = ((heights - lo) / span).T.reshape(-1)
     return model, spec

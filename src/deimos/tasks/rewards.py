@@ -77,6 +77,8 @@ class RewardParams:
     tracking_sigma: float
     ee_tracking_sigma: float
     base_height_target: float
+    feet_air_time_threshold: float = 0.5
+    """Swing time (s) above which ``feet_air_time`` pays; shorter swings cost."""
 
 
 RewardTerm = Callable[[RewardInputs, RewardParams], Tensor]
@@ -110,7 +112,7 @@ def _dof_pos_limits(x: RewardInputs, p: RewardParams) -> Tensor:
 
 
 def _feet_air_time(x: RewardInputs, p: RewardParams) -> Tensor:
-    air = ((x.feet_air_time - 0.5) * x.first_contact.float()).sum(dim=1)
+    air = ((x.feet_air_time - p.feet_air_time_threshold) * x.first_contact.float()).sum(dim=1)
     return air * _moving(x).float()
 
 

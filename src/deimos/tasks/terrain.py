@@ -7,12 +7,18 @@ difficulty ``d = level / num_levels`` for ``level = 0 .. num_levels - 1``:
 type               heights
 =================  ==========================================================================
 ``smooth_slope``   pyramid of slope ``0.4 d`` (rising towards a 3 m flat centre platform)
-``rough_slope``    the same pyramid, sloping *down*, plus uniform noise ±5 cm on a 0.2 m grid
+``rough_slope``    the same pyramid, sloping *down*, plus uniform noise ±``n`` on a 0.2 m grid
 ``stairs_up``      pyramid stairs, 0.31 m treads, riser ``0.05 + 0.18 d``
 ``stairs_down``    the same with negative risers
-``random_rough``   uniform noise ±``(0.02 + 0.08 d)`` m on a 0.2 m grid
-``discrete``       20 random 1-2 m rectangles of height ±``(0.05 + 0.2 d)`` (or half of it)
+``random_rough``   uniform noise ±``(a₀ + a₁ d)`` m on a 0.2 m grid
+``discrete``       20 random 1-2 m rectangles of height ±``(b₀ + b₁ d)`` (or half of it)
 =================  ==========================================================================
+
+legged_gym's amplitudes (``n`` = 0.05, ``a`` = 0.02 + 0.08 d, ``b`` = 0.05 + 0.2 d) are sized for
+an A1/ANYmal; the defaults (``n`` = 0.03, ``a`` = 0.01 + 0.05 d, ``b`` = 0.025 + 0.075 d) follow
+Isaac Lab's Go1 rough task, which shrinks the noise and the boxes for the small robot (random
+rough 0.01-0.06 m, boxes 0.025-0.1 m) and keeps the stairs and slopes.
+:data:`LEGGED_GYM_HEIGHTS` holds legged_gym's.
 
 Rows of the grid are levels (x), columns are types (y); each tile is ``tile_size`` metres
 square with its platform at the centre, where robots spawn. A flat border surrounds the grid.
@@ -34,7 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PRESETS", "TERRAIN_TYPES", "Terrain", "TerrainConfig", "make_terrain", "tile_heights"]
+__all__ = ["LEGGED_GYM_HEIGHTS", "PRESETS", "TERRAIN_TYPES", "Terrain", "TerrainConfig",
+           "make_terrain", "tile_heights"]
 
 TERRAIN_TYPES = ("smooth_slope", "rough_slope", "stairs_up", "stairs_down", "random_rough",
                  "discrete")
@@ -63,6 +70,17 @@ class TerrainConfig:
     """Difficulty levels of the training curriculum."""
     platform_size: float = 3.0
     """Flat spawn platform at each tile centre (m)."""
+    rough_slope_noise: float = 0.03
+    """Noise amplitude (m) on ``rough_slope`` tiles."""
+    random_rough: tuple[float, float] = (0.01, 0.05)
+    """``random_rough`` amplitude ``a₀ + a₁ d`` (m)."""
+    discrete_height: tuple[float, float] = (0.025, 0.075)
+    """``discrete`` obstacle height ``b₀ + b₁ d`` (m)."""
+
+
+LEGGED_GYM_HEIGHTS = {"rough_slope_noise": 0.05, "random_rough": (0.02, 0.08),
+                      "discrete_height": (0.05, 0.2)}
+"""legged_gym's noise and obstacle heights (task v1's), as :class:`TerrainConfig` fields."""
 
 
 @dataclass(frozen=True)
@@ -190,15 +208,16 @@ def tile_heights(kind: str, level: int, cfg: TerrainConfig,
     if kind == "smooth_slope":
         h = _pyramid_slope(n, 0.4 * d, hs, plat)
     elif kind == "rough_slope":
-        h = _pyramid_slope(n, -0.4 * d, hs, plat) + _random_uniform(n, 0.05, hs, rng)
+        h = _pyramid_slope(n, -0.4 * d, hs, plat) + _random_uniform(n, cfg.rough_slope_noise,
+                                                                hs, rng)
     elif kind == "stairs_up":
         h = _pyramid_stairs(n, 0.05 + 0.18 * d, hs, plat)
     elif kind == "stairs_down":
         h = _pyramid_stairs(n, -(0.05 + 0.18 * d), hs, plat)
     elif kind == "random_rough":
-        h = _random_uniform(n, 0.02 + 0.08 * d, hs, rng)
+        h = _random_uniform(n, cfg.random_rough[0] + cfg.random_rough[1] * d, hs, rng)
     else:
-        h = _discrete(n, 0.05 + 0.2 * d, hs, plat, rng)
+        h = _discrete(n, cfg.discrete_height[0] + cfg.discrete_height[1] * d, hs, plat, rng)
     return np.round(h / cfg.vertical_scale) * cfg.vertical_scale
 
 

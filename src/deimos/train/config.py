@@ -84,9 +84,17 @@ class TrainConfig:
     sampler_kwargs: SettingPairs = field(default_factory=dict)
     """The sampler's hyper-parameters (see ``deimos samplers``), e.g. ``threshold=0.6``."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    task_version: str = "v2"
+    """The task's version (``deimos.tasks.config.TASK_VERSIONS``): ``v2`` (the default: the
+    robot's gains, rewards, terrain and curriculum of docs/tasks.md) or ``v1``, the committed
+    v1 study's task."""
+    task_settings: SettingPairs = field(default_factory=dict)
+    """Task settings over the version's (``EnvConfig`` fields, dotted into nested ones), e.g.
+    ``physics.leg_kp=30 only_positive_rewards=False`` on the command line."""
     reward_scales: ScalePairs = field(default_factory=dict)
-    """Reward scales that replace the task's defaults (term -> scale, ``orientation=-2.5`` on
-    the command line); the other terms keep :data:`~deimos.tasks.config.CPU_REWARD_SCALES`."""
+    """Reward scales that replace the task version's (term -> scale, ``orientation=-2.5`` on
+    the command line); the other terms keep the version's (v2:
+    :data:`~deimos.tasks.config.TASK_REWARD_SCALES`)."""
     progress: bool = True
     """Show a progress bar (steps/s, ETA)."""
     override: bool = False

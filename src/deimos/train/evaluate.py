@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -23,7 +24,8 @@ __all__ = ["EvalConfig", "evaluate"]  # EvalConfig lives in deimos.train.config
 def evaluate(policy: Callable[[Tensor], Tensor], task: str,
              cfg: EvalConfig | None = None,
              cells: Sequence[tuple[str, float]] | None = None,
-             nthread: int = 0) -> list[dict[str, float | str]]:
+             nthread: int = 0,
+             env_settings: dict[str, Any] | None = None) -> list[dict[str, float | str]]:
     """Run the protocol; one record per (terrain, T) cell.
 
     Args:
@@ -32,6 +34,9 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
         cfg: Cells and budget.
         cells: Optional explicit ``(terrain, T)`` list instead of ``cfg.grid``.
         nthread: MuJoCo threads of the evaluation envs (0: every core).
+        env_settings: The task the policy trained on, as :class:`EnvConfig` fields
+            (:func:`~deimos.tasks.run_settings` of its run; default: the newest task version's);
+            the protocol's own settings (no randomisation, noise or pushes) go on top.
 
     Returns:
         Records with ``terrain``, ``goal_period``, ``crashes`` (count), ``episode_length_s``
@@ -53,7 +58,7 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,
                        goal_period=period, seed=cfg.seed, nthread=nthread,
-                       **evaluation_overrides())
+                       **{**(env_settings or {}), **evaluation_overrides()})
         steps = math.ceil(cfg.env_steps / cfg.num_envs)
         obs = env.get_observations()["policy"]
         crashes = 0

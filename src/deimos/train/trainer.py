@@ -21,8 +21,7 @@ import torch
 from deimos.atomic import write_text_atomic
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
-from deimos.tasks import GoalTrackingEnv, make_env
-from deimos.tasks.config import CPU_REWARD_SCALES
+from deimos.tasks import GoalTrackingEnv, make_env, run_settings
 from deimos.train.checkpoints import (
     as_policy,
     checkpoint_config,
@@ -52,6 +51,7 @@ def train(cfg: TrainConfig) -> Path:
     if not cfg.out:
         cfg = replace(cfg, out=f"runs/{cfg.task}-{cfg.sampler}-s{cfg.seed}")
     out = Path(cfg.out)
+    run_settings(asdict(cfg))  # an unknown task version or setting is refused before any write
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -70,8 +70,7 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     torch.manual_seed(cfg.seed)
     env = make_env(cfg.task, cfg.num_envs, sampler=cfg.sampler, sampler_kwargs=cfg.sampler_kwargs,
                    terrain="curriculum", goal_period=cfg.goal_period, seed=cfg.seed,
-                   reward_scales={**CPU_REWARD_SCALES, **cfg.reward_scales},
-                   nthread=cfg.threads)
+                   nthread=cfg.threads, **run_settings(asdict(cfg)))
     runner = DeimosRunner(env, cfg.ppo.runner_config(cfg.checkpoint_every, cfg.seed),
                           out / "tb", checkpoint_dir=out / "checkpoints")
     start = 0
@@ -145,7 +144,7 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
 def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig) -> str:
     """Run the protocol on the current policy; return one JSON line per cell."""
     records = evaluate(as_policy(runner.get_inference_policy()), cfg.task, eval_cfg,
-                       nthread=cfg.threads)
+                       nthread=cfg.threads, env_settings=run_settings(asdict(cfg)))
     # get_inference_policy put PPO's networks in eval mode, and rsl_rl's learn() sets train
     # mode only once, before its loop: switch back so training goes on in train mode.
     runner.alg.train_mode()

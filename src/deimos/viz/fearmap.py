@@ -218,7 +218,7 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
 
     """
     from deimos.goals.samplers.registry import make_sampler
-    from deimos.tasks import evaluation_overrides, make_env
+    from deimos.tasks import evaluation_overrides, make_env, run_settings
     from deimos.train.checkpoints import load_policy
 
     config = checkpoint_config(checkpoint)
@@ -226,7 +226,8 @@ def checkpoint_maps(checkpoint: Path, cfg: FearMapConfig) -> CheckpointMaps:
         raise ValueError(f"{checkpoint} comes from a {config['sampler']!r} run: a fear map needs "
                          f"a fear network ({', '.join(FEAR_SAMPLERS)})")
     env = make_env(config["task"], cfg.num_envs, terrain=cfg.terrain,
-                   goal_period=cfg.goal_period, seed=cfg.seed, **evaluation_overrides())
+                   goal_period=cfg.goal_period, seed=cfg.seed,
+                   **{**run_settings(config), **evaluation_overrides()})
     names = env.goal_space.names
     unknown = [d for d in cfg.dims if d not in names]
     if unknown or len(set(cfg.dims)) != 2:

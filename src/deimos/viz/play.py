@@ -114,7 +114,7 @@ def render_video(cfg: PlayConfig) -> PlayResult:
 
     """
     ffmpeg = require_video()
-    from deimos.tasks import EnvConfig, evaluation_overrides, make_env
+    from deimos.tasks import EnvConfig, evaluation_overrides, make_env, run_settings
     from deimos.train.checkpoints import load_policy
 
     ckpt = Path(cfg.checkpoint)
@@ -125,7 +125,7 @@ def render_video(cfg: PlayConfig) -> PlayResult:
     env = make_env(config["task"], cfg.num_envs, sampler=cfg.sampler,
                    sampler_kwargs=config.get("sampler_kwargs", {}) if own else None,
                    terrain=cfg.terrain, goal_period=cfg.goal_period, seed=cfg.seed,
-                   **evaluation_overrides())
+                   **{**run_settings(config), **evaluation_overrides()})
     sampler = env.director.sampler
     if own:
         _, state = load_sampler_state(ckpt)
