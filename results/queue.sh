@@ -74,9 +74,9 @@ if pgrep -f "deimos study .*--out $runs" > /dev/null ||
 fi
 setup 813c5b8 "$top/study-wt" "$top/venv-study"
 setup d3f0293 "$top/study-wt2" "$top/venv-study2"
-for done in results/quad-arm/*/seed*/done.json; do
+for done in results/v1/quad-arm/*/seed*/done.json; do
     run="${done%/done.json}"
-    target="$runs/${run#results/quad-arm/}"
+    target="$runs/${run#results/v1/quad-arm/}"
     if [[ ! -e "$target/done.json" ]]; then
         rm -rf "$target" && mkdir -p "$(dirname "$target")" && cp -r "$run" "$target"
         say "copied the finished run $run into $runs"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Keeps a session's finished study runs safe: every 2 minutes, collects the runs that finished
-# in ../study-runs/quad-arm into results/quad-arm, regenerates the report and commits results/
+# in ../study-runs/quad-arm into results/v1/quad-arm, regenerates the report and commits results/
 # only, naming each run and the commit it ran from (its config.json, "code"). Where README.md
 # has no uncommitted edits, it also rewrites and commits README's generated Results block
 # (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
@@ -19,29 +19,29 @@ say() { echo "$(date -u '+%F %T') $*"; }
 
 once() {
     local out collected names readme=() report="report regenerated"
-    out=$(deimos collect "$runs" --out results/quad-arm 2>&1) || { say "collect failed: $out"; return; }
+    out=$(deimos collect "$runs" --out results/v1/quad-arm 2>&1) || { say "collect failed: $out"; return; }
     collected=$(awk '/^collected/ {sub(":", "", $2); print $2}' <<< "$out")
     [[ -n "$collected" ]] || return 0
     names=$(while read -r run; do
         sha=$(python -c "import json, sys; print(json.load(open(sys.argv[1]))['code']['git_commit'][:7])" \
-            "results/quad-arm/$run/config.json")
+            "results/v1/quad-arm/$run/config.json")
         printf '%s (%s) ' "$run" "$sha"
     done <<< "$collected")
     # A report that fails (a block the runs cannot fill yet, a damaged file) must not keep the
     # collected runs from their commit, nor stop the watcher: it says so and commits them.
     if ! git diff --quiet -- README.md; then
         say "README.md has uncommitted edits: its Results block is left for you"
-        deimos report results/quad-arm ||
+        deimos report results/v1/quad-arm ||
             { report="the report failed"; say "the report failed (above): committing the runs only"; }
-    elif deimos report results/quad-arm --readme README.md; then
+    elif deimos report results/v1/quad-arm --readme README.md; then
         readme=(README.md)
     else
         report="the report or README's block failed"
         say "the report or README's block failed (above): committing the runs without the block"
     fi
-    git add -- results/quad-arm
+    git add -- results/v1/quad-arm
     git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); $report" \
-        -- results/quad-arm "${readme[@]}"
+        -- results/v1/quad-arm "${readme[@]}"
     say "committed ${names% }"
 }
 

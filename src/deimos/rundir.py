@@ -139,8 +139,8 @@ def check_resume(saved: dict[str, Any], requested: dict[str, Any], override: boo
     """
     differing = differing_fields(saved, requested, RESUMABLE_FIELDS)
     if differing and not override:
-        detail = "; ".join(f"{k}: {saved.get(k)!r} in config.json, {requested.get(k)!r} now"
-                           for k in differing)
+        detail = "; ".join(f"{k}: {saved.get(k, ABSENT_MEANS.get(k))!r} in config.json, "
+                           f"{requested.get(k)!r} now" for k in differing)
         raise ValueError(f"--resume asks for a different run than the directory holds ({detail}). "
                          "Pass the same settings, or --override to resume with these anyway")
     return differing

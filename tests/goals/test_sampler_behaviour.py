@@ -577,7 +577,8 @@ def test_cl_widens_only_the_group_that_tracks_well() -> None:
 
 
 def test_cl_fraction_caps_at_one() -> None:
-    smp = make_sampler("cl", CL_SPACE, S, initial_fraction=0.2, step=0.3)
+    # fresh_only=False: the batches' goals are not the sampler's draws (v1's rule judges them).
+    smp = make_sampler("cl", CL_SPACE, S, initial_fraction=0.2, step=0.3, fresh_only=False)
     for _ in range(5):  # 0.2 -> 0.5 -> 0.8 -> 1.0 -> 1.0 -> 1.0
         smp.observe(cl_batch(32, base=1.0, arm=0.0))
         st = smp.update()
@@ -626,11 +627,11 @@ def test_cl_per_group_maxima_and_offset_box() -> None:
 
 
 def test_cl_state_dict_round_trip() -> None:
-    smp = make_sampler("cl", CL_SPACE, S, seed=4)
+    smp = make_sampler("cl", CL_SPACE, S, seed=4, fresh_only=False)
     smp.observe(cl_batch(32, base=0.9, arm=0.1))
     smp.update()
     smp.observe(cl_batch(20, base=0.95, arm=0.95))  # pending, not yet judged
-    restored = make_sampler("cl", CL_SPACE, S, seed=99)
+    restored = make_sampler("cl", CL_SPACE, S, seed=99, fresh_only=False)
     restored.load_state_dict(smp.state_dict())
     assert restored.ranges == smp.ranges
     torch.testing.assert_close(cl_goals(restored), cl_goals(smp), rtol=0, atol=0)

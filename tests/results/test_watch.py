@@ -65,7 +65,7 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
                              "uniform/seed1 (0000000) finished (collected by results/watch.sh); "
                              "the report or README's block failed")
     assert (main / "README.md").read_text() == README
-    assert "results/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
+    assert "results/v1/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
     assert _git(main, "status", "--short") == ""
     # Once it finishes, the next pass commits it and README's block, and nothing else of README.
     shutil.copy(FIXTURE / "deimos/seed1/done.json", runs / "deimos/seed1/done.json")

@@ -7,7 +7,12 @@ from rsl_rl.env import VecEnv
 
 import deimos
 from deimos.tasks import evaluation_overrides
-from deimos.tasks.config import CPU_REWARD_SCALES, GOAL_TERMS, PAPER_REWARD_SCALES
+from deimos.tasks.config import (
+    CPU_REWARD_SCALES,
+    GOAL_TERMS,
+    PAPER_REWARD_SCALES,
+    TASK_REWARD_SCALES,
+)
 from deimos.tasks.events import _FOOTPRINT
 
 EVAL = evaluation_overrides()
@@ -111,12 +116,16 @@ def test_goal_reward_handed_to_the_director_is_the_tracking_terms() -> None:
 
 
 def test_default_reward_scales_are_the_papers_with_base_tracking_times_one_and_a_half() -> None:
+    # v1's scales: the paper's, base tracking x 1.5; v2's: v1's without the collision penalty
+    # and with Isaac Lab's air-time weight.
     tracking = {"tracking_lin_vel": 1.5, "tracking_ang_vel": 0.75}
     assert {t: CPU_REWARD_SCALES[t] for t in tracking} == tracking
     assert {t: s for t, s in CPU_REWARD_SCALES.items() if t not in tracking} == {
         t: s for t, s in PAPER_REWARD_SCALES.items() if t not in tracking}
+    gait = {"collision": 0.0, "feet_air_time": 0.01}
+    assert TASK_REWARD_SCALES == {**CPU_REWARD_SCALES, **gait}
     env = env_for("quad-arm")
-    assert env.cfg.reward_scales == CPU_REWARD_SCALES
+    assert env.cfg.reward_scales == TASK_REWARD_SCALES
     # the goal-reward maxima per step: base (1.5 + 0.75) x 0.02 s, arm the paper's 0.5 x 0.02 s
     torch.testing.assert_close(env.max_goal_reward.cpu(), torch.tensor([0.045, 0.01]))
 
@@ -193,7 +202,8 @@ def test_ground_friction_randomisation_reaches_the_contacts() -> None:
     import mujoco
 
     env = deimos.make_env("quad", 3, terrain="flat")  # training randomisation on
-    env.step(torch.zeros(3, env.num_actions))
+    for _ in range(10):  # the robots spawn above the ground: let them land
+        env.step(torch.zeros(3, env.num_actions))
     for i in range(3):
         data = env.sim.batch.get_data(i)
         mu = env.sim.ground_friction[i, env.sim.terrain_geom, 0]

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from deimos.tasks.terrain import (
+    LEGGED_GYM_HEIGHTS,
     PRESETS,
     TERRAIN_TYPES,
     TerrainConfig,
@@ -9,11 +10,30 @@ from deimos.tasks.terrain import (
     tile_heights,
 )
 
-CFG = TerrainConfig()
+CFG = TerrainConfig(**LEGGED_GYM_HEIGHTS)
+"""legged_gym's heights (task v1's): the formulas below are hand-computed against them."""
 
 
-def tile(kind: str, level: int, seed: int = 0) -> np.ndarray:
-    return tile_heights(kind, level, CFG, np.random.default_rng(seed))
+def tile(kind: str, level: int, seed: int = 0, cfg: TerrainConfig = CFG) -> np.ndarray:
+    return tile_heights(kind, level, cfg, np.random.default_rng(seed))
+
+
+def test_task_v2_heights_follow_isaac_labs_go1_rough_terrain() -> None:
+    # Isaac Lab's Go1 rough task: random rough 0.01-0.06 m, boxes 0.025-0.1 m over its range;
+    # here over d = level / 10, at medium (levels 4-6): rough 0.03-0.04, boxes 0.055-0.07.
+    v2 = TerrainConfig()
+    for level in (0, 4, 6, 9):
+        d = level / 10
+        rough = np.abs(tile("random_rough", level, cfg=v2)).max()
+        assert rough <= 0.01 + 0.05 * d + 1e-9
+        boxes = np.unique(np.abs(tile("discrete", level, seed=1, cfg=v2)))
+        top = np.round((0.025 + 0.075 * d) / 0.005) * 0.005
+        assert boxes.max() == pytest.approx(top)
+    noise = tile("rough_slope", 4, cfg=v2) + tile("smooth_slope", 4, cfg=v2)
+    assert np.abs(noise).max() <= 0.03 + 1e-9
+    # Stairs and slopes are kept: the same tiles as legged_gym's.
+    for kind in ("stairs_up", "stairs_down", "smooth_slope"):
+        np.testing.assert_array_equal(tile(kind, 5, cfg=v2), tile(kind, 5))
 
 
 def test_smooth_slope_platform_height_is_hand_computed() -> None:

@@ -107,3 +107,22 @@ def test_a_checkpoint_of_another_format_names_its_format(tmp_path: Path, fmt: ob
                               steps=16 * 24 * 5)
     with pytest.raises(ValueError, match=f"checkpoint_format is {message}"):
         train(cfg)
+
+
+def test_the_fixture_is_task_v1_and_says_so() -> None:
+    # The fixture's commit predates task versions: its config.json has no task_version, which
+    # means v1, and its maker asks for v1 explicitly today.
+    saved = json.loads((OLD_RUN / "config.json").read_text())
+    assert "task_version" not in saved
+    assert _make_old().old_config("x").task_version == "v1"
+
+
+def test_todays_task_refuses_a_v1_checkpoint_naming_both_versions(tmp_path: Path) -> None:
+    run = tmp_path / "old"
+    shutil.copytree(OLD_RUN, run)
+    cfg = dataclasses.replace(_make_old().old_config(str(run)), resume=True,
+                              steps=16 * 24 * 5, task_version="v2")
+    with pytest.raises(ValueError, match=r"task_version: 'v1' in config.json, 'v2' now"):
+        train(cfg)
+    with pytest.raises(ValueError, match="the checkpoint is of task v1, this env is task v2"):
+        train(dataclasses.replace(cfg, override=True))

@@ -101,7 +101,7 @@ class PhysicsConfig:
     pass), task v1's, are ``PhysicsConfig(leg_kp=20, leg_kd=0.5, noslip_iterations=0)``.
     """
 
-    leg_kp: float = 40.0
+    leg_kp: float = 50.0
     """Leg joints' stiffness (N·m/rad): 20 lets the arm's weight sag the trunk to 0.7 of its
     standing height (docs/measurements.md)."""
     leg_kd: float = 2.0

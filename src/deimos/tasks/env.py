@@ -108,6 +108,8 @@ class GoalTrackingEnv(VecEnv):
         kwargs = dict(sampler_kwargs or {})
         if "max_goal_reward" in hyperparameters(sampler):
             kwargs.setdefault("max_goal_reward", self.max_goal_reward.tolist())
+        if cfg.version == "v1" and "fresh_only" in hyperparameters(sampler):
+            kwargs.setdefault("fresh_only", False)  # v1's cl judged every interaction
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=dev,
                                    seed=cfg.seed, **kwargs)
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=dev)

@@ -26,6 +26,12 @@ class CurriculumSampler(GoalSampler):
     tracking reward's maximum, judged at episode ends; here it is judged per group, over closed
     interactions (crashed and censored ones included, with the reward they collected).
 
+    Only goals drawn from the current ranges are judged: after a widening, an interaction whose
+    goal was drawn before it (a window of T = 10 s spans about 20 PPO iterations) says how the
+    policy tracks the narrower range, and judging by it would widen again and again on stale
+    evidence, to the full box before the robot walks. With ``fresh_only=False`` (task v1's
+    rule) every closed interaction counts.
+
     Args:
         space: The goal space.
         state_dim: Size of ``s_t`` (unused by this sampler beyond input checks).
@@ -37,6 +43,7 @@ class CurriculumSampler(GoalSampler):
         max_goal_reward: Maximum of the mean per-step goal reward per group (the task's tracking
             reward scale; one float for all groups or one per group).
         min_interactions: Fewest interactions since the last update needed to judge a group.
+        fresh_only: Judge only interactions whose goal was drawn since the last widening.
 
     """
 
@@ -54,6 +61,7 @@ class CurriculumSampler(GoalSampler):
         reward_threshold: float = 0.8,
         max_goal_reward: float | Sequence[float] = 1.0,
         min_interactions: int = 16,
+        fresh_only: bool = True,
     ) -> None:
         super().__init__(space, state_dim, device=device, seed=seed)
         require(is_real(initial_fraction) and 0.0 < initial_fraction <= 1.0,
@@ -83,6 +91,30 @@ class CurriculumSampler(GoalSampler):
             self._dim_group[idx] = k
         self._reward_sum = torch.zeros(space.n_groups, device=self.device)
         self._reward_count = 0
+        require(isinstance(fresh_only, bool), f"fresh_only={fresh_only!r} must be a bool")
+        self.fresh_only = fresh_only
+        self._drawn: Tensor | None = None
+        """Goals drawn since the last widening (None: no widening yet, every goal is fresh)."""
+
+    MAX_DRAWN = 1 << 16
+    """Most goals kept to recognise fresh ones (the oldest are dropped beyond it)."""
+
+    def sample_with_scores(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor | None]:
+        """Uniform goals within the current ranges, remembered to tell fresh interactions."""
+        chosen, scores = super().sample_with_scores(states, goals)
+        if self._drawn is not None:
+            self._drawn = torch.cat([self._drawn, chosen])[-self.MAX_DRAWN:]
+        return chosen, scores
+
+    def _fresh(self, next_goals: Tensor) -> Tensor:
+        """``(B,)`` bool: which goals were drawn since the last widening."""
+        if self._drawn is None:
+            return torch.ones(next_goals.shape[0], dtype=torch.bool, device=self.device)
+        fresh = torch.zeros(next_goals.shape[0], dtype=torch.bool, device=self.device)
+        for start in range(0, self._drawn.shape[0], 4096):  # bounded memory per comparison
+            block = self._drawn[start:start + 4096]
+            fresh |= (next_goals[:, None, :] == block[None]).all(dim=2).any(dim=1)
+        return fresh
 
     @property
     def ranges(self) -> dict[str, tuple[list[float], list[float]]]:
@@ -103,8 +135,11 @@ class CurriculumSampler(GoalSampler):
         return lo + u * (hi - lo), None
 
     def _observe(self, batch: Interactions) -> None:
-        self._reward_sum += batch.goal_reward.sum(dim=0)
-        self._reward_count += len(batch)
+        reward = batch.goal_reward
+        if self.fresh_only:
+            reward = reward[self._fresh(batch.next_goals)]
+        self._reward_sum += reward.sum(dim=0)
+        self._reward_count += reward.shape[0]
 
     def _update(self) -> dict[str, float]:
         stats: dict[str, float] = {}
@@ -112,8 +147,12 @@ class CurriculumSampler(GoalSampler):
         mean = self._reward_sum / max(self._reward_count, 1)
         if judged:
             passed = mean > self.reward_threshold * self.max_goal_reward
-            self.fractions = torch.where(passed, (self.fractions + self.step).clamp(max=1.0),
-                                         self.fractions)
+            widened = (self.fractions + self.step).clamp(max=1.0)
+            if self.fresh_only and bool((passed & (widened > self.fractions)).any()):
+                self._drawn = torch.zeros((0, self.space.dim), device=self.device)
+            self.fractions = torch.where(passed, widened, self.fractions)
+            if bool((self.fractions >= 1.0).all()):
+                self._drawn = None  # the full box: nothing left to judge
         for k, g in enumerate(self.space.group_names):
             stats[f"range/{g}"] = float(self.fractions[k])
             if judged:
@@ -130,9 +169,12 @@ class CurriculumSampler(GoalSampler):
 
     def _extra_state(self) -> dict[str, Any]:
         return {"fractions": self.fractions.clone(), "reward_sum": self._reward_sum.clone(),
-                "reward_count": self._reward_count}
+                "reward_count": self._reward_count,
+                "drawn": None if self._drawn is None else self._drawn.clone()}
 
     def _load_extra_state(self, state: dict[str, Any]) -> None:
         self.fractions = state["fractions"].to(self.device).clone()
         self._reward_sum = state["reward_sum"].to(self.device).clone()
         self._reward_count = int(state["reward_count"])
+        drawn = state.get("drawn")  # absent in checkpoints of v1's rule
+        self._drawn = None if drawn is None else drawn.to(self.device).clone()

@@ -1,0 +1,73 @@
+"""Task versions: v2 is the default, v1 (the committed v1 study's task) is one flag away, and
+settings reach nested configs by dotted names."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from deimos.tasks import make_env, run_settings, task_settings
+from deimos.tasks.config import CPU_REWARD_SCALES, TASK_REWARD_SCALES, EnvConfig, PhysicsConfig
+
+
+def test_v2_is_the_default_and_v1_restores_legged_gyms_values() -> None:
+    v2 = make_env("quad", 2, terrain="flat")
+    assert v2.cfg.version == "v2" and v2.cfg.physics == PhysicsConfig()
+    assert v2.cfg.reward_scales == TASK_REWARD_SCALES
+    assert v2.cfg.reward_scales["collision"] == 0.0
+    assert v2.cfg.reward_scales["feet_air_time"] == 0.01
+    v1 = make_env("quad", 2, terrain="flat", version="v1")
+    assert (v1.cfg.physics.leg_kp, v1.cfg.physics.leg_kd) == (20.0, 0.5)
+    assert v1.cfg.physics.noslip_iterations == 0 and v1.mj_model.opt.noslip_iterations == 0
+    assert v1.cfg.reward_scales == CPU_REWARD_SCALES
+    assert v1.cfg.randomization.max_push_vel_xy == 1.0
+    assert v1.cfg.demote_on_timeout and v1.cfg.random_level_share == 0.0
+    assert v1.cfg.terrain_heights.random_rough == (0.02, 0.08)
+    # The gains reach the compiled model.
+    assert v2.mj_model.actuator_gainprm[0, 0] == PhysicsConfig().leg_kp
+    assert v1.mj_model.actuator_gainprm[0, 0] == 20.0
+    assert v2.mj_model.opt.noslip_iterations == PhysicsConfig().noslip_iterations
+
+
+def test_dotted_settings_reach_nested_configs_and_unknown_ones_are_named() -> None:
+    s = task_settings("v1", {"physics.leg_kp": 30.0, "only_positive_rewards": False})
+    assert s["physics"] == PhysicsConfig(leg_kp=30.0, leg_kd=0.5, noslip_iterations=0)
+    assert s["only_positive_rewards"] is False and s["version"] == "v1"
+    with pytest.raises(ValueError, match=r"unknown task version 'v9'.*'v2', 'v1'"):
+        task_settings("v9")
+    with pytest.raises(ValueError, match=r"PhysicsConfig has no field 'kp'.*leg_kp"):
+        task_settings("v2", {"physics.kp": 1.0})
+    with pytest.raises(ValueError, match="EnvConfig has no field 'gravity'"):
+        task_settings("v2", {"gravity": 1.0})
+    with pytest.raises(ValueError, match=r"physics\.cone='conic'"):
+        make_env("quad", 1, terrain="flat", **task_settings("v2", {"physics.cone": "conic"}))
+
+
+def test_a_runs_settings_come_from_its_config_and_an_old_config_means_v1() -> None:
+    assert run_settings({})["version"] == "v1"
+    s = run_settings({"task_version": "v2", "task_settings": {"physics.leg_kd": 1.0},
+                      "reward_scales": {"orientation": -2.5}})
+    assert s["physics"].leg_kd == 1.0 and s["physics"].leg_kp == PhysicsConfig().leg_kp
+    assert s["reward_scales"] == {**TASK_REWARD_SCALES, "orientation": -2.5}
+
+
+def test_an_env_refuses_the_state_of_another_task_version() -> None:
+    v1 = make_env("quad", 2, terrain="flat", version="v1")
+    v2 = make_env("quad", 2, terrain="flat")
+    with pytest.raises(ValueError, match="checkpoint is of task v1, this env is task v2"):
+        v2.load_state_dict(v1.state_dict())
+    legacy = v1.state_dict()
+    del legacy["task_version"]  # checkpoints written before versions: v1
+    v1.load_state_dict(legacy)
+    with pytest.raises(ValueError, match="task v1"):
+        v2.load_state_dict(legacy)
+    levels = v2.curriculum.levels.clone()
+    v2.load_state_dict(v2.state_dict())
+    assert torch.equal(v2.curriculum.levels, levels)
+
+
+def test_the_version_field_is_checked() -> None:
+    from deimos.tasks.env import GoalTrackingEnv
+
+    with pytest.raises(ValueError, match="version='v0'"):
+        GoalTrackingEnv(EnvConfig(num_envs=1, terrain="flat", version="v0"))
