@@ -54,7 +54,7 @@ class RawPhysics:
     def step(self, action: torch.Tensor) -> None:
         """One control step of physics only."""
         spec = self.env.spec
-        self.ctrl[:] = action.numpy() * spec.action_scale + spec.default_pos
+        self.ctrl[:] = action.numpy() * np.asarray(spec.action_scale) + spec.default_pos
         self.batch.rollout(self.env.cfg.decimation, record=("sensordata",), out=self.record)
 
 

@@ -71,3 +71,18 @@ def test_the_version_field_is_checked() -> None:
 
     with pytest.raises(ValueError, match="version='v0'"):
         GoalTrackingEnv(EnvConfig(num_envs=1, terrain="flat", version="v0"))
+
+
+def test_torque_scaled_actions_ask_every_leg_joint_for_the_same_share_of_its_torque() -> None:
+    env = make_env("quad-arm", 1, terrain="flat",
+                   **task_settings("v2", {"physics.scale_by_torque": True}))
+    scale = env.spec.action_scale
+    kp = PhysicsConfig().leg_kp
+    # mjlab's rule, 0.25 * tau_max / Kp: hips and thighs 23.7 N m, knees 35.55; the arm keeps 0.25.
+    assert list(scale[:3]) == pytest.approx([0.25 * 23.7 / kp, 0.25 * 23.7 / kp, 0.25 * 35.55 / kp])
+    assert list(scale[12:]) == [0.25] * 3
+    action = torch.zeros(1, env.num_actions)
+    action[0, 2] = 1.0  # one unit on the front-left knee
+    env.step(action)
+    target = float(env.sim.ctrl[0, 2])
+    assert target == pytest.approx(env.spec.default_pos[2] + 0.25 * 35.55 / kp, rel=1e-6)

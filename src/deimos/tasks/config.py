@@ -113,12 +113,17 @@ class PhysicsConfig:
     """Friction cone, ``"pyramidal"`` or ``"elliptic"``."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio (> 1 makes friction harder; elliptic cones)."""
+    action_scale: float = 0.25
+    """Joint-target offset (rad) per unit of action (legged_gym's 0.25)."""
+    scale_by_torque: bool = False
+    """Scale the legs' actions by ``action_scale · τ_max / Kp`` (mjlab's rule), so that a unit
+    of action asks each leg joint for the same share of its torque whatever its stiffness."""
 
 
 def physics_problems(p: PhysicsConfig) -> list[str]:
     """What is wrong with a :class:`PhysicsConfig`, one phrase per problem, naming the field."""
     problems = []
-    for name in ("leg_kp", "leg_kd", "impratio"):
+    for name in ("leg_kp", "leg_kd", "impratio", "action_scale"):
         v = getattr(p, name)
         if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
             problems.append(f"physics.{name}={v!r} (a finite number > 0)")

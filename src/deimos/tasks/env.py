@@ -83,6 +83,9 @@ class GoalTrackingEnv(VecEnv):
                             cfg.randomization.friction, dev)
         f32 = {"dtype": torch.float32, "device": dev}
         self.default_dof_pos = torch.as_tensor(spec.default_pos, **f32)
+        self.action_scale: float | Tensor = (
+            spec.action_scale if isinstance(spec.action_scale, float)
+            else torch.as_tensor(spec.action_scale, **f32))
         ranges = torch.as_tensor(m.jnt_range[1:1 + nj], **f32)
         mid, half = ranges.mean(dim=1), (ranges[:, 1] - ranges[:, 0]) / 2
         k = cfg.soft_dof_pos_limit
@@ -153,7 +156,7 @@ class GoalTrackingEnv(VecEnv):
             return self._step(actions)
 
     def _step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
-        cfg, spec = self.cfg, self.spec
+        cfg = self.cfg
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions have shape {tuple(actions.shape)}; expected "
                              f"({self.num_envs}, {self.num_actions})")
@@ -162,7 +165,7 @@ class GoalTrackingEnv(VecEnv):
             raise ValueError(f"actions are NaN/inf for env ids {bad[:20]}")
         self.actions = actions.detach().to(self.device, torch.float32).clamp(
             -cfg.clip_actions, cfg.clip_actions)
-        targets = self.actions * spec.action_scale + self.default_dof_pos
+        targets = self.actions * self.action_scale + self.default_dof_pos
         self.sim.ctrl[:] = targets.cpu().numpy()
         self.pushes.maybe_push(self.sim.qvel)
         self.sim.simulate()

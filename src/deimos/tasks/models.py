@@ -43,7 +43,8 @@ class RobotSpec:
     kp: np.ndarray
     kd: np.ndarray
     torque_limit: np.ndarray
-    action_scale: float
+    action_scale: float | np.ndarray
+    """Joint-target offset per unit of action: one for every joint, or (n_joints,)."""
     leg_joints: int
     """The first ``leg_joints`` joints are the legs' (12); the rest are the arm's."""
     trunk_height: float
@@ -62,8 +63,12 @@ class RobotSpec:
         return len(self.joint_names)
 
 
-def robot_spec(task: str, leg_kp: float = 20.0, leg_kd: float = 0.5) -> RobotSpec:
-    """The :class:`RobotSpec` of ``"quad"`` or ``"quad-arm"``, with the legs' PD gains."""
+def robot_spec(task: str, leg_kp: float = 20.0, leg_kd: float = 0.5, action_scale: float = 0.25,
+               scale_by_torque: bool = False) -> RobotSpec:
+    """The :class:`RobotSpec` of ``"quad"`` or ``"quad-arm"``, with the legs' PD gains.
+
+    ``scale_by_torque`` makes the legs' action scale ``action_scale · τ_max / Kp`` per joint.
+    """
     if task not in ("quad", "quad-arm"):
         raise ValueError(f"unknown task {task!r}; known tasks: 'quad', 'quad-arm'")
     legs = [f"{leg}_{j}" for leg in LEG_NAMES for j in ("hip", "thigh", "calf")]
@@ -72,18 +77,23 @@ def robot_spec(task: str, leg_kp: float = 20.0, leg_kd: float = 0.5) -> RobotSpe
     for leg in LEG_NAMES:
         q0_leg += [0.1 if leg.endswith("L") else -0.1, 0.8 if leg[0] == "F" else 1.0, -1.5]
     tau_leg = [23.7, 23.7, 35.55] * 4
+    leg_scale: float | np.ndarray = float(action_scale)
+    if scale_by_torque:
+        leg_scale = float(action_scale) * np.array(tau_leg) / float(leg_kp)
     if task == "quad":
         return RobotSpec(
             joint_names=tuple(legs), default_pos=np.array(q0_leg),
             kp=np.full(12, float(leg_kp)), kd=np.full(12, float(leg_kd)),
             torque_limit=np.array(tau_leg),
-            action_scale=0.25, leg_joints=12, trunk_height=_standing_height(q0_leg))
+            action_scale=leg_scale, leg_joints=12, trunk_height=_standing_height(q0_leg))
     arm = ("arm_yaw", "arm_shoulder", "arm_elbow")
     return RobotSpec(
         joint_names=(*legs, *arm), default_pos=np.array([*q0_leg, 0.0, 0.6, -1.2]),
         kp=np.array([float(leg_kp)] * 12 + [40.0] * 3),
         kd=np.array([float(leg_kd)] * 12 + [1.0] * 3),
-        torque_limit=np.array([*tau_leg, 15.0, 15.0, 10.0]), action_scale=0.25, leg_joints=12,
+        torque_limit=np.array([*tau_leg, 15.0, 15.0, 10.0]),
+        action_scale=(np.concatenate([leg_scale, np.full(3, float(action_scale))])
+                      if scale_by_torque else float(action_scale)), leg_joints=12,
         trunk_height=_standing_height(q0_leg),
         crash_bodies=("trunk", "arm_base", "arm_upper", "arm_lower"), has_arm=True)
 
@@ -217,7 +227,8 @@ def build_model(task: str, heights: np.ndarray | None = None, horizontal_scale: 
 
     """
     physics = physics or PhysicsConfig()
-    spec = robot_spec(task, physics.leg_kp, physics.leg_kd)
+    spec = robot_spec(task, physics.leg_kp, physics.leg_kd, physics.action_scale,
+                      physics.scale_by_torque)
     if heights is None:
         heights = np.zeros((101, 101))
     heights = np.asarray(heights, dtype=np.float64)

@@ -17,7 +17,7 @@ from typing import Any
 import torch
 
 from deimos.rundir import latest_checkpoint, list_checkpoints
-from deimos.tasks import GoalTrackingEnv, make_env
+from deimos.tasks import GoalTrackingEnv, make_env, run_settings
 from deimos.train.ppo import PPOConfig
 
 __all__ = ["as_policy", "checkpoint_config", "initial_policy", "latest_checkpoint",
@@ -49,7 +49,7 @@ def _checkpoint_runner(checkpoint: Path) -> Any:
     config = checkpoint_config(checkpoint)
     ppo = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v
                        for k, v in config["ppo"].items()})
-    runner = _inference_runner(config["task"], ppo, config["seed"])
+    runner = _inference_runner(config["task"], ppo, config["seed"], run_settings(config))
     _load(runner, checkpoint)
     return runner
 
@@ -94,11 +94,15 @@ def initial_policy(task: str, seed: int = 0, ppo: PPOConfig | None = None, *,
     return as_policy(runner.get_inference_policy(), stochastic=stochastic)
 
 
-def _inference_runner(task: str, ppo: PPOConfig, seed: int) -> Any:
-    """An rsl_rl runner on a 1-env task; its ``get_inference_policy()`` is in eval mode."""
+def _inference_runner(task: str, ppo: PPOConfig, seed: int,
+                      settings: dict[str, Any] | None = None) -> Any:
+    """An rsl_rl runner on a 1-env task; its ``get_inference_policy()`` is in eval mode.
+
+    ``settings`` are the task's (:func:`~deimos.tasks.run_settings` of a run; default v2's).
+    """
     from rsl_rl.runners import OnPolicyRunner
 
-    env = make_env(task, 1, terrain="flat")
+    env = make_env(task, 1, terrain="flat", **(settings or {}))
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints both networks
         return OnPolicyRunner(env, ppo.runner_config(1, seed), log_dir=None, device="cpu")
 
