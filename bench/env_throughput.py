@@ -1,8 +1,8 @@
 """Env throughput against the raw physics bound, for quad and quad-arm on flat and medium terrain.
 
-Run:  python bench/env_throughput.py [--envs 256 1024] [--steps 30] [--quick]
+Run:  python bench/env_throughput.py [--envs 256 1024] [--steps 30] [--versions v2 v1] [--quick]
 
-For each task x terrain x E it prints control steps per second (env-steps/s) of
+For each task version x task x terrain x E it prints control steps per second (env-steps/s) of
 
 - ``raw``: the same MuJoCo model stepped by ``mujoco.batch.Batch.rollout`` (the env's own
   stepping call) for ``decimation`` substeps with the same PD targets, and nothing else: no
@@ -22,6 +22,7 @@ pose, the same stream for every row, so the robots move alike in both measuremen
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import mujoco
@@ -89,6 +90,8 @@ def main() -> None:
     ap.add_argument("--envs", type=int, nargs="+", default=[256, 1024])
     ap.add_argument("--steps", type=int, default=24, help="control steps per round")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; best is kept")
+    ap.add_argument("--versions", nargs="+", default=["v2"],
+                    help="task versions to measure (v1: legged_gym's gains, no noslip pass)")
     ap.add_argument("--quick", action="store_true", help="one small cell (smoke run)")
     args = ap.parse_args()
     cells = [("quad", "flat"), ("quad", "medium"), ("quad-arm", "flat"), ("quad-arm", "medium")]
@@ -97,37 +100,38 @@ def main() -> None:
         cells, envs, steps, rounds = [("quad-arm", "medium")], [32], 8, 1
     print(f"deimos {deimos.__version__}, mujoco {mujoco.__version__}, torch {torch.__version__}; "
           f"env-steps/s, best of {rounds} interleaved rounds of {steps} control steps")
-    print(f"{'task':<10}{'terrain':<8}{'E':>6}{'raw':>10}{'uniform':>10}{'deimos':>10}"
-          f"{'uni/raw':>9}{'dei/raw':>9}{'phys% uni':>10}{'phys% dei':>10}{'crashes':>9}")
-    for task, terrain in cells:
-        for e in envs:
-            gen = torch.Generator().manual_seed(0)
-            envs_by = {s: deimos.make_env(task, e, terrain=terrain, sampler=s,
-                                          **evaluation_overrides())
-                       for s in ("uniform", "deimos")}
-            nu = envs_by["uniform"].num_actions
-            actions = [torch.randn((e, nu), generator=gen) * ACTION_STD
-                       for _ in range(steps * rounds + 4)]
-            for env in envs_by.values():
-                for a in actions[:4]:  # warm-up: first-touch allocations
-                    env.step(a)
-            raw = RawPhysics(envs_by["uniform"])
-            timers = {s: PhysicsTimer(env) for s, env in envs_by.items()}
-            best = {"raw": 0.0, "uniform": 0.0, "deimos": 0.0}
-            total = {"uniform": 0.0, "deimos": 0.0}
-            for r in range(rounds):
-                chunk = actions[4 + r * steps:4 + (r + 1) * steps]
-                best["raw"] = max(best["raw"], rate(raw.step, chunk, e))
-                for s, env in envs_by.items():
-                    r_s = rate(env.step, chunk, e, env.update_director)
-                    best[s] = max(best[s], r_s)
-                    total[s] += e * len(chunk) / r_s
-            share = {s: timers[s].seconds / total[s] for s in total}
-            crashes = sum(env.crash_count for env in envs_by.values())
-            print(f"{task:<10}{terrain:<8}{e:>6}{best['raw']:>10.0f}{best['uniform']:>10.0f}"
-                  f"{best['deimos']:>10.0f}{best['uniform'] / best['raw']:>9.2f}"
-                  f"{best['deimos'] / best['raw']:>9.2f}{100 * share['uniform']:>9.0f}%"
-                  f"{100 * share['deimos']:>9.0f}%{crashes:>9}")
+    print(f"{'version':<8}{'task':<10}{'terrain':<8}{'E':>6}{'raw':>10}{'uniform':>10}"
+          f"{'deimos':>10}{'uni/raw':>9}{'dei/raw':>9}{'phys% uni':>10}{'phys% dei':>10}"
+          f"{'crashes':>9}")
+    for version, (task, terrain), e in itertools.product(args.versions, cells, envs):
+        gen = torch.Generator().manual_seed(0)
+        envs_by = {s: deimos.make_env(task, e, terrain=terrain, sampler=s, version=version,
+                                      **evaluation_overrides())
+                   for s in ("uniform", "deimos")}
+        nu = envs_by["uniform"].num_actions
+        actions = [torch.randn((e, nu), generator=gen) * ACTION_STD
+                   for _ in range(steps * rounds + 4)]
+        for env in envs_by.values():
+            for a in actions[:4]:  # warm-up: first-touch allocations
+                env.step(a)
+        raw = RawPhysics(envs_by["uniform"])
+        timers = {s: PhysicsTimer(env) for s, env in envs_by.items()}
+        best = {"raw": 0.0, "uniform": 0.0, "deimos": 0.0}
+        total = {"uniform": 0.0, "deimos": 0.0}
+        for r in range(rounds):
+            chunk = actions[4 + r * steps:4 + (r + 1) * steps]
+            best["raw"] = max(best["raw"], rate(raw.step, chunk, e))
+            for s, env in envs_by.items():
+                r_s = rate(env.step, chunk, e, env.update_director)
+                best[s] = max(best[s], r_s)
+                total[s] += e * len(chunk) / r_s
+        share = {s: timers[s].seconds / total[s] for s in total}
+        crashes = sum(env.crash_count for env in envs_by.values())
+        print(f"{version:<8}{task:<10}{terrain:<8}{e:>6}{best['raw']:>10.0f}"
+              f"{best['uniform']:>10.0f}{best['deimos']:>10.0f}"
+              f"{best['uniform'] / best['raw']:>9.2f}"
+              f"{best['deimos'] / best['raw']:>9.2f}{100 * share['uniform']:>9.0f}%"
+              f"{100 * share['deimos']:>9.0f}%{crashes:>9}")
 
 
 if __name__ == "__main__":
