@@ -19,6 +19,7 @@ def test_v2_is_the_default_and_v1_restores_legged_gyms_values() -> None:
     v1 = make_env("quad", 2, terrain="flat", version="v1")
     assert (v1.cfg.physics.leg_kp, v1.cfg.physics.leg_kd) == (20.0, 0.5)
     assert v1.cfg.physics.noslip_iterations == 0 and v1.mj_model.opt.noslip_iterations == 0
+    assert v1.spec.action_scale == 0.25
     assert v1.cfg.reward_scales == CPU_REWARD_SCALES
     assert v1.cfg.randomization.max_push_vel_xy == 1.0
     assert v1.cfg.demote_on_timeout and v1.cfg.random_level_share == 0.0
@@ -31,7 +32,8 @@ def test_v2_is_the_default_and_v1_restores_legged_gyms_values() -> None:
 
 def test_dotted_settings_reach_nested_configs_and_unknown_ones_are_named() -> None:
     s = task_settings("v1", {"physics.leg_kp": 30.0, "only_positive_rewards": False})
-    assert s["physics"] == PhysicsConfig(leg_kp=30.0, leg_kd=0.5, noslip_iterations=0)
+    assert s["physics"] == PhysicsConfig(leg_kp=30.0, leg_kd=0.5, noslip_iterations=0,
+                                         scale_by_torque=False)
     assert s["only_positive_rewards"] is False and s["version"] == "v1"
     with pytest.raises(ValueError, match=r"unknown task version 'v9'.*'v2', 'v1'"):
         task_settings("v9")
@@ -74,8 +76,7 @@ def test_the_version_field_is_checked() -> None:
 
 
 def test_torque_scaled_actions_ask_every_leg_joint_for_the_same_share_of_its_torque() -> None:
-    env = make_env("quad-arm", 1, terrain="flat",
-                   **task_settings("v2", {"physics.scale_by_torque": True}))
+    env = make_env("quad-arm", 1, terrain="flat")  # v2 scales by torque
     scale = env.spec.action_scale
     kp = PhysicsConfig().leg_kp
     # mjlab's rule, 0.25 * tau_max / Kp: hips and thighs 23.7 N m, knees 35.55; the arm keeps 0.25.

@@ -98,7 +98,8 @@ class PhysicsConfig:
     """The legs' PD gains and MuJoCo's contact solver; the arm keeps its own gains.
 
     legged_gym's A1 values (Kp 20, Kd 0.5) and MuJoCo's defaults (pyramidal cone, no noslip
-    pass), task v1's, are ``PhysicsConfig(leg_kp=20, leg_kd=0.5, noslip_iterations=0)``.
+    pass, one action scale for every joint), task v1's, are ``PhysicsConfig(leg_kp=20,
+    leg_kd=0.5, noslip_iterations=0, scale_by_torque=False)``.
     """
 
     leg_kp: float = 50.0
@@ -115,7 +116,7 @@ class PhysicsConfig:
     """Frictional-to-normal impedance ratio (> 1 makes friction harder; elliptic cones)."""
     action_scale: float = 0.25
     """Joint-target offset (rad) per unit of action (legged_gym's 0.25)."""
-    scale_by_torque: bool = False
+    scale_by_torque: bool = True
     """Scale the legs' actions by ``action_scale · τ_max / Kp`` (mjlab's rule), so that a unit
     of action asks each leg joint for the same share of its torque whatever its stiffness."""
 
@@ -266,7 +267,8 @@ TASK_VERSION = "v2"
 
 TASK_VERSIONS: dict[str, dict[str, Any]] = {
     "v2": {},
-    "v1": {"physics": PhysicsConfig(leg_kp=20.0, leg_kd=0.5, noslip_iterations=0),
+    "v1": {"physics": PhysicsConfig(leg_kp=20.0, leg_kd=0.5, noslip_iterations=0,
+                                    scale_by_torque=False),
            "reward_scales": dict(CPU_REWARD_SCALES),
            "randomization": RandomizationConfig(max_push_vel_xy=1.0),
            "demote_on_timeout": True, "random_level_share": 0.0,
