@@ -78,13 +78,13 @@ def profile(task: str, sampler: str, num_envs: int, iterations: int) -> tuple[li
         marks.append(now)
         return append(*args, **kwargs)
     trainer.append_progress = stamp
-    cfg = TrainConfig(task=task, sampler=sampler, num_envs=num_envs, seed=0,
-                      steps=num_envs * 24 * (iterations + 1), eval_every=0, eval_tail=0,
-                      final_eval_factor=0, checkpoint_every=10_000, progress=False,
-                      out=tempfile.mkdtemp(prefix="deimos-profile-"))
     try:
-        with contextlib.redirect_stdout(io.StringIO()):
-            train(cfg)
+        with tempfile.TemporaryDirectory(prefix="deimos-profile-") as out, \
+                contextlib.redirect_stdout(io.StringIO()):
+            train(TrainConfig(task=task, sampler=sampler, num_envs=num_envs, seed=0,
+                              steps=num_envs * 24 * (iterations + 1), eval_every=0,
+                              eval_tail=0, final_eval_factor=0, checkpoint_every=10_000,
+                              progress=False, out=out))
     finally:
         trainer.append_progress = append
         for u in reversed(undo):
