@@ -159,8 +159,9 @@ def run_train(cfg: TrainConfig) -> None:
         path = train(cfg)
     except (ValueError, RunLockedError) as exc:
         raise SystemExit(f"error: {exc}") from None
-    Console().print(f"run written to [bold]{path}[/] (checkpoints/, tb/, progress.csv, "
-                    "eval.jsonl, final_eval.jsonl)")
+    written = [name for name in ("checkpoints/", "tb/", "progress.csv", "eval.jsonl",
+                                 "final_eval.jsonl") if (path / name.rstrip("/")).exists()]
+    Console().print(f"run written to [bold]{path}[/] ({', '.join(written)})")
 
 
 @dataclass(frozen=True)

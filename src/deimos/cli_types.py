@@ -47,10 +47,20 @@ def parse_env_steps(text: str) -> int:
     return int(value)
 
 
+def _items(parts: Sequence[str], what: str, text: str) -> list[str]:
+    """``parts`` stripped, refusing an empty one (``"1,,2"``) by its position in ``text``."""
+    items = [p.strip() for p in parts]
+    empty = [i for i, p in enumerate(items) if not p]
+    if empty and any(items):
+        _fail(f"{what} {text!r}: item {empty[0] + 1} of {len(items)} is empty (a doubled or "
+              "trailing comma)")
+    return [p for p in items if p]
+
+
 def parse_cells(text: str) -> tuple[tuple[str, float], ...]:
     """``"medium:2,hard:0.5"`` -> ``(("medium", 2.0), ("hard", 0.5))``; "" gives ()."""
     cells = []
-    for item in filter(None, (c.strip() for c in text.split(","))):
+    for item in _items(text.split(","), "cells", text):
         terrain, sep, period = item.partition(":")
         try:
             cells.append((terrain.strip(), float(period)))
@@ -79,7 +89,7 @@ def parse_setting_pairs(words: Sequence[str], what: str = "setting") -> dict[str
     """
     out: dict[str, Any] = {}
     for word in words:
-        for item in filter(None, (p.strip() for p in _split_top_level(word))):
+        for item in _items(_split_top_level(word), f"{what}s", word):
             key, sep, value = item.partition("=")
             if not sep or not key.strip():
                 _fail(f"{what} {item!r} is not k=v")
@@ -108,19 +118,22 @@ def parse_sampler_args(words: Sequence[str]) -> dict[str, dict[str, Any]]:
 
 def parse_names(words: Sequence[str]) -> tuple[str, ...]:
     """``["uniform,deimos", "cl"]`` -> ``("uniform", "deimos", "cl")``."""
-    return tuple(n.strip() for w in words for n in w.split(",") if n.strip())
+    return tuple(n for w in words for n in _items(w.split(","), "names", w))
 
 
 def parse_seeds(words: Sequence[str] | str) -> tuple[int, ...]:
     """``"0-29"``, ``"0,3,7"`` or ``"0-4,10"`` (or such words) -> distinct non-negative seeds."""
     text = words if isinstance(words, str) else ",".join(words)
     seeds: list[int] = []
-    for part in filter(None, (p.strip() for p in text.split(","))):
+    for part in _items(text.split(","), "seeds", text):
         lo, sep, hi = part.partition("-")
         try:
-            seeds += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+            first, last = (int(lo), int(hi)) if sep else (int(lo), int(lo))
         except ValueError:
             _fail(f"seeds {text!r}: {part!r} is not an int or a range a-b")
+        if last < first:
+            _fail(f"seeds {text!r}: the range {part!r} is reversed (write {last}-{first})")
+        seeds += range(first, last + 1)
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         _fail(f"seeds {text!r} must name distinct non-negative ints")
     return tuple(seeds)

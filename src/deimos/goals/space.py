@@ -16,9 +16,13 @@ __all__ = ["GoalSpace"]
 def _as_vector(value: Sequence[float] | Tensor, what: str) -> Tensor:
     """Turn ``value`` into a 1-D float64 tensor or raise a ``ValueError`` naming ``what``."""
     try:
-        vec = torch.as_tensor(value, dtype=torch.float64).detach().cpu().flatten()
+        raw = torch.as_tensor(value, dtype=torch.float64).detach().cpu()
     except (TypeError, ValueError, RuntimeError) as exc:
         raise ValueError(f"GoalSpace: {what}={value!r} is not a sequence of numbers") from exc
+    if raw.ndim > 1:
+        raise ValueError(f"GoalSpace: {what} has shape {tuple(raw.shape)}; bounds are one number "
+                         "per goal dimension (a 1-D sequence)")
+    vec = raw.flatten()
     if vec.numel() == 0:
         raise ValueError(f"GoalSpace: {what} is empty; a goal space needs at least one dimension")
     bad = (~torch.isfinite(vec)).nonzero().flatten().tolist()
@@ -290,6 +294,20 @@ class GoalSpace:
         if bad:
             raise ValueError(f"{what} has non-finite values in rows {bad[:20]}")
         return x
+
+    def check_inside(self, x: Tensor, what: str = "goals") -> None:
+        """Raise ``ValueError`` naming ``what`` and its rows unless ``x`` (..., G) is in the box.
+
+        The bounds are the float32 ones, inclusive.
+        """
+        low, high = self._bounds(x)
+        flat = x.reshape(-1, self.dim)
+        outside = ((flat < low) | (flat > high)).any(dim=1).nonzero().flatten().tolist()
+        if outside:
+            row = flat[outside[0]].tolist()
+            raise ValueError(f"{what} lie outside the goal space [{self._low.tolist()}, "
+                             f"{self._high.tolist()}] in rows {outside[:20]} (row "
+                             f"{outside[0]}: {row})")
 
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, object]:

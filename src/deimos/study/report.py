@@ -14,6 +14,7 @@ directories hold checkpoints, fear maps over training (:mod:`deimos.viz.fearmap`
 
 from __future__ import annotations
 
+import json
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -53,6 +54,24 @@ REPORT_OUTPUTS = ("table_*.csv", "crashes_boxplot.png", "crashes_vs_reward.png",
 this time are an earlier report's and are removed."""
 
 
+def _check_runs(study: Path, warnings: list[str]) -> None:
+    """Refuse runs of several tasks (a report is per task); warn of unfinished runs."""
+    tasks: dict[str, list[str]] = {}
+    for path in sorted(study.glob("*/seed*/config.json")):
+        run = f"{path.parent.parent.name}/{path.parent.name}"
+        try:
+            task = str(json.loads(path.read_text()).get("task"))
+        except (OSError, ValueError):
+            warnings.append(f"{path}: not a readable config.json")
+            continue
+        tasks.setdefault(task, []).append(run)
+        if not (path.parent / "done.json").exists():
+            warnings.append(f"{run} is unfinished (no done.json): its numbers may still change")
+    if len(tasks) > 1:
+        raise ValueError(f"{study} holds runs of {len(tasks)} tasks, and a report is per task: "
+                         + "; ".join(f"{t}: {', '.join(runs)}" for t, runs in tasks.items()))
+
+
 def write_report(study: str | Path, reference: str = "deimos", min_points: int = 0) -> Path:
     """Write ``report.md``, CSV tables and PNG figures into the study directory.
 
@@ -66,6 +85,7 @@ def write_report(study: str | Path, reference: str = "deimos", min_points: int =
     # browsing the folder) takes them for new.
     earlier = {p: _identity(p) for pattern in REPORT_OUTPUTS for p in study.glob(pattern)}
     warnings: list[str] = []
+    _check_runs(study, warnings)
     rows = load_evals(study, warnings=warnings)
     if not rows:
         raise ValueError(f"no evaluation records under {study} (<method>/seed<k>/eval.jsonl)")

@@ -14,6 +14,7 @@ draws their first goals.
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,11 @@ class GoalTrackingEnv(VecEnv):
         problems = env_config_problems(cfg)
         if problems:
             raise ValueError("invalid EnvConfig: " + "; ".join(problems))
+        if cfg.goal_period > cfg.episode_length_s:
+            warnings.warn(f"goal_period={cfg.goal_period:g} s is longer than an episode "
+                          f"({cfg.episode_length_s:g} s): every interaction window is cut by "
+                          "the time-out, so the director sees no complete interaction",
+                          RuntimeWarning, stacklevel=2)
         self.cfg = cfg
         self.device = dev = torch.device(device)
         self.num_envs = e = cfg.num_envs
@@ -157,6 +163,12 @@ class GoalTrackingEnv(VecEnv):
 
     def _step(self, actions: Tensor) -> tuple[TensorDict, Tensor, Tensor, dict]:
         cfg = self.cfg
+        if not isinstance(actions, Tensor):  # a numpy array or nested lists are fine too
+            try:
+                actions = torch.as_tensor(np.asarray(actions, dtype=np.float32))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"actions must be a tensor or an array of numbers, got "
+                                 f"{type(actions).__name__}") from exc
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions have shape {tuple(actions.shape)}; expected "
                              f"({self.num_envs}, {self.num_actions})")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import pickle
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,8 +21,20 @@ from deimos.rundir import latest_checkpoint, list_checkpoints
 from deimos.tasks import GoalTrackingEnv, make_env, run_settings
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["as_policy", "checkpoint_config", "initial_policy", "latest_checkpoint",
-           "list_checkpoints", "load_newest", "load_policy"]
+__all__ = [
+    "IncompleteCheckpointError",
+    "as_policy",
+    "checkpoint_config",
+    "initial_policy",
+    "latest_checkpoint",
+    "list_checkpoints",
+    "load_newest",
+    "load_policy",
+]
+
+class IncompleteCheckpointError(ValueError):
+    """A checkpoint file that is empty, cut short or corrupt (a resume skips it)."""
+
 
 def load_policy(checkpoint: str | Path) -> Any:
     """The deterministic actor of a checkpoint, as ``obs (E, D) -> actions (E, A)``."""
@@ -55,10 +68,26 @@ def _checkpoint_runner(checkpoint: Path) -> Any:
 
 
 def _load(runner: Any, checkpoint: Path) -> Any:
-    """``runner.load``, with a clear error for a checkpoint whose networks do not fit the task."""
+    """``runner.load``, with a clear error for a cut-short checkpoint or one that does not fit.
+
+    Raises:
+        IncompleteCheckpointError: For an empty, truncated or corrupt file, naming it.
+        ValueError: For networks of another task, observation layout or size.
+
+    """
+    if checkpoint.is_file() and checkpoint.stat().st_size == 0:
+        raise IncompleteCheckpointError(f"checkpoint {checkpoint} is empty: not a complete "
+                                        "checkpoint")
     try:
         return runner.load(str(checkpoint))
+    except (EOFError, pickle.UnpicklingError, OSError) as exc:  # OSError: a cut zip index
+        raise IncompleteCheckpointError(f"checkpoint {checkpoint} is not a complete checkpoint "
+                                        f"(cut short or corrupt: {type(exc).__name__})") from exc
     except RuntimeError as exc:
+        if "PytorchStreamReader" in str(exc) or "zip archive" in str(exc):
+            raise IncompleteCheckpointError(
+                f"checkpoint {checkpoint} is not a complete checkpoint (cut short or corrupt: "
+                "its zip archive does not read)") from exc
         if "size mismatch" not in str(exc):
             raise
         saved = _actor_shape(torch.load(checkpoint, map_location="cpu", weights_only=False))
@@ -70,6 +99,15 @@ def _load(runner: Any, checkpoint: Path) -> Any:
             f"checkpoint {checkpoint} does not fit the {runner.env.cfg.task!r} task and "
             f"network it is loaded into ({differ}): it comes from another task, observation "
             "layout or network size") from exc
+
+
+def _set_aside(ckpt: Path, exc: BaseException) -> None:
+    """Rename a checkpoint that does not load to ``<name>.corrupt``, saying why on stderr."""
+    broken = ckpt.with_name(ckpt.name + ".corrupt")
+    ckpt.rename(broken)
+    print(f"resume: skipped {ckpt.name}, which does not load ({type(exc).__name__}: "
+          f"{str(exc).splitlines()[0][:120] if str(exc) else ''}); kept as {broken.name}",
+          file=sys.stderr)
 
 
 def _actor_shape(checkpoint: dict) -> tuple[int, int, tuple[int, ...]]:
@@ -125,15 +163,14 @@ def load_newest(runner: Any, out: Path) -> bool:
         try:
             _load(runner, ckpt)
             return True
+        except IncompleteCheckpointError as exc:
+            _set_aside(ckpt, exc.__cause__ or exc)
         except ValueError:
             # Refused whole (another task or network, no env state, a newer format): an older
             # checkpoint of the same run would be refused alike.
             raise
         except Exception as exc:  # torch.load raises several kinds on a broken file
-            broken = ckpt.with_name(ckpt.name + ".corrupt")
-            ckpt.rename(broken)
-            print(f"resume: skipped {ckpt.name}, which does not load ({type(exc).__name__}: "
-                  f"{str(exc).splitlines()[0][:120]}); kept as {broken.name}", file=sys.stderr)
+            _set_aside(ckpt, exc)
     print(f"resume: no checkpoint in {out / 'checkpoints'}; starting a new run from iteration 0",
           file=sys.stderr)
     return False

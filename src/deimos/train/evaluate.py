@@ -18,7 +18,23 @@ from torch import Tensor
 from deimos.tasks import EnvConfig, evaluation_overrides, make_env
 from deimos.train.config import EvalConfig
 
-__all__ = ["EvalConfig", "evaluate"]  # EvalConfig lives in deimos.train.config
+__all__ = ["EvalConfig", "evaluate", "evaluation_problem"]  # EvalConfig: deimos.train.config
+
+
+def evaluation_problem(cfg: EvalConfig, grid: Sequence[tuple[str, float]] | None = None,
+                       control_dt: float = EnvConfig().control_dt) -> str | None:
+    """Why ``cfg`` cannot evaluate its cells (or ``grid``), or None.
+
+    Each env must run longer than every goal period, or the goal never changes in that cell.
+    """
+    grid = list(grid) if grid is not None else cfg.grid
+    seconds = math.ceil(cfg.env_steps / cfg.num_envs) * control_dt
+    too_long = [p for _, p in grid if p >= seconds]
+    if not too_long:
+        return None
+    return (f"evaluation: env_steps={cfg.env_steps} over num_envs={cfg.num_envs} gives "
+            f"{seconds:.2f} s per env, not longer than the goal period T={max(too_long)} s: the "
+            "goal would never change in that cell; raise env_steps or lower num_envs")
 
 
 def evaluate(policy: Callable[[Tensor], Tensor], task: str,
@@ -47,13 +63,9 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     """
     cfg = cfg or EvalConfig()
     grid = list(cells) if cells is not None else cfg.grid
-    seconds = math.ceil(cfg.env_steps / cfg.num_envs) * EnvConfig().control_dt
-    too_long = [p for _, p in grid if p >= seconds]
-    if too_long:
-        raise ValueError(
-            f"evaluation: env_steps={cfg.env_steps} over num_envs={cfg.num_envs} gives "
-            f"{seconds:.2f} s per env, not longer than the goal period T={max(too_long)} s: the "
-            "goal would never change in that cell; raise env_steps or lower num_envs")
+    problem = evaluation_problem(cfg, grid)
+    if problem:
+        raise ValueError(problem)
     records: list[dict[str, float | str]] = []
     for terrain, period in grid:
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,

@@ -10,7 +10,9 @@ instances, one line per cell in ``eval.jsonl``.
 
 from __future__ import annotations
 
+import errno
 import json
+import shutil
 import sys
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -21,7 +23,8 @@ import torch
 from deimos.atomic import write_text_atomic
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
-from deimos.tasks import GoalTrackingEnv, make_env, run_settings
+from deimos.tasks import EnvConfig, GoalTrackingEnv, make_env, run_settings
+from deimos.tasks.config import env_config_problems
 from deimos.train.checkpoints import (
     as_policy,
     checkpoint_config,
@@ -32,7 +35,7 @@ from deimos.train.checkpoints import (
     load_policy,
 )
 from deimos.train.config import EvalConfig, TrainConfig
-from deimos.train.evaluate import evaluate
+from deimos.train.evaluate import evaluate, evaluation_problem
 from deimos.train.export import export_policy
 from deimos.train.progress import ProgressBar, append_progress
 
@@ -51,13 +54,61 @@ def train(cfg: TrainConfig) -> Path:
     if not cfg.out:
         cfg = replace(cfg, out=f"runs/{cfg.task}-{cfg.sampler}-s{cfg.seed}")
     out = Path(cfg.out)
-    run_settings(asdict(cfg))  # an unknown task version or setting is refused before any write
+    _check_settings(cfg)  # before anything is written
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ValueError(f"cannot create the run directory {out}: {exc.strerror}") from None
     with RunLock(out):
-        return _train_locked(cfg, out)
+        try:
+            return _train_locked(cfg, out)
+        except (OSError, RuntimeError) as exc:
+            if not _out_of_space(exc, out):
+                raise
+            newest = latest_checkpoint(out)
+            last = (f"the last good checkpoint is {newest}; --resume continues from it once "
+                    "there is room" if newest else "no checkpoint was written")
+            raise NoSpaceError(f"no space left on the device of {out}: {last}") from exc
+
+
+class NoSpaceError(ValueError):
+    """Training stopped because the run directory's disk is full (nothing half-written stays)."""
+
+
+def _out_of_space(exc: BaseException, out: Path) -> bool:
+    """Whether ``exc`` comes from a full disk.
+
+    ENOSPC, or torch's zip writer failing on a device with under 1 MiB free: its "unexpected
+    pos" says nothing of space.
+    """
+    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+        return True
+    try:
+        free = shutil.disk_usage(out).free
+    except OSError:
+        return False
+    return isinstance(exc, RuntimeError) and "unexpected pos" in str(exc) and free < 1 << 20
+
+
+def _check_settings(cfg: TrainConfig) -> None:
+    """Refuse settings that cannot work, naming them, before anything is written.
+
+    The task's settings, the goal period against the episode, and the evaluation's cells: each
+    would otherwise be found only mid-run, after the run directory was written.
+    """
+    settings = run_settings(asdict(cfg))  # an unknown task version or setting
+    env_cfg = replace(EnvConfig(), **settings, task=cfg.task, goal_period=cfg.goal_period)
+    problems = env_config_problems(env_cfg)
+    if cfg.goal_period > env_cfg.episode_length_s:
+        problems.append(f"goal_period={cfg.goal_period:g} s is longer than an episode "
+                        f"({env_cfg.episode_length_s:g} s): every window would be cut by the "
+                        "time-out and the director would see no complete interaction")
+    if cfg.eval_iterations or cfg.final_eval_factor:
+        problem = evaluation_problem(cfg.eval, control_dt=env_cfg.control_dt)
+        if problem:
+            problems.append(problem)
+    if problems:
+        raise ValueError("; ".join(problems))
 
 
 def _train_locked(cfg: TrainConfig, out: Path) -> Path:
@@ -118,6 +169,15 @@ def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start
             bar.close()
 
 
+def _has_progress(out: Path) -> bool:
+    """Whether ``out/progress.csv`` holds an iteration (more than its header line)."""
+    path = out / "progress.csv"
+    if not path.exists():
+        return False
+    with path.open() as f:
+        return sum(1 for line, _ in zip(f, range(2), strict=False) if line.strip()) > 1
+
+
 def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> None:
     """Refuse a fresh run over an existing one, or a resume of another run, writing nothing.
 
@@ -125,9 +185,11 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
     """
     saved_path = out / "config.json"
     if not cfg.resume:
-        if (out / "progress.csv").exists() or latest_checkpoint(out) is not None:
+        if _has_progress(out) or latest_checkpoint(out) is not None:
             raise ValueError(f"{out} already holds a run: pass --resume to continue it, or "
                              "choose another --out")
+        for stale in ("progress.csv", "eval.jsonl", "config.json"):  # a run that failed before
+            (out / stale).unlink(missing_ok=True)                    # its first iteration
         return
     if saved_path.exists():
         try:

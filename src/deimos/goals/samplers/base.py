@@ -62,6 +62,11 @@ _VARIABLE_LENGTH = ("buffer.", "pending.")
 """State entries whose first dimension is a count of stored rows, free to differ."""
 
 
+_OPTIONAL_KEYS = frozenset({"space", "drawn"})
+"""State keys that older states lack (the goal space's bounds, cl's fresh goals); every other
+key of a sampler's :meth:`~GoalSampler.state_dict` must be there to load it."""
+
+
 def _shape_mismatches(saved: Any, current: Any, path: str = "") -> list[str]:
     """Where tensors of ``saved`` and ``current`` (nested dicts) differ in shape."""
     if isinstance(saved, dict) and isinstance(current, dict):
@@ -141,6 +146,9 @@ class GoalSampler(ABC):
     def _check_inputs(self, states: Tensor, goals: Tensor) -> tuple[Tensor, Tensor]:
         states = check_states(states, self.state_dim)
         goals = self.space.check(goals, "goals", batch_shape=(states.shape[0],))
+        # The current goal g_t is part of an interaction: one outside the box is no goal
+        # this sampler could have chosen, and the fear network never saw its like.
+        self.space.check_inside(goals, "current goals")
         return states.to(self.device), goals.to(self.device)
 
     # ------------------------------------------------------------------ learning
@@ -202,6 +210,7 @@ class GoalSampler(ABC):
         """
         return copy.deepcopy({
             "name": self.name,
+            "space": {"low": self.space.low.tolist(), "high": self.space.high.tolist()},
             "generator": self.generator.get_state(),
             "counters": [self._observed, self._observed_crashed, self._observed_labelled],
             **self._extra_state(),
@@ -216,7 +225,15 @@ class GoalSampler(ABC):
         require(isinstance(state, dict) and state.get("name") == self.name,
                 f"state_dict is for sampler "
                 f"{state.get('name') if isinstance(state, dict) else state!r}, not {self.name!r}")
-        problems = _shape_mismatches(state, self.state_dict())
+        current = self.state_dict()
+        missing = [k for k in current if k not in state and k not in _OPTIONAL_KEYS]
+        require(not missing, f"state_dict for sampler {self.name!r} lacks {', '.join(missing)} "
+                "(it is not a whole sampler state)")
+        saved_space = state.get("space")  # absent in states written before it was stored
+        require(saved_space is None or saved_space == current["space"],
+                f"state_dict comes from a goal space with bounds {saved_space}; this sampler's "
+                f"are {current['space']}: its scores and ranges would mean other goals")
+        problems = _shape_mismatches(state, current)
         require(not problems, f"state_dict does not fit this {self.name!r} sampler "
                 f"(G={self.space.dim}, S={self.state_dim}, groups "
                 f"{list(self.space.group_names)}): " + "; ".join(problems[:6]))
