@@ -21,15 +21,15 @@ def _tiny_fear_run(out: Path, sampler: str = "deimos", **sampler_kwargs: object)
     """8 iterations of quad, 16 envs, T = 0.1 s, a FIFO of 64, checkpoints every 2 iterations.
 
     Short goal periods close interactions every iteration, and the small FIFO makes some
-    2-iteration windows hold more than it keeps. A 20-degree tilt limit makes crashes common
-    enough for the fear network to warm up (task v2's robot rarely falls otherwise).
+    2-iteration windows hold more than it keeps. Task v1, whose robot falls often, so that the
+    fear network warms up and chooses (task v2's robot rarely falls in 8 iterations).
     """
     from deimos.train import EvalConfig, PPOConfig, TrainConfig, train
 
     return train(TrainConfig(task="quad", sampler=sampler, num_envs=16, steps=16 * 8 * 8,
                              goal_period=0.1, out=str(out), checkpoint_every=2, eval_every=0,
                              eval_tail=0, final_eval_factor=0, progress=False,
-                             task_settings={"max_tilt_deg": 20.0},
+                             task_version="v1",
                              ppo=PPOConfig(num_steps_per_env=8, actor_hidden_dims=(16,),
                                            critic_hidden_dims=(16,)),
                              sampler_kwargs={"min_samples": 4, "buffer_size": 64,

@@ -79,6 +79,16 @@ def test_a_cut_checkpoint_is_named_by_load_policy(tmp_path: Path, cut: str) -> N
         load_policy(ckpt)
 
 
+def test_a_cut_checkpoint_is_named_where_its_sampler_state_is_read(tmp_path: Path) -> None:
+    from deimos.viz.checkpoints import load_sampler_state
+
+    ckpt = tmp_path / "model_3.pt"
+    torch.save({"iter": 3, "infos": {}}, ckpt)
+    ckpt.write_bytes(ckpt.read_bytes()[:40])
+    with pytest.raises(ValueError, match=r"model_3\.pt is not a complete checkpoint"):
+        load_sampler_state(ckpt)
+
+
 def test_a_truncated_checkpoint_is_set_aside_on_resume(tmp_path: Path) -> None:
     out = train(tiny(tmp_path / "run", steps=8 * 8 * 2))
     newest = out / "checkpoints" / "model_1.pt"

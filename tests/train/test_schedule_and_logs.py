@@ -84,9 +84,9 @@ def test_a_run_evaluates_every_cell_at_least_14_times_and_the_final_policy_once(
 def test_progress_csv_holds_the_fear_diagnostics_and_training_crash_rates(
         tmp_path: Path) -> None:
     out = tmp_path / "run"
-    # A 20-degree tilt limit makes crashes common enough for the fear network to warm up.
+    # Task v1's robot falls often enough for the fear network to warm up within 12 iterations.
     train(tiny(out, 12, eval_every=0, eval_tail=0, final_eval_factor=0,
-               task_settings={"max_tilt_deg": 20.0}))
+               task_version="v1"))
     with (out / "progress.csv").open() as f:
         rows = list(csv.DictReader(f))
     header = set(rows[0])

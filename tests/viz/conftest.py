@@ -17,7 +17,7 @@ def tiny_config(out: Path, sampler: str = "deimos", iterations: int = 6) -> Trai
                        checkpoint_every=2, eval_every=0, eval_tail=0, final_eval_factor=0,
                        ppo=PPO, progress=False, steps=16 * 8 * iterations, goal_period=0.1,
                        sampler_kwargs={"min_samples": 4, "num_candidates": 8},
-                       task_settings={"max_tilt_deg": 20.0})  # crashes enough to warm up
+                       task_version="v1")  # v1's robot crashes enough to warm the fear up
 
 
 @pytest.fixture(scope="session")

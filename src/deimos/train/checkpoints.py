@@ -12,8 +12,9 @@ import io
 import json
 import pickle
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import torch
 
@@ -31,6 +32,9 @@ __all__ = [
     "load_newest",
     "load_policy",
 ]
+
+T = TypeVar("T")
+
 
 class IncompleteCheckpointError(ValueError):
     """A checkpoint file that is empty, cut short or corrupt (a resume skips it)."""
@@ -67,19 +71,21 @@ def _checkpoint_runner(checkpoint: Path) -> Any:
     return runner
 
 
-def _load(runner: Any, checkpoint: Path) -> Any:
-    """``runner.load``, with a clear error for a cut-short checkpoint or one that does not fit.
+def read_checkpoint(checkpoint: Path, read: Callable[[], T] | None = None) -> T:
+    """``read()`` (default: ``torch.load`` of ``checkpoint``), naming a cut-short file.
 
     Raises:
         IncompleteCheckpointError: For an empty, truncated or corrupt file, naming it.
-        ValueError: For networks of another task, observation layout or size.
 
     """
     if checkpoint.is_file() and checkpoint.stat().st_size == 0:
         raise IncompleteCheckpointError(f"checkpoint {checkpoint} is empty: not a complete "
                                         "checkpoint")
+    if read is None:
+        def read() -> Any:
+            return torch.load(checkpoint, map_location="cpu", weights_only=False)
     try:
-        return runner.load(str(checkpoint))
+        return read()
     except (EOFError, pickle.UnpicklingError, OSError) as exc:  # OSError: a cut zip index
         raise IncompleteCheckpointError(f"checkpoint {checkpoint} is not a complete checkpoint "
                                         f"(cut short or corrupt: {type(exc).__name__})") from exc
@@ -88,6 +94,20 @@ def _load(runner: Any, checkpoint: Path) -> Any:
             raise IncompleteCheckpointError(
                 f"checkpoint {checkpoint} is not a complete checkpoint (cut short or corrupt: "
                 "its zip archive does not read)") from exc
+        raise
+
+
+def _load(runner: Any, checkpoint: Path) -> Any:
+    """``runner.load``, with a clear error for a cut-short checkpoint or one that does not fit.
+
+    Raises:
+        IncompleteCheckpointError: For an empty, truncated or corrupt file, naming it.
+        ValueError: For networks of another task, observation layout or size.
+
+    """
+    try:
+        return read_checkpoint(checkpoint, lambda: runner.load(str(checkpoint)))
+    except RuntimeError as exc:
         if "size mismatch" not in str(exc):
             raise
         saved = _actor_shape(torch.load(checkpoint, map_location="cpu", weights_only=False))

@@ -5,14 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import torch
-
 __all__ = ["checkpoints_in", "load_sampler_state", "spread"]
 
 
 def load_sampler_state(checkpoint: Path) -> tuple[int, dict[str, Any] | None]:
     """``(iteration, sampler state)`` saved in a checkpoint (state None if it holds none)."""
-    saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    from deimos.train.checkpoints import read_checkpoint
+
+    saved = read_checkpoint(checkpoint)
     infos = saved.get("infos") or {}
     return int(saved.get("iter", -1)), (infos.get("director") or {}).get("sampler")
 
