@@ -59,7 +59,7 @@ def _git(repo: Path, *args: str) -> str:
 def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     """``main/`` with the queue's scripts, a tag per study commit, and fake venvs beside it."""
     main = tmp_path / "main"
-    (main / "results" / "quad-arm").mkdir(parents=True)
+    (main / "results" / "v1" / "quad-arm").mkdir(parents=True)
     for name in ("results/queue.sh", "results/queue_plan.py", "constraints.txt"):
         shutil.copy(ROOT / name, main / name)
     env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t",
@@ -107,7 +107,7 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
     # (d3f0293's); the committed ones only in results/, one more (uniform seed 0) also already
     # in the study directory, with a checkpoint before its last rows that must stay.
     old = [r for r in QUEUE if r.seed == 9 and r.name in ("uniform", "deimos")]
-    _finish(main / "results" / "quad-arm", [r for r in QUEUE[:-4] if r not in old])
+    _finish(main / "results" / "v1" / "quad-arm", [r for r in QUEUE[:-4] if r not in old])
     _finish(runs, [r for r in QUEUE if (r.name, r.seed) == ("uniform", 0)])
     kept = runs / "uniform" / "seed0"
     (kept / "checkpoints").mkdir()
@@ -156,7 +156,7 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
 def test_the_queue_stops_when_a_unit_finishes_nothing(
         tmp_path: Path, layout: tuple[Path, dict[str, str]]) -> None:
     main, env = layout
-    _finish(main / "results" / "quad-arm", QUEUE[:-2])
+    _finish(main / "results" / "v1" / "quad-arm", QUEUE[:-2])
     done = _queue(main, env, FAKE_FAIL="1")
     assert done.returncode == 1
     assert "study (deimos-minmax-threshold-deimos-warm60-seed4) exited with 3" in done.stdout

@@ -56,10 +56,9 @@ def test_policy_json_rebuilds_the_observation_blocks_from_the_raw_state(
     assert [b["start"] for b in meta["observation"]["blocks"]] == list(
         np.cumsum([0] + [b["size"] for b in meta["observation"]["blocks"]])[:-1])
     assert meta["observation"]["size"] == env.num_obs == 252
-    # v2's legs: 0.25 * torque limit / Kp 50 (hip, thigh 23.7 N m; knee 35.55); the arm 0.25.
-    leg = [0.25 * 23.7 / 50, 0.25 * 23.7 / 50, 0.25 * 35.55 / 50]
-    assert meta["control_dt"] == pytest.approx(0.02)
-    assert meta["action"]["scale"] == pytest.approx(leg * 4 + [0.25] * 3)
+    # The tiny run is task v1's: one action scale, 0.25, and legged_gym's leg gains.
+    assert meta["control_dt"] == pytest.approx(0.02) and meta["action"]["scale"] == 0.25
+    assert meta["action"]["kp"][:12] == [20.0] * 12
     assert meta["action"]["default_joint_positions"] == robot_spec("quad-arm").default_pos.tolist()
     space = GoalSpace.from_dict(meta["goal_space"])
     assert space.names == env.goal_space.names and torch.equal(space.high, env.goal_space.high)

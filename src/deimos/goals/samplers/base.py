@@ -62,9 +62,10 @@ _VARIABLE_LENGTH = ("buffer.", "pending.")
 """State entries whose first dimension is a count of stored rows, free to differ."""
 
 
-_OPTIONAL_KEYS = frozenset({"space", "drawn"})
-"""State keys that older states lack (the goal space's bounds, cl's fresh goals); every other
-key of a sampler's :meth:`~GoalSampler.state_dict` must be there to load it."""
+_OPTIONAL_KEYS = frozenset({"space", "drawn", "updates"})
+"""State keys that older states lack (the goal space's bounds, cl's fresh goals, the learned
+samplers' update count, absent from 813c5b8's checkpoints); every other key of a sampler's
+:meth:`~GoalSampler.state_dict` must be there to load it."""
 
 
 def _shape_mismatches(saved: Any, current: Any, path: str = "") -> list[str]:
@@ -229,14 +230,14 @@ class GoalSampler(ABC):
         missing = [k for k in current if k not in state and k not in _OPTIONAL_KEYS]
         require(not missing, f"state_dict for sampler {self.name!r} lacks {', '.join(missing)} "
                 "(it is not a whole sampler state)")
-        saved_space = state.get("space")  # absent in states written before it was stored
-        require(saved_space is None or saved_space == current["space"],
-                f"state_dict comes from a goal space with bounds {saved_space}; this sampler's "
-                f"are {current['space']}: its scores and ranges would mean other goals")
         problems = _shape_mismatches(state, current)
         require(not problems, f"state_dict does not fit this {self.name!r} sampler "
                 f"(G={self.space.dim}, S={self.state_dim}, groups "
                 f"{list(self.space.group_names)}): " + "; ".join(problems[:6]))
+        saved_space = state.get("space")  # absent in states written before it was stored
+        require(saved_space is None or saved_space == current["space"],
+                f"state_dict comes from a goal space with bounds {saved_space}; this sampler's "
+                f"are {current['space']}: its scores and ranges would mean other goals")
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (from a sampler of the same name)."""
