@@ -87,3 +87,16 @@ def test_torque_scaled_actions_ask_every_leg_joint_for_the_same_share_of_its_tor
     env.step(action)
     target = float(env.sim.ctrl[0, 2])
     assert target == pytest.approx(env.spec.default_pos[2] + 0.25 * 35.55 / kp, rel=1e-6)
+
+
+def test_a_version_sets_its_samplers_defaults_and_a_runs_own_setting_wins() -> None:
+    # v1's cl judged every interaction (fresh_only=False); v2's judges only fresh goals.
+    def fresh(version: str, **kwargs: object) -> bool:
+        env = make_env("quad", 2, terrain="flat", sampler="cl", version=version,
+                       sampler_kwargs=kwargs or None)
+        return env.director.sampler.fresh_only
+
+    assert fresh("v2") is True and fresh("v1") is False
+    assert fresh("v1", fresh_only=True) is True
+    # A sampler without the hyper-parameter is made without it (no unknown-name error).
+    assert make_env("quad", 2, terrain="flat", sampler="uniform", version="v1").director

@@ -201,6 +201,9 @@ class EnvConfig:
     reset, as in legged_gym's random mode, so that hard tiles are seen from the start."""
     terrain_heights: TerrainConfig = field(default_factory=TerrainConfig)
     """The terrain map's geometry and its noise and obstacle heights."""
+    sampler_defaults: dict[str, Any] = field(default_factory=dict)
+    """Hyper-parameter defaults for the director's sampler, applied to a sampler that takes
+    them unless the run sets them (task v1: ``fresh_only=False``, v1's ``cl`` rule)."""
     height_scan_x: tuple[float, ...] = tuple(round(-0.8 + 0.1 * i, 1) for i in range(17))
     height_scan_y: tuple[float, ...] = tuple(round(-0.5 + 0.1 * i, 1) for i in range(11))
     noise: NoiseConfig = field(default_factory=NoiseConfig)
@@ -272,11 +275,12 @@ TASK_VERSIONS: dict[str, dict[str, Any]] = {
            "reward_scales": dict(CPU_REWARD_SCALES),
            "randomization": RandomizationConfig(max_push_vel_xy=1.0),
            "demote_on_timeout": True, "random_level_share": 0.0,
-           "terrain_heights": TerrainConfig(**LEGGED_GYM_HEIGHTS)},
+           "terrain_heights": TerrainConfig(**LEGGED_GYM_HEIGHTS),
+           "sampler_defaults": {"fresh_only": False}},
 }
 """Each task version's :class:`EnvConfig` fields that differ from the defaults (v2's). v1 is
 the task of the committed study ``results/v1``: legged_gym's gains, rewards, pushes, terrain
-heights and curriculum."""
+heights, curriculum and ``cl`` rule."""
 
 
 def task_settings(version: str = TASK_VERSION,

@@ -115,10 +115,11 @@ class GoalTrackingEnv(VecEnv):
         # --- the director; a sampler that judges goal rewards (cl) gets the task's true
         # per-step maximum unless it was given one: its default of 1.0 is never reached.
         kwargs = dict(sampler_kwargs or {})
-        if "max_goal_reward" in hyperparameters(sampler):
-            kwargs.setdefault("max_goal_reward", self.max_goal_reward.tolist())
-        if cfg.version == "v1" and "fresh_only" in hyperparameters(sampler):
-            kwargs.setdefault("fresh_only", False)  # v1's cl judged every interaction
+        takes = hyperparameters(sampler)
+        defaults = {**cfg.sampler_defaults, "max_goal_reward": self.max_goal_reward.tolist()}
+        for name, value in defaults.items():
+            if name in takes:
+                kwargs.setdefault(name, value)
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=dev,
                                    seed=cfg.seed, **kwargs)
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=dev)
