@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
+from deimos.tasks.goal_terms import GOAL_TERMS
 from deimos.tasks.terrain import LEGGED_GYM_HEIGHTS, TerrainConfig
 
 __all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
@@ -32,12 +33,6 @@ PAPER_REWARD_SCALES: dict[str, float] = {
     "tracking_lin_vel_arm": 0.5,
 }
 """The paper's appendix 7.2.1 reward scales; each term is multiplied by ``scale * dt``."""
-
-GOAL_TERMS: dict[str, tuple[str, ...]] = {
-    "base": ("tracking_lin_vel", "tracking_ang_vel"),
-    "arm": ("tracking_lin_vel_arm",),
-}
-"""Goal-matching reward terms per goal group (what the director and the evaluation report)."""
 
 BASE_TRACKING_GAIN = 1.5
 """Factor on the base's goal-matching terms in :data:`CPU_REWARD_SCALES`: tracking weights 1.5 /
@@ -227,7 +222,7 @@ class EnvConfig:
 
 def env_config_problems(cfg: EnvConfig) -> list[str]:
     """What is wrong with ``cfg``, one phrase per problem (empty: nothing), naming the field."""
-    from deimos.tasks.rewards import reward_scale_problems  # rewards imports this module
+    from deimos.tasks.rewards import reward_scale_problems  # here: rewards loads torch
     from deimos.tasks.terrain import PRESETS
 
     problems = []

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from deimos.tasks.config import GOAL_TERMS
+from deimos.tasks.goal_terms import GOAL_TERMS
 
 __all__ = ["REWARD_TERMS", "RewardInputs", "RewardLedger", "RewardParams", "RewardTerm",
            "compute_terms", "quat_rotate_inverse", "reward_scale_problems", "unknown_terms"]
