@@ -9,7 +9,6 @@ from deimos.tasks.rewards import (
     RewardInputs,
     RewardParams,
     compute_terms,
-    quat_rotate_inverse,
 )
 
 
@@ -97,10 +96,3 @@ def test_the_registry_is_the_list_of_terms_the_paper_scales() -> None:
     assert list(out) == list(REWARD_TERMS)
     assert all(v.shape == (2,) for v in out.values())
 
-
-def test_quat_rotate_inverse_matches_a_yaw_rotation() -> None:
-    yaw = math.pi / 2  # base rotated +90 degrees about z: world +x is base -y
-    q = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]])
-    v = torch.tensor([[1.0, 0.0, 0.0]])
-    torch.testing.assert_close(quat_rotate_inverse(q, v), torch.tensor([[0.0, -1.0, 0.0]]),
-                               atol=1e-6, rtol=0)

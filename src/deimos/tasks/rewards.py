@@ -15,19 +15,10 @@ import torch
 from torch import Tensor
 
 from deimos.tasks.goal_terms import GOAL_TERMS
+from deimos.tasks.quaternion import quat_rotate_inverse  # re-exported: it was defined here
 
 __all__ = ["REWARD_TERMS", "RewardInputs", "RewardLedger", "RewardParams", "RewardTerm",
            "compute_terms", "quat_rotate_inverse", "reward_scale_problems", "unknown_terms"]
-
-
-def quat_rotate_inverse(q: Tensor, v: Tensor) -> Tensor:
-    """Rotate world vectors ``v (E, 3)`` into the frames of unit quaternions ``q (E, 4)``.
-
-    Quaternions are (w, x, y, z), MuJoCo's order; the result is ``R(q)^T v``.
-    """
-    w, u = q[:, :1], q[:, 1:]
-    t = 2.0 * torch.linalg.cross(u, v, dim=1)
-    return v - w * t + torch.linalg.cross(u, t, dim=1)
 
 
 @dataclass

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor
 
 from deimos.tasks.models import RobotSpec
-from deimos.tasks.rewards import quat_rotate_inverse
+from deimos.tasks.quaternion import quat_rotate_inverse
 from deimos.tasks.terrain import Terrain
 
 __all__ = ["BatchSim", "torch_threads"]

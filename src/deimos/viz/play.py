@@ -34,6 +34,7 @@ import mujoco
 import numpy as np
 import torch
 
+from deimos.tasks.quaternion import quat_yaw
 from deimos.train.checkpoints import checkpoint_config
 from deimos.viz.checkpoints import load_sampler_state
 from deimos.viz.config import PlayConfig
@@ -242,7 +243,7 @@ class _Scene:
 
     def _draw_markers(self, scene: Any) -> None:
         d, env = self.data, self.env
-        pos, yaw = d.qpos[:3].copy(), _yaw(d.qpos[3:7])
+        pos, yaw = d.qpos[:3].copy(), quat_yaw(d.qpos[3:7])
         command = env.commands[self.i].cpu().numpy().astype(np.float64)
         top = pos + np.array([0.0, 0.0, 0.25])
         c, s = math.cos(yaw), math.sin(yaw)
@@ -295,11 +296,6 @@ def _font(size: int) -> Any:
         return ImageFont.load_default(size=size)
     except (TypeError, OSError):  # Pillow without FreeType: its fixed bitmap font
         return ImageFont.load_default()
-
-
-def _yaw(quat: np.ndarray) -> float:
-    w, x, y, z = quat
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def _new_geom(scene: Any) -> Any | None:
