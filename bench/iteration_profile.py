@@ -28,6 +28,7 @@ from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
+from deimos.tasks import TASKS
 from deimos.train import TrainConfig, train
 
 Timings = dict[str, float]
@@ -95,7 +96,7 @@ def profile(task: str, sampler: str, num_envs: int, iterations: int) -> tuple[li
 def main() -> None:
     """Print the split."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--task", default="quad-arm", choices=["quad", "quad-arm"])
+    ap.add_argument("--task", default="quad-arm", choices=TASKS)
     ap.add_argument("--sampler", default="uniform")
     ap.add_argument("--num-envs", type=int, default=2048)
     ap.add_argument("--iterations", type=int, default=6)

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from deimos.atomic import write_text_atomic
 from deimos.cli_types import parse_setting_pairs
+from deimos.tasks import TASKS
 from deimos.tasks.rewards import reward_scale_problems
 from deimos.train import (
     EvalConfig,
@@ -144,7 +145,7 @@ def print_result(result: dict) -> None:
 def main() -> None:
     """Train, evaluate and print."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--task", choices=("quad", "quad-arm", "both"), default="both")
+    ap.add_argument("--task", choices=(*TASKS, "both"), default="both")
     ap.add_argument("--steps", type=float, default=None,
                     help=f"env-steps per task (default: {DEFAULT_STEPS})")
     ap.add_argument("--num-envs", type=int, default=2048)
@@ -163,7 +164,7 @@ def main() -> None:
             raise ValueError("; ".join(problems))
     except (TypeError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
-    tasks = ("quad", "quad-arm") if args.task == "both" else (args.task,)
+    tasks = TASKS if args.task == "both" else (args.task,)
     eval_cfg = EvalConfig()
     num_envs = args.num_envs
     if args.quick:

@@ -26,7 +26,7 @@ import mujoco
 import torch
 
 import deimos
-from deimos.tasks import evaluation_overrides
+from deimos.tasks import TASKS, evaluation_overrides
 from deimos.tasks.config import PhysicsConfig, RandomizationConfig
 
 
@@ -88,7 +88,7 @@ def noisy(task: str, envs: int, seconds: float, physics: PhysicsConfig, std: flo
 def main() -> None:
     """Print one row per physics setting."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--task", default="quad-arm", choices=["quad", "quad-arm"])
+    ap.add_argument("--task", default="quad-arm", choices=TASKS)
     ap.add_argument("--envs", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--noise", type=float, default=0.5, help="action noise std of the noisy stand")

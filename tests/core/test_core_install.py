@@ -38,8 +38,19 @@ print("loaded:", sorted(m for m in {heavy} if m in sys.modules))
 """
 
 
-def test_the_core_and_the_cli_load_none_of_the_heavy_stacks() -> None:
-    done = subprocess.run([sys.executable, "-c", CORE_SCRIPT.replace("{heavy}", repr(HEAVY))],
+LEAVES_SCRIPT = """
+import sys
+from deimos.tasks import TASKS, EnvConfig
+from deimos.tasks.goal_terms import GOAL_TERMS
+from deimos.tasks.terrain_presets import PRESETS
+assert EnvConfig().task in TASKS and "medium" in PRESETS and "base" in GOAL_TERMS
+print("loaded:", sorted(m for m in {heavy} if m in sys.modules))
+"""
+
+
+@pytest.mark.parametrize("script", [CORE_SCRIPT, LEAVES_SCRIPT], ids=["core", "task-facts"])
+def test_the_core_the_cli_and_the_task_facts_load_none_of_the_heavy_stacks(script: str) -> None:
+    done = subprocess.run([sys.executable, "-c", script.replace("{heavy}", repr(HEAVY))],
                           capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "loaded: []"
 

@@ -1,12 +1,15 @@
-"""MuJoCo goal-tracking tasks: robot models, legged_gym terrain and the batched env."""
+"""MuJoCo goal-tracking tasks: robot models, legged_gym terrain and the batched env.
+
+The configurations and the leaf modules (:mod:`~deimos.tasks.names`,
+:mod:`~deimos.tasks.terrain_presets`, :mod:`~deimos.tasks.goal_terms`) import without MuJoCo or
+rsl_rl; :class:`GoalTrackingEnv` loads on first use.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import fields, replace
-from typing import Any
-
-import torch
+from typing import TYPE_CHECKING, Any
 
 from deimos.tasks.config import (
     TASK_VERSION,
@@ -16,13 +19,24 @@ from deimos.tasks.config import (
     RandomizationConfig,
     task_settings,
 )
-from deimos.tasks.env import GoalTrackingEnv
+from deimos.tasks.names import TASKS
 
-__all__ = ["TASK_VERSION", "EnvConfig", "GoalTrackingEnv", "NoiseConfig", "PhysicsConfig",
-           "RandomizationConfig", "evaluation_overrides", "make_env", "run_settings",
-           "task_settings"]
+if TYPE_CHECKING:
+    import torch
 
-TASKS = ("quad", "quad-arm")
+    from deimos.tasks.env import GoalTrackingEnv
+
+__all__ = ["TASKS", "TASK_VERSION", "EnvConfig", "GoalTrackingEnv", "NoiseConfig",
+           "PhysicsConfig", "RandomizationConfig", "evaluation_overrides", "make_env",
+           "run_settings", "task_settings"]
+
+
+def __getattr__(name: str) -> Any:
+    if name != "GoalTrackingEnv":
+        raise AttributeError(f"module 'deimos.tasks' has no attribute {name!r}")
+    from deimos.tasks.env import GoalTrackingEnv
+
+    return GoalTrackingEnv
 
 
 def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
@@ -62,6 +76,8 @@ def make_env(task: str, num_envs: int, *, sampler: str = "uniform",
     base = replace(EnvConfig(), **task_settings(version))
     cfg = replace(base, task=task, num_envs=num_envs, terrain=terrain,
                   goal_period=goal_period, seed=seed, **overrides)
+    from deimos.tasks.env import GoalTrackingEnv
+
     return GoalTrackingEnv(cfg, sampler=sampler, sampler_kwargs=sampler_kwargs, device=device)
 
 

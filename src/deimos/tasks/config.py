@@ -7,7 +7,9 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
 from deimos.tasks.goal_terms import GOAL_TERMS
+from deimos.tasks.names import TASKS
 from deimos.tasks.terrain import LEGGED_GYM_HEIGHTS, TerrainConfig
+from deimos.tasks.terrain_presets import PRESETS
 
 __all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
            "TASK_REWARD_SCALES", "TASK_VERSION", "TASK_VERSIONS", "EnvConfig", "NoiseConfig",
@@ -223,11 +225,10 @@ class EnvConfig:
 def env_config_problems(cfg: EnvConfig) -> list[str]:
     """What is wrong with ``cfg``, one phrase per problem (empty: nothing), naming the field."""
     from deimos.tasks.rewards import reward_scale_problems  # here: rewards loads torch
-    from deimos.tasks.terrain import PRESETS
 
     problems = []
-    if cfg.task not in ("quad", "quad-arm"):
-        problems.append(f"task={cfg.task!r} (known: 'quad', 'quad-arm')")
+    if cfg.task not in TASKS:
+        problems.append(f"task={cfg.task!r} (known: {', '.join(map(repr, TASKS))})")
     if cfg.terrain != "curriculum" and cfg.terrain not in PRESETS:
         problems.append(f"terrain={cfg.terrain!r} (known: 'curriculum', {', '.join(PRESETS)})")
     if not (isinstance(cfg.num_envs, int) and cfg.num_envs >= 1):

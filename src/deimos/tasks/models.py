@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from deimos.tasks.config import PhysicsConfig
+from deimos.tasks.names import TASKS
 
 __all__ = ["LEG_NAMES", "RobotSpec", "build_model", "robot_spec"]
 
@@ -69,8 +70,8 @@ def robot_spec(task: str, leg_kp: float = 20.0, leg_kd: float = 0.5, action_scal
 
     ``scale_by_torque`` makes the legs' action scale ``action_scale · τ_max / Kp`` per joint.
     """
-    if task not in ("quad", "quad-arm"):
-        raise ValueError(f"unknown task {task!r}; known tasks: 'quad', 'quad-arm'")
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(map(repr, TASKS))}")
     legs = [f"{leg}_{j}" for leg in LEG_NAMES for j in ("hip", "thigh", "calf")]
     # legged_gym's Go1 defaults: hip 0 (±0.1 splay), thigh 0.8 (1.0 rear), calf -1.5.
     q0_leg = []

@@ -40,18 +40,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deimos.tasks.terrain_presets import PRESETS
+
 __all__ = ["LEGGED_GYM_HEIGHTS", "PRESETS", "TERRAIN_TYPES", "Terrain", "TerrainConfig",
            "make_terrain", "tile_heights"]
 
 TERRAIN_TYPES = ("smooth_slope", "rough_slope", "stairs_up", "stairs_down", "random_rough",
                  "discrete")
-PRESETS: dict[str, tuple[int, ...]] = {
-    "flat": (),
-    "easy": (1, 2, 3),
-    "medium": (4, 5, 6),
-    "hard": (7, 8, 9),
-}
-"""Evaluation preset -> the levels it contains (every type at each; ``flat`` is a plane)."""
 
 
 @dataclass(frozen=True)
