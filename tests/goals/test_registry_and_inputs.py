@@ -12,6 +12,7 @@ from torch import Tensor
 
 import deimos
 from deimos import SAMPLERS, Director, GoalSampler, GoalSpace, Interactions, make_sampler
+from deimos.goals.samplers import FEAR_SAMPLERS
 
 SPACE = GoalSpace([-1.0, 0.0, -2.0], [1.0, 4.0, 2.0], groups={"base": [0, 1], "arm": [2]})
 S = 4
@@ -88,6 +89,14 @@ def test_registry_holds_exactly_the_six_samplers() -> None:
         assert cls.learned == (name in LEARNED)
     with pytest.raises(TypeError):
         SAMPLERS["mine"] = SAMPLERS["uniform"]  # type: ignore[index]
+
+
+def test_the_fear_samplers_are_the_ones_with_a_fear_network() -> None:
+    assert FEAR_SAMPLERS == ("deimos", "deimos-canonical", "deimos-min-threshold",
+                             "deimos-minmax-threshold")
+    for name in FEAR_SAMPLERS:
+        fear = build(name).scores(torch.zeros(2, S), torch.zeros(2, 3), torch.zeros(2, 5, 3))
+        assert fear.shape == (2, 5) and bool(((fear >= 0) & (fear <= 1)).all())
 
 
 @pytest.mark.parametrize("name", NAMES)

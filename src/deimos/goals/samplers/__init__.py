@@ -9,11 +9,12 @@ from deimos.goals.samplers.fear import (
     FearSampler,
 )
 from deimos.goals.samplers.learned import LearnedSampler
-from deimos.goals.samplers.registry import SAMPLERS, hyperparameters, make_sampler
+from deimos.goals.samplers.registry import FEAR_SAMPLERS, SAMPLERS, hyperparameters, make_sampler
 from deimos.goals.samplers.rnd import RNDSampler
 from deimos.goals.samplers.uniform import UniformSampler
 
 __all__ = [
+    "FEAR_SAMPLERS",
     "SAMPLERS",
     "CurriculumSampler",
     "DeimosCanonicalSampler",

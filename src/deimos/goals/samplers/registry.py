@@ -16,12 +16,13 @@ from deimos.goals.samplers.fear import (
     DeimosMinMaxThresholdSampler,
     DeimosMinThresholdSampler,
     DeimosSampler,
+    FearSampler,
 )
 from deimos.goals.samplers.rnd import RNDSampler
 from deimos.goals.samplers.uniform import UniformSampler
 from deimos.goals.space import GoalSpace
 
-__all__ = ["SAMPLERS", "hyperparameters", "make_sampler"]
+__all__ = ["FEAR_SAMPLERS", "SAMPLERS", "hyperparameters", "make_sampler"]
 
 _CLASSES: tuple[type[GoalSampler], ...] = (
     UniformSampler,
@@ -37,6 +38,9 @@ SAMPLERS: Mapping[str, type[GoalSampler]] = MappingProxyType({c.name: c for c in
 """Registered sampler names -> classes: ``uniform``, ``cl``, ``rnd``, ``deimos``,
 ``deimos-canonical``, ``deimos-min-threshold`` (the paper's six) and
 ``deimos-minmax-threshold`` (an extra variant)."""
+
+FEAR_SAMPLERS: tuple[str, ...] = tuple(n for n, c in SAMPLERS.items() if issubclass(c, FearSampler))
+"""The registered samplers with a fear network (the :class:`FearSampler` subclasses)."""
 
 _COMMON = ("self", "space", "state_dim", "device", "seed")
 
