@@ -5,7 +5,7 @@ import torch
 
 import deimos
 from deimos.cli import main
-from deimos.demo import run_selector_demo
+from deimos.demo import LEGEND, run_selector_demo
 from deimos.synthetic import CrashWorldConfig, SyntheticCrashWorld, crash_probability
 
 SMALL = CrashWorldConfig(num_envs=32, goal_period_steps=5, episode_steps=30)
@@ -96,3 +96,8 @@ def test_cli_lists_all_samplers(capsys: pytest.CaptureFixture[str]) -> None:
     for name in deimos.SAMPLERS:
         assert name in out
     assert "threshold=0.5" in out
+
+
+def test_the_demo_legend_reads_every_registered_sampler() -> None:
+    for name in deimos.SAMPLERS:
+        assert name.removeprefix("deimos-") in LEGEND, name

@@ -2,103 +2,39 @@
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Annotated, Any, Union
+from typing import TYPE_CHECKING, Annotated, Any, Union
 
 import tyro
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from deimos.cli_types import Cells, Seeds
+from deimos.demo import SelectorDemoArgs
+from deimos.extras import missing_task_modules
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.rundir import RunLockedError
 from deimos.study.config import StudyConfig
 from deimos.train.config import TrainConfig
-from deimos.viz.config import PlayConfig
+from deimos.train.export import ExportArgs
+from deimos.viz.config import FearMapArgs, PlayConfig
+
+if TYPE_CHECKING:
+    from deimos.study.status import RunStatus
 
 __all__ = ["DemoArgs", "main"]
-
-_TASK_MODULES = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib")
-"""What the ``tasks`` extra installs."""
-_NEEDS_TASKS = frozenset({"demo", "train", "eval", "study", "report", "collect", "export",
-                          "play", "fear-map"})
-"""Commands that need the ``tasks`` extra (``selector-demo``, ``samplers`` and ``status`` need
-only the core)."""
-
-
-@dataclass(frozen=True)
-class SelectorDemoArgs:
-    """Compare the goal samplers in a synthetic crash world whose crash probability is known."""
-
-    samplers: str = ",".join(SAMPLERS)
-    """Comma-separated sampler names."""
-    iterations: int = 30
-    """Director updates per sampler (one per simulated PPO iteration); the last half is measured."""
-    steps_per_iteration: int = 24
-    """Control steps between updates (rsl_rl's default rollout length)."""
-    num_envs: int = 128
-    """Batched envs."""
-    goal_period_steps: int = 10
-    """Goal period T in control steps."""
-    seed: int = 0
-    """Seed of the world and the samplers."""
-
-
-def _parse_samplers(text: str) -> list[str]:
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    unknown = [n for n in names if n not in SAMPLERS]
-    if not names or unknown:
-        raise SystemExit(f"error: unknown sampler(s) {unknown or [text]}; "
-                         f"known: {', '.join(SAMPLERS)}")
-    return names
 
 
 def selector_demo(args: SelectorDemoArgs, console: Console | None = None) -> None:
     """Run the selector demo and print its table."""
-    from deimos.demo import run_selector_demo
-    from deimos.synthetic import CrashWorldConfig
+    from deimos.demo import print_selector_demo, sampler_names
 
-    console = console or Console()
-    names = _parse_samplers(args.samplers)
-    cfg = CrashWorldConfig(num_envs=args.num_envs, goal_period_steps=args.goal_period_steps,
-                           episode_steps=6 * args.goal_period_steps)
-    console.print(
-        f"[bold]DEIMOS selector demo[/]: {len(names)} samplers choose goals for {cfg.num_envs} "
-        f"envs (T = {cfg.goal_period_steps} steps) in a world where a goal g' crashes the robot "
-        "within T with known probability\n"
-        "  p = sigmoid(8 (|g'_0| + 0.6 roughness - 1)): fast goals on rough ground are dangerous.")
-    with Progress(TextColumn("{task.description:<22}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console, transient=True) as bar:
-        tasks = {n: bar.add_task(n, total=args.iterations) for n in names}
-        rows = run_selector_demo(
-            names, iterations=args.iterations, steps_per_iteration=args.steps_per_iteration,
-            cfg=cfg, seed=args.seed,
-            progress=lambda n, i, _total: bar.update(tasks[n], completed=i))
-    table = Table(title=f"Goals chosen over the last {args.iterations - args.iterations // 2} "
-                        "iterations", title_justify="left")
-    table.add_column("sampler", no_wrap=True)
-    for col in ("p(crash) of chosen", "windows crashed", "goal spread", "fear AUC",
-                "warm after"):
-        table.add_column(col, justify="right")
-    for r in rows:
-        table.add_row(r.sampler, f"{r.chosen_crash_probability:.3f}",
-                      f"{r.window_crash_rate:.3f}", f"{r.goal_spread:.2f}",
-                      "-" if r.fear_auc is None else f"{r.fear_auc:.3f}",
-                      {None: "never", 0: "-"}.get(r.warm_iteration, f"it {r.warm_iteration}"))
-    console.print(table)
-    console.print(
-        "p(crash) of chosen: mean true probability that a chosen goal crashes within T. "
-        "goal spread: std of chosen goals / std of uniform goals, averaged over dims. "
-        "warm after: the update after which a learned sampler stopped sampling uniformly.\n"
-        "Read it as: uniform is the reference; canonical (argmax fear) is purely adversarial and "
-        "narrow; deimos picks feared goals at random above its threshold, so it stays diverse; "
-        "min-threshold and minmax-threshold apply that threshold to each state's fears shifted "
-        "by their minimum (and rescaled by their range); cl starts narrow and widens; rnd seeks "
-        "novel interactions. fear AUC ranks the "
-        "network's fear against true crashes on fresh goals (0.5 = chance).")
+    try:
+        names = sampler_names(args.samplers)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    print_selector_demo(args, names, console or Console())
 
 
 @dataclass(frozen=True)
@@ -184,7 +120,7 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
 
     from deimos.tasks import run_settings
     from deimos.train.checkpoints import checkpoint_config, load_policy
-    from deimos.train.evaluate import EvalConfig, evaluate
+    from deimos.train.evaluate import EvalConfig, evaluate, evaluation_table
 
     console = console or Console()
     ckpt = Path(args.checkpoint)
@@ -196,14 +132,8 @@ def run_eval(args: EvalArgs, console: Console | None = None) -> list[dict]:
                            env_settings=run_settings(config))
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
-    table = Table(title=f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}")
-    keys = [k for k in records[0] if k not in ("env_steps",)]
-    for k in keys:
-        table.add_column(k, justify="right")
-    for rec in records:
-        table.add_row(*[f"{rec[k]:.3f}" if isinstance(rec[k], float) else str(rec[k])
-                        for k in keys])
-    console.print(table)
+    console.print(evaluation_table(
+        records, f"{config['task']} {config['sampler']} seed {config['seed']}: {ckpt.name}"))
     return records
 
 
@@ -257,23 +187,6 @@ def run_report(args: ReportArgs) -> None:
         raise SystemExit(f"error: {exc}") from None
 
 
-@dataclass(frozen=True)
-class ExportArgs:
-    """Write a checkpoint's deterministic policy and a policy.json, to deploy without this package.
-
-    policy.json holds what the network does not: the observation layout and scales, the action
-    scale and default joint positions, the control dt and the goal space.
-    """
-
-    checkpoint: str
-    """A model_<it>.pt inside a run's checkpoints/ folder."""
-    format: str = "jit"
-    """jit (TorchScript: torch.jit.load(DIR/policy.pt)(obs)) or onnx (DIR/policy.onnx, input
-    obs, output actions, a batch of one; needs pip install 'deimos-rl[onnx]')."""
-    out: str = "policy"
-    """The folder that gets policy.pt or policy.onnx and policy.json."""
-
-
 def run_export(args: ExportArgs) -> None:
     """Export and say what the files take and give."""
     from pathlib import Path
@@ -313,25 +226,6 @@ def run_play(args: PlayConfig) -> None:
                   f"{args.width}x{args.height}, {result.crashes} crash(es) of the followed robot "
                   f"({result.crashes_all} of all {args.num_envs}), {result.goal_changes} goal "
                   f"change(s); rendering ran at {result.render_fps:.1f} frames/s")
-
-
-@dataclass(frozen=True)
-class FearMapArgs:
-    """Draw a DEIMOS fear network over a 2-D slice of next goals, at states from real rollouts."""
-
-    checkpoint: str
-    """A model_<it>.pt, or a run directory (one row per checkpoint, evenly spread)."""
-    out: str = "fear_map.png"
-    dims: str = "vx,vy"
-    """The two goal dims of the slice; the others stay at the centre of the goal space."""
-    resolution: int = 41
-    """Grid points per axis."""
-    max_checkpoints: int = 4
-    """With a run directory: at most this many checkpoints, evenly spread."""
-    terrain: str = "medium"
-    """Terrain of the rollouts that provide the states."""
-    rollout_seconds: float = 4.0
-    seed: int = 0
 
 
 def run_fear_map(args: FearMapArgs) -> None:
@@ -402,11 +296,24 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
     if not runs:
         console.print(f"no runs under {args.study_dir} (<method>/seed<k>/config.json)")
         return
+    console.print(_status_table(runs, args.study_dir, args.recent))
+    for r in runs:
+        if r.problem:
+            console.print(f"{r.method} seed {r.seed}: unreadable: {r.problem}")
+    states = [r.state for r in runs]
+    console.print(f"{len(runs)} run(s): " + ", ".join(
+        f"{states.count(s)} {s}" for s in ("done", "running", "elsewhere", "stopped", "failed",
+                                           "unfinished", "not started", "unreadable")
+        if s in states))
+
+
+def _status_table(runs: Sequence[RunStatus], study_dir: str, recent: int) -> Table:
+    """One row per run of :func:`~deimos.study.status.study_status`, with a caption."""
     from rich import box
 
-    table = Table(title=f"Study {args.study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
+    table = Table(title=f"Study {study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
                   padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
-                  f"was; it/min: the median over the last {args.recent} logged iterations; min "
+                  f"was; it/min: the median over the last {recent} logged iterations; min "
                   "left: at that pace (evaluations still ahead add to it)")
     for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
         table.add_column(name, no_wrap=True)
@@ -419,15 +326,7 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
                       "-" if r.last_write_s is None else _ago(r.last_write_s),
                       f"{r.iterations_per_min:.2f}" if moving else "-",
                       f"{r.minutes_left:.0f}" if moving else "-")
-    console.print(table)
-    for r in runs:
-        if r.problem:
-            console.print(f"{r.method} seed {r.seed}: unreadable: {r.problem}")
-    states = [r.state for r in runs]
-    console.print(f"{len(runs)} run(s): " + ", ".join(
-        f"{states.count(s)} {s}" for s in ("done", "running", "elsewhere", "stopped", "failed",
-                                           "unfinished", "not started", "unreadable")
-        if s in states))
+    return table
 
 
 def _ago(seconds: float) -> str:
@@ -455,37 +354,40 @@ def list_samplers(args: SamplersArgs, console: Console | None = None) -> None:
     console.print(table)
 
 
+VERBS: dict[str, tuple[type, Callable[[Any], object], bool]] = {
+    "demo": (DemoArgs, demo, True),
+    "selector-demo": (SelectorDemoArgs, selector_demo, False),
+    "train": (TrainConfig, run_train, True),
+    "eval": (EvalArgs, run_eval, True),
+    "study": (StudyConfig, run_study_cli, True),
+    "report": (ReportArgs, run_report, True),
+    "collect": (CollectArgs, run_collect, True),
+    "status": (StatusArgs, run_status_cli, False),
+    "export": (ExportArgs, run_export, True),
+    "play": (PlayConfig, run_play, True),
+    "fear-map": (FearMapArgs, run_fear_map, True),
+    "samplers": (SamplersArgs, list_samplers, False),
+}
+"""Verb -> its arguments, the function that runs it, and whether it needs the ``tasks`` extra."""
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``deimos`` command."""
-    subcommands: dict[str, tuple[type, Callable[[Any], object]]] = {
-        "demo": (DemoArgs, demo),
-        "selector-demo": (SelectorDemoArgs, selector_demo),
-        "train": (TrainConfig, run_train),
-        "eval": (EvalArgs, run_eval),
-        "study": (StudyConfig, run_study_cli),
-        "report": (ReportArgs, run_report),
-        "collect": (CollectArgs, run_collect),
-        "status": (StatusArgs, run_status_cli),
-        "export": (ExportArgs, run_export),
-        "play": (PlayConfig, run_play),
-        "fear-map": (FearMapArgs, run_fear_map),
-        "samplers": (SamplersArgs, list_samplers),
-    }
     choices = tuple(Annotated[cls, tyro.conf.subcommand(name)]
-                    for name, (cls, _) in subcommands.items())
+                    for name, (cls, _, _) in VERBS.items())
     try:
         command = tyro.cli(Union[choices], args=argv, prog="deimos",  # noqa: UP007
                            description="DEIMOS: fear-driven training-goal selection for "
                                        "goal-conditioned RL.")
     except ValueError as exc:  # a config's own validation (e.g. --ppo.gamma 1.5)
         raise SystemExit(f"error: {exc}") from None
-    name = next(n for n, (cls, _) in subcommands.items() if cls is type(command))
-    if name in _NEEDS_TASKS:
-        missing = [m for m in _TASK_MODULES if importlib.util.find_spec(m) is None]
-        if missing:
-            raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
-                             "install leaves out: pip install 'deimos-rl[tasks]'")
-    subcommands[name][1](command)
+    name = next(n for n, (cls, _, _) in VERBS.items() if cls is type(command))
+    _, run, needs_tasks = VERBS[name]
+    missing = missing_task_modules() if needs_tasks else []
+    if missing:
+        raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
+                         "install leaves out: pip install 'deimos-rl[tasks]'")
+    run(command)
 
 
 if __name__ == "__main__":

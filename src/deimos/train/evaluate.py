@@ -13,12 +13,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import torch
+from rich.table import Table
 from torch import Tensor
 
 from deimos.tasks import EnvConfig, evaluation_overrides, make_env
 from deimos.train.config import EvalConfig
 
-__all__ = ["EvalConfig", "evaluate", "evaluation_problem"]  # EvalConfig: deimos.train.config
+# EvalConfig: deimos.train.config
+__all__ = ["EvalConfig", "evaluate", "evaluation_problem", "evaluation_table"]
 
 
 def evaluation_problem(cfg: EvalConfig, grid: Sequence[tuple[str, float]] | None = None,
@@ -95,3 +97,15 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
             rec[f"goal_reward/{name}"] = value
         records.append(rec)
     return records
+
+
+def evaluation_table(records: Sequence[dict[str, Any]], title: str) -> Table:
+    """:func:`evaluate`'s records as a table: one row per cell, every field but ``env_steps``."""
+    table = Table(title=title)
+    keys = [k for k in records[0] if k not in ("env_steps",)]
+    for k in keys:
+        table.add_column(k, justify="right")
+    for rec in records:
+        table.add_row(*[f"{rec[k]:.3f}" if isinstance(rec[k], float) else str(rec[k])
+                        for k in keys])
+    return table

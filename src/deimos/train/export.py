@@ -15,6 +15,7 @@ import logging
 import tempfile
 import warnings
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +23,27 @@ import torch
 
 from deimos.atomic import write_atomic, write_text_atomic
 
-__all__ = ["FORMATS", "export_bundle", "export_policy", "policy_metadata"]
+__all__ = ["FORMATS", "ExportArgs", "export_bundle", "export_policy", "policy_metadata"]
 
 FORMATS = {"jit": "policy.pt", "onnx": "policy.onnx"}
 """Export format -> the file name written into the output folder."""
+
+
+@dataclass(frozen=True)
+class ExportArgs:
+    """Write a checkpoint's deterministic policy and a policy.json, to deploy without this package.
+
+    policy.json holds what the network does not: the observation layout and scales, the action
+    scale and default joint positions, the control dt and the goal space.
+    """
+
+    checkpoint: str
+    """A model_<it>.pt inside a run's checkpoints/ folder."""
+    format: str = "jit"
+    """jit (TorchScript: torch.jit.load(DIR/policy.pt)(obs)) or onnx (DIR/policy.onnx, input
+    obs, output actions, a batch of one; needs pip install 'deimos-rl[onnx]')."""
+    out: str = "policy"
+    """The folder that gets policy.pt or policy.onnx and policy.json."""
 
 _BLOCK_MEANING = {
     "base_lin_vel": "base linear velocity in the base frame (m/s)",
