@@ -3,15 +3,9 @@
 :class:`DeimosGoalWrapper` is a :class:`gymnasium.vector.VectorWrapper`. The user names the goal
 space (a :class:`~deimos.GoalSpace`), how a goal enters the env and the per-group goal reward;
 the wrapper owns a :class:`~deimos.Director` and calls it once per control step, after the
-vector env stepped:
-
-- ``terminated`` is a crash (the director's ``crashed``), ``truncated & ~terminated`` a time-out
-  (``timed_out``: a window it cuts short is censored);
-- an env that starts an episode gets its first goal from ``Director.reset`` with its first
-  observation, in every autoreset mode (``NEXT_STEP``, ``SAME_STEP``, ``DISABLED``, read from
-  ``vec_env.metadata["autoreset_mode"]``);
-- whenever an env gets a new goal the goal setter is called for just those env ids, before the
-  wrapper returns, so the goal is in the env for the next ``step`` (the one that uses it).
+vector env stepped, in every autoreset mode (its docstring says how). What it checks of its
+inputs is in :mod:`~deimos.integrations.gymnasium_checks`; the plumbing of batched observations
+and infos in :mod:`~deimos.integrations.vector_batches`.
 
 Goals are handed over in the goal space's own values, exactly as ``Director.goals`` holds them
 (a space built in physical units gives physical units). See ``docs/gymnasium.md``.
@@ -21,29 +15,34 @@ Gymnasium is an optional dependency: ``pip install "deimos-rl[gymnasium]"``.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Mapping
-from enum import Enum
 from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
-from deimos.goals.checks import nonfinite_rows
-from deimos.goals.director import Director
-from deimos.goals.samplers.base import GoalSampler, is_int, require
-from deimos.goals.samplers.registry import make_sampler
-from deimos.goals.space import GoalSpace
-
-try:
-    import gymnasium
-    from gymnasium import spaces
+try:  # before the modules below, which import Gymnasium too
+    import gymnasium  # noqa: F401  (the package itself first: a hidden one fails here)
     from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
     from gymnasium.vector.utils import create_empty_array
 except ImportError as _exc:  # pragma: no cover - exercised by a test that hides gymnasium
     raise ImportError('deimos.integrations.gymnasium needs Gymnasium >= 1.1: '
                       'pip install "deimos-rl[gymnasium]"') from _exc
+
+from deimos.goals.director import Director
+from deimos.goals.samplers.base import GoalSampler, is_int, require
+from deimos.goals.samplers.registry import make_sampler
+from deimos.goals.space import GoalSpace
+from deimos.integrations.gymnasium_checks import (
+    check_goal_attr,
+    check_goal_key,
+    goal_reward_tensor,
+    no_setter_message,
+    read_autoreset_mode,
+    state_tensor,
+)
+from deimos.integrations.vector_batches import flatten, replace_rows, same_step_info
 
 __all__ = ["AutoresetMode", "DeimosGoalWrapper"]
 
@@ -54,84 +53,6 @@ GoalReward = Callable[[Any, dict, np.ndarray], Any]
 StateFn = Callable[[Any], Any]
 """``state(obs) -> (E, S)``."""
 
-_FINAL_KEYS = ("final_obs", "_final_obs", "final_info", "_final_info")
-
-
-# ---------------------------------------------------------------------- observation helpers
-def _flatten(obs: Any, n: int) -> np.ndarray:
-    """A batched observation (array, dict or tuple of them) as a float32 ``(n, -1)`` array."""
-    if isinstance(obs, Mapping):
-        parts = [_flatten(v, n) for v in obs.values()]
-    elif isinstance(obs, tuple | list):
-        parts = [_flatten(v, n) for v in obs]
-    else:
-        return np.asarray(obs, dtype=np.float32).reshape(n, -1)
-    return (np.concatenate(parts, axis=1) if parts
-            else np.zeros((n, 0), dtype=np.float32))
-
-
-def _replace_rows(obs: Any, finals: Mapping[int, Any]) -> Any:
-    """A copy of batched ``obs`` whose row ``i`` is the single observation ``finals[i]``."""
-    if isinstance(obs, Mapping):
-        return {k: _replace_rows(v, {i: f[k] for i, f in finals.items()})
-                for k, v in obs.items()}
-    if isinstance(obs, tuple):
-        return tuple(_replace_rows(v, {i: f[j] for i, f in finals.items()})
-                     for j, v in enumerate(obs))
-    out = np.array(obs, copy=True)
-    for i, f in finals.items():
-        out[i] = f
-    return out
-
-
-def _step_info(info: dict[str, Any], done: np.ndarray) -> dict[str, Any]:
-    """The info of the step itself under same-step autoreset.
-
-    A done env's entries in ``info`` are its *reset* info; its step info sits in
-    ``info["final_info"]``. The result takes a done env's entries (and masks) from there.
-    """
-    final = info.get("final_info")
-    if not isinstance(final, Mapping) or not done.any():
-        return info
-    return _merge_info(info, final, done)
-
-
-def _merge_info(info: Mapping[str, Any], final: Mapping[str, Any],
-                done: np.ndarray) -> dict[str, Any]:
-    out = dict(info)
-    for key in info:  # a done env's reset-only entries are not its step's
-        if key.startswith("_") or key in _FINAL_KEYS or key in final:
-            continue
-        mask = info.get(f"_{key}")
-        if isinstance(mask, np.ndarray) and mask.shape == done.shape:
-            out[f"_{key}"] = mask & ~done
-    for key, value in final.items():
-        if key.startswith("_"):
-            continue
-        has = final.get(f"_{key}")
-        has = (np.asarray(has, dtype=bool) if has is not None
-               else np.ones_like(done)) & done
-        if isinstance(value, Mapping):
-            sub = info.get(key)
-            out[key] = _merge_info(sub if isinstance(sub, Mapping) else {}, value, done)
-        else:
-            value = np.asarray(value)
-            old = info.get(key)
-            if isinstance(old, np.ndarray) and old.shape[1:] == value.shape[1:]:
-                merged = old.astype(np.result_type(old, value), copy=True)
-            else:
-                merged = np.zeros_like(value)
-            merged[has] = value[has]
-            out[key] = merged
-        old_mask = info.get(f"_{key}")
-        old_mask = (np.asarray(old_mask, dtype=bool) if old_mask is not None
-                    else np.zeros_like(done))
-        out[f"_{key}"] = (old_mask & ~done) | has
-    return out
-
-
-# ---------------------------------------------------------------------- the director's partial step
-# ---------------------------------------------------------------------- the wrapper
 class DeimosGoalWrapper(VectorWrapper):
     """A vector-env wrapper whose goals are chosen by a DEIMOS sampler through a director.
 
@@ -224,11 +145,11 @@ class DeimosGoalWrapper(VectorWrapper):
         self._space = space
         self._goal_reward_fn = goal_reward
         self._set_goals_fn = set_goals
-        self._autoreset_mode = self._read_autoreset_mode(autoreset_mode)
-        self._goal_key = self._check_goal_key(goal_key)
-        self._goal_attr = self._check_goal_attr(goal_attr)
+        self._autoreset_mode = read_autoreset_mode(self.env, autoreset_mode)
+        self._goal_key = check_goal_key(self.env, space, goal_key)
+        self._goal_attr = check_goal_attr(self.env, goal_attr)
         if set_goals is None and goal_attr is None and goal_key is None:
-            raise ValueError(self._no_setter_message())
+            raise ValueError(no_setter_message(self.env))
         self._state_fn = state
 
         n = self.num_envs
@@ -262,86 +183,6 @@ class DeimosGoalWrapper(VectorWrapper):
         self._needs_reset = np.zeros(n, dtype=bool)   # ended under DISABLED, not yet reset
         self._resets_next = np.zeros(n, dtype=bool)   # next-step autoreset pending
         self._changed = np.zeros(n, dtype=bool)
-
-    # ------------------------------------------------------------------ construction checks
-    def _read_autoreset_mode(self, given: AutoresetMode | str | None) -> AutoresetMode:
-        meta = self.env.metadata.get("autoreset_mode") if self.env.metadata else None
-        try:
-            given_mode = None if given is None else AutoresetMode(
-                given.value if isinstance(given, Enum) else given)
-            meta_mode = None if meta is None else AutoresetMode(
-                meta.value if isinstance(meta, Enum) else meta)
-        except ValueError:
-            raise ValueError(
-                f"DeimosGoalWrapper: autoreset_mode {given if meta is None else meta!r} is "
-                f"none of {[m.value for m in AutoresetMode]}") from None
-        if meta_mode is not None:
-            require(given_mode in (None, meta_mode),
-                    f"DeimosGoalWrapper: autoreset_mode={given_mode} but the vector env's "
-                    f"metadata says {meta_mode}")
-            return meta_mode
-        if given_mode is not None:
-            return given_mode
-        if hasattr(gymnasium.vector, "AutoresetMode"):
-            warnings.warn(f"{self.env} has no metadata['autoreset_mode']; DeimosGoalWrapper "
-                          "assumes AutoresetMode.NEXT_STEP (pass autoreset_mode= to say)",
-                          stacklevel=3)
-        return AutoresetMode.NEXT_STEP
-
-    def _check_goal_key(self, key: str | slice | None) -> str | slice | None:
-        if key is None:
-            return None
-        single, g = self.env.single_observation_space, self._space.dim
-        if isinstance(key, str):
-            require(isinstance(single, spaces.Dict) and key in single.spaces,
-                    f"DeimosGoalWrapper: goal_key={key!r} is not a key of the observations "
-                    f"(observation space {single})")
-            sub = single.spaces[key]
-            require(isinstance(sub, spaces.Box) and sub.shape == (g,),
-                    f"DeimosGoalWrapper: observation {key!r} is {sub}; goal_key needs a Box "
-                    f"of shape ({g},) (the goal space's dimension)")
-            return key
-        if isinstance(key, slice):
-            require(isinstance(single, spaces.Box) and len(single.shape) == 1,
-                    f"DeimosGoalWrapper: goal_key={key} (a slice) needs a flat Box observation, "
-                    f"not {single}")
-            width = len(range(*key.indices(single.shape[0])))
-            require(width == g, f"DeimosGoalWrapper: goal_key={key} selects {width} of the "
-                    f"{single.shape[0]} observation columns; the goal space has {g} dimensions")
-            return key
-        raise ValueError(f"DeimosGoalWrapper: goal_key must be a Dict observation key or a "
-                         f"slice, got {key!r}")
-
-    def _check_goal_attr(self, name: str | None) -> str | None:
-        if name is None:
-            return None
-        require(isinstance(name, str) and name.isidentifier(),
-                f"DeimosGoalWrapper: goal_attr={name!r} must be an attribute name")
-        base = self.env.unwrapped
-        require(callable(getattr(base, "set_attr", None)),
-                f"DeimosGoalWrapper: goal_attr={name!r} needs a vector env with set_attr "
-                f"(SyncVectorEnv, AsyncVectorEnv); {type(base).__name__} has none: pass "
-                "set_goals=")
-        try:
-            base.get_attr(name)
-        except AttributeError:
-            raise ValueError(f"DeimosGoalWrapper: the sub-envs have no attribute "
-                             f"goal_attr={name!r} to hold their goal; give them one or pass "
-                             "set_goals=") from None
-        except TypeError:
-            raise ValueError(f"DeimosGoalWrapper: goal_attr={name!r} is a method of the sub-envs; "
-                             "goal_attr names an attribute (use set_goals= to call a "
-                             "method)") from None
-        return name
-
-    def _no_setter_message(self) -> str:
-        hint = ""
-        single = self.env.single_observation_space
-        if isinstance(single, spaces.Dict) and "desired_goal" in single.spaces:
-            hint = " (its observations have a 'desired_goal': goal_key='desired_goal')"
-        return ("DeimosGoalWrapper: no way to give the env its goals: pass set_goals="
-                "(vec_env, goals, env_ids) -> None, goal_attr='<sub-env attribute>' or "
-                f"goal_key='<Dict observation key>' | slice{hint}")
 
     # ------------------------------------------------------------------ properties
     @property
@@ -396,20 +237,7 @@ class DeimosGoalWrapper(VectorWrapper):
     # ------------------------------------------------------------------ conversions
     def _states(self, obs: Any, what: str = "state(obs)") -> Tensor:
         raw = self._default_state(obs) if self._state_fn is None else self._state_fn(obs)
-        try:
-            x = torch.as_tensor(raw if isinstance(raw, Tensor) else np.asarray(raw))
-        except (TypeError, ValueError, RuntimeError) as exc:
-            raise ValueError(f"DeimosGoalWrapper: {what} returned {type(raw).__name__}, not an "
-                             f"(E, S) array") from exc
-        n = self.num_envs
-        require(x.ndim == 2 and x.shape[0] == n,
-                f"DeimosGoalWrapper: {what} has shape {tuple(x.shape)}; expected ({n}, S), "
-                "one row per env")
-        x = x.to(torch.float32)
-        bad = nonfinite_rows(x)
-        require(not bad, f"DeimosGoalWrapper: {what} is NaN/inf for env ids {bad[:50]} "
-                "(a blown-up simulation?)")
-        return x
+        return state_tensor(raw, self.num_envs, what)
 
     def _default_state(self, obs: Any) -> np.ndarray:
         key = self._goal_key
@@ -420,23 +248,11 @@ class DeimosGoalWrapper(VectorWrapper):
             keep = np.ones(obs.shape[-1], dtype=bool)
             keep[key] = False
             obs = obs[..., keep]
-        return _flatten(obs, self.num_envs)
+        return flatten(obs, self.num_envs)
 
     def _goal_rewards(self, obs: Any, info: dict[str, Any], goals: np.ndarray) -> Tensor:
         raw = self._goal_reward_fn(obs, info, goals)
-        try:
-            r = torch.as_tensor(raw if isinstance(raw, Tensor) else np.asarray(raw, dtype=float))
-        except (TypeError, ValueError, RuntimeError) as exc:
-            raise ValueError(f"DeimosGoalWrapper: goal_reward returned {type(raw).__name__}, "
-                             "not an (E, n_groups) array") from exc
-        n, k = self.num_envs, self._space.n_groups
-        if r.shape == (n,) and k == 1:
-            r = r.reshape(n, 1)
-        require(tuple(r.shape) == (n, k),
-                f"DeimosGoalWrapper: goal_reward returned shape {tuple(r.shape)}; expected "
-                f"({n}, {k}): one row per env, one column per goal group "
-                f"{list(self._space.group_names)}")
-        return r.to(torch.float32)
+        return goal_reward_tensor(raw, self.num_envs, self._space)
 
     def _write_goals(self, obs: Any, goals: np.ndarray) -> Any:
         """A copy of ``obs`` (batched or single) with ``goals`` at ``goal_key``."""
@@ -473,9 +289,6 @@ class DeimosGoalWrapper(VectorWrapper):
         """
         mask = None if options is None else options.get("reset_mask")
         if mask is not None:
-            require(hasattr(gymnasium.vector, "AutoresetMode"),
-                    f"DeimosGoalWrapper.reset: Gymnasium {gymnasium.__version__} has no partial "
-                    "resets (options['reset_mask'] needs Gymnasium >= 1.1)")
             mask = np.asarray(mask)
             require(mask.dtype == np.bool_ and mask.shape == (self.num_envs,),
                     f"DeimosGoalWrapper.reset: options['reset_mask'] must be a ({self.num_envs},)"
@@ -512,8 +325,8 @@ class DeimosGoalWrapper(VectorWrapper):
             require(isinstance(finals, np.ndarray) and finals.shape == (self.num_envs,),
                     "DeimosGoalWrapper.step: same-step autoreset, but the vector env's info "
                     "has no final_obs for the envs that ended")
-            step_obs = _replace_rows(obs, {int(i): finals[i] for i in np.flatnonzero(done)})
-            step_info = _step_info(info, done)
+            step_obs = replace_rows(obs, {int(i): finals[i] for i in np.flatnonzero(done)})
+            step_info = same_step_info(info, done)
         states = self._states(step_obs)
         rewards = self._goal_rewards(step_obs, step_info, goals_before)
         crashed = torch.as_tensor(term)
