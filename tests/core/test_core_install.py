@@ -12,7 +12,9 @@ import sys
 
 import pytest
 
-HEAVY = ("mujoco", "rsl_rl", "tensordict", "tensorboard", "matplotlib", "ray")
+from deimos.extras import TASK_MODULES
+
+HEAVY = (*TASK_MODULES.values(), "ray")
 
 CORE_SCRIPT = """
 import sys, torch
