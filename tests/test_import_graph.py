@@ -86,6 +86,17 @@ def test_the_package_has_no_import_cycle() -> None:
         " -> ".join(c) for c in cycles(graph))
 
 
+LEAVES = ("deimos.extras", "deimos.tasks.goal_terms", "deimos.tasks.names",
+          "deimos.tasks.quaternion", "deimos.tasks.terrain_presets")
+"""Modules that hold facts the others share, and so import nothing of the package."""
+
+
+def test_the_shared_facts_sit_in_leaf_modules() -> None:
+    graph = import_graph(PACKAGE)
+    assert {leaf: graph[leaf] for leaf in LEAVES} == {leaf: set() for leaf in LEAVES}
+    assert "deimos.tasks.rewards" not in graph["deimos.tasks.sim"]
+
+
 def test_the_graph_sees_lazy_and_relative_imports(tmp_path: Path) -> None:
     pkg = tmp_path / "pkg"
     (pkg / "sub").mkdir(parents=True)
