@@ -7,8 +7,8 @@ points. Policies early in training (standing: few crashes, low reward) may bend 
 relation, so this refits it with each group's square added, then with the squares and every
 pair's product (a full quadratic), and prints per cell and method the difference at equal
 tracking under each form: mean ± SE over runs and the bootstrap 95 % interval, as
-:mod:`deimos.study.equal_tracking` computes them. If the sign or the interval moves with the
-form, the report's line is not to be trusted there.
+:mod:`deimos.study.analysis.equal_tracking` computes them. If the sign or the interval moves
+with the form, the report's line is not to be trusted there.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import itertools
 import math
 from pathlib import Path
 
-from deimos.study import equal_tracking
-from deimos.study.evaluations import goal_groups, load_evals
-from deimos.study.tables import pm
+from deimos.study.analysis import equal_tracking
+from deimos.study.analysis.load import Observations, goal_groups, load_evals
+from deimos.study.report.tables import pm
 
 FORMS = ("linear", "squares", "quadratic")
 """The line's forms: the rewards; plus their squares; plus every pair's product."""
@@ -40,9 +40,9 @@ def expand(rows: list[dict], groups: list[str]) -> dict[str, list[str]]:
             "quadratic": [*squares, *(f"{a}*{b}" for a, b in pairs)]}
 
 
-def differences(rows: list[dict], features: list[str], baseline: str, reps: int
+def differences(rows: Observations, features: list[str], baseline: str, reps: int
                 ) -> dict[tuple[str, float, str], dict]:
-    """``table_equal_tracking.csv``'s rows for one form, keyed by (terrain, T, method)."""
+    """The equal-tracking table's rows for one form, keyed by (terrain, T, method)."""
     found = equal_tracking.difference_table(rows, features, baseline, reps)
     return {} if found is None else {(r["terrain"], float(r["goal_period"]), r["method"]): r
                                      for r in found[0] if r["method"] != baseline}
@@ -60,7 +60,8 @@ def main() -> None:
         raise SystemExit(f"no evaluation records under {args.study} (<method>/seed<k>/eval.jsonl)")
     groups = goal_groups(rows)
     forms = expand(rows, groups)
-    tables = {form: differences(rows, forms[form], args.baseline, args.reps) for form in FORMS}
+    table = Observations.from_records(rows)
+    tables = {form: differences(table, forms[form], args.baseline, args.reps) for form in FORMS}
     if not tables["linear"]:
         raise SystemExit(f"{args.study}: no cell has a line to judge by (it needs goal rewards "
                          f"and two '{args.baseline}' runs whose points determine it)")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from deimos.study.fear_thresholds import choosing_checkpoints
+from deimos.study.grid.rescore import choosing_checkpoints
 
 LEARNED = ("deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-threshold",
            "rnd")

@@ -2,7 +2,7 @@
 
 Run:  python bench/fear_thresholds.py RUN_DIR [--thresholds 0.1 0.2 ...] [--last 0.25] [--quick]
 
-The rescoring is :mod:`deimos.study.fear_thresholds` (whose docstring says what each fraction
+The rescoring is :mod:`deimos.study.grid.rescore` (whose docstring says what each fraction
 means); a run directory with its checkpoints is needed, and ``deimos collect`` keeps the same
 table as ``fear_thresholds.csv``. Beside each checkpoint, the run's logged fractions at its own
 τ over the next iteration (the one that network chose for) are a rough check: they cover every
@@ -17,7 +17,7 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from deimos.study.fear_thresholds import THRESHOLDS, rescore
+from deimos.study.grid.rescore import THRESHOLDS, rescore
 from deimos.train.progress import progress_column
 
 

@@ -2,7 +2,7 @@
 
 Run:  python bench/study_machine_time.py STUDY [--max-gap 7.5]
 
-How the clocks are read, and what counts as a stop, is :mod:`deimos.study.machine_time`'s: a
+How the clocks are read, and what counts as a stop, is :mod:`deimos.study.grid.machine_time`'s: a
 gap of more than ``--max-gap`` minutes between two of a run's rows is left out, the final
 evaluation always counts. Per run it prints the minutes it ran; then the run-hours and the
 machine time, the hours in which at least one run was running (a pair at once counts once).
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from deimos.study.machine_time import MAX_GAP_MIN, machine_time, union_seconds
+from deimos.study.grid.machine_time import MAX_GAP_MIN, machine_time, union_seconds
 
 
 def main() -> None:

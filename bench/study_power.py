@@ -3,12 +3,12 @@
 Run:  python bench/study_power.py STUDY [--cell medium:2] [--baseline uniform] [--method deimos]
       [--effect 0.4244] [--seeds 5,10,15,20]
 
-Reads the report's ``table_runs.csv`` (``deimos report STUDY`` writes it) and takes the two
+Reads the study's runs (:func:`deimos.study.analysis.load.load_study`) and takes the two
 methods' standard deviations of the paper aggregate of crashes in one cell as the spread of a
 future run. For each number of seeds per method it prints the smallest difference a two-sided
 test at alpha = 0.05 finds with 80 % power, and the power for a relative effect (default: the
-paper's, 1 - 120.65 / 209.6 at medium, T = 2 s). Normal approximation: with few seeds a t-test
-needs somewhat more.
+paper's relative difference in its main cell, from :mod:`deimos.study.definition`). Normal
+approximation: with few seeds a t-test needs somewhat more.
 """
 
 from __future__ import annotations
@@ -18,19 +18,21 @@ import statistics
 from pathlib import Path
 
 from deimos.cli_types import parse_cells
-from deimos.study.paper_claims import load_runs
-from deimos.study.stats import detectable_difference, power_for
+from deimos.study.analysis.load import load_study
+from deimos.study.analysis.paper import Aggregates, aggregate
+from deimos.study.analysis.stats import detectable_difference, power_for
+from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, paper_cell
 
 ALPHA = 0.05
 POWER = 0.8
 
 
-def cell_crashes(runs: dict, study: Path, terrain: str, period: float, method: str) -> list[float]:
-    """The per-seed crashes of ``method`` in one cell of ``runs`` (:func:`load_runs`'s)."""
-    seeds = runs.get((terrain, period), {}).get(method, {})
-    crashes = [r["crashes"] for _, r in sorted(seeds.items())]
+def cell_crashes(agg: Aggregates, study: Path, terrain: str, period: float,
+                 method: str) -> list[float]:
+    """The per-seed paper aggregates of crashes of ``method`` in one cell of the study."""
+    crashes = agg.values((terrain, period), method)
     if len(crashes) < 2:
-        raise SystemExit(f"error: {study / 'table_runs.csv'} has {len(crashes)} run(s) of "
+        raise SystemExit(f"error: {study} has {len(crashes)} run(s) of "
                          f"{method!r} at {terrain}:{period:g}; a spread needs at least 2")
     return crashes
 
@@ -39,10 +41,12 @@ def main() -> None:
     """Parse the arguments and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", type=Path)
-    parser.add_argument("--cell", default="medium:2", help="terrain:goal_period")
-    parser.add_argument("--baseline", default="uniform")
-    parser.add_argument("--method", default="deimos")
-    parser.add_argument("--effect", type=float, default=1 - 120.65 / 209.6,
+    paper = paper_cell(PRIMARY_CELL)[1]
+    parser.add_argument("--cell", default=f"{PRIMARY_CELL[0]}:{PRIMARY_CELL[1]:g}",
+                        help="terrain:goal_period")
+    parser.add_argument("--baseline", default=BASELINE)
+    parser.add_argument("--method", default=METHOD)
+    parser.add_argument("--effect", type=float, default=1 - paper[METHOD][0] / paper[BASELINE][0],
                         help="relative difference to find, as a fraction of the baseline's mean")
     parser.add_argument("--seeds", default="5,10,15,20", help="seeds per method, comma-separated")
     args = parser.parse_args()
@@ -55,12 +59,12 @@ def main() -> None:
         raise SystemExit(f"error: give one --cell (got {args.cell!r}) and seed counts >= 1 "
                          f"(got {args.seeds!r})")
     ((terrain, period),) = cells
-    try:  # refuses a damaged table by line, as the README block does
-        runs = load_runs(args.study)
+    try:
+        agg = aggregate(load_study(args.study).evals)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
-    base = cell_crashes(runs, args.study, terrain, period, args.baseline)
-    other = cell_crashes(runs, args.study, terrain, period, args.method)
+    base = cell_crashes(agg, args.study, terrain, period, args.baseline)
+    other = cell_crashes(agg, args.study, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
     effect = args.effect * mean_base

@@ -15,7 +15,7 @@ from rich.table import Table
 from deimos.cli_types import Cells, Seeds
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.rundir import RunLockedError
-from deimos.study.config import StudyConfig
+from deimos.study.grid.config import StudyConfig
 from deimos.train.config import TrainConfig
 from deimos.viz.config import PlayConfig
 
@@ -246,13 +246,10 @@ def run_report(args: ReportArgs) -> None:
     console = Console()
     try:
         path = write_report(args.study_dir, reference=args.reference,
-                            min_points=args.min_points)
+                            min_points=args.min_points, readme=args.readme)
         console.print(f"report written to [bold]{path}[/]")
         if args.readme is not None:
-            from deimos.study.paper_claims import update_readme
-
-            console.print(f"Results block rewritten in [bold]"
-                          f"{update_readme(args.study_dir, args.readme)}[/]")
+            console.print(f"Results block rewritten in [bold]{args.readme}[/]")
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
 
@@ -366,7 +363,7 @@ class CollectArgs:
 
 def run_collect(args: CollectArgs) -> None:
     """Collect the finished runs and say how many."""
-    from deimos.study.collect import collect_results
+    from deimos.study.grid.collect import collect_results
 
     try:
         runs = collect_results(args.study_dir, args.out, report=Console().print)
@@ -387,7 +384,7 @@ class StatusArgs:
 
 def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
     """Print the study's runs as a table, then a count per state."""
-    from deimos.study.status import study_status
+    from deimos.study.grid.status import study_status
 
     if args.recent < 2:
         raise SystemExit(f"error: --recent {args.recent}: the pace needs 2 iterations or more")

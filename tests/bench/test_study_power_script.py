@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
-import csv
+import json
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-COLUMNS = ["terrain", "goal_period", "method", "seed", "crashes", "reward_base"]
-
 
 def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
-    study.mkdir(exist_ok=True)
-    with (study / "table_runs.csv").open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(COLUMNS)
-        for seed, (terrain, method, period, crashes) in enumerate(runs):
-            writer.writerow([terrain, period, method, seed, crashes, 5.0])
+    """One run per entry whose paper aggregate of crashes is the entry's (14 equal points)."""
+    for old in study.glob("*/"):
+        shutil.rmtree(old)
+    for seed, (terrain, method, period, crashes) in enumerate(runs):
+        run = study / method / f"seed{seed}"
+        run.mkdir(parents=True)
+        (run / "eval.jsonl").write_text("".join(json.dumps({
+            "iteration": it, "terrain": terrain, "goal_period": period, "crashes": crashes / 10,
+            "goal_reward/base": 0.5}) + "\n" for it in range(14)))
 
 
 def test_detectable_difference_and_power_match_the_normal_formula(
@@ -40,7 +42,7 @@ def test_detectable_difference_and_power_match_the_normal_formula(
 
 def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
         tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
-    with pytest.raises(SystemExit, match=r"table_runs\.csv does not exist"):
+    with pytest.raises(SystemExit, match=r"no evaluation records under"):
         run_bench("study_power", tmp_path)
     _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, 200),
                       ("medium", "deimos", 2.0, 100)])
@@ -50,8 +52,3 @@ def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
         run_bench("study_power", tmp_path, "--cell", "medium")
     with pytest.raises(SystemExit, match=r"seed counts >= 1 \(got '0,5'\)"):
         run_bench("study_power", tmp_path, "--seeds", "0,5")
-    # A damaged table is refused by line, as the README block refuses it.
-    _table(tmp_path, [("medium", "uniform", 2.0, 100), ("medium", "uniform", 2.0, float("nan")),
-                      ("medium", "deimos", 2.0, 100)])
-    with pytest.raises(SystemExit, match=r"table_runs\.csv:3: crashes not finite"):
-        run_bench("study_power", tmp_path)

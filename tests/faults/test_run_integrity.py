@@ -159,7 +159,7 @@ def test_truncate_logs_keeps_whole_records_up_to_the_iteration(tmp_path: Path) -
 def test_a_study_with_failed_runs_exits_non_zero_and_names_them(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
-    import deimos.study.runner as runner_mod
+    import deimos.study.grid.runner as runner_mod
 
     def broken(cfg: TrainConfig) -> Path:
         raise RuntimeError("simulated failure")

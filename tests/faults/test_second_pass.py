@@ -134,7 +134,7 @@ def test_a_report_of_runs_of_two_tasks_is_refused_naming_each(tmp_path: Path) ->
 
 
 def test_a_report_names_an_unfinished_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    from deimos.study.report import _check_runs
+    from deimos.study.analysis.load import check_runs as _check_runs
 
     run = tmp_path / "uniform" / "seed3"
     run.mkdir(parents=True)

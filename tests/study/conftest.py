@@ -1,4 +1,4 @@
-"""Fixtures shared by the study tests."""
+"""Fixtures shared by the study tests (helpers that write studies: ``study_files``)."""
 
 from __future__ import annotations
 

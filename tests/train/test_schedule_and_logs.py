@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from deimos.study.report import paper_aggregate
+from deimos.study.analysis.stats import paper_aggregate
 from deimos.tasks import make_env
 from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, load_policy, train
 from deimos.train.progress import progress_column

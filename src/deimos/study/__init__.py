@@ -1,6 +1,9 @@
-"""Multi-seed studies (local or Ray backends) and paper-style reports.
+"""Multi-seed studies in three layers: grid (run), analysis (compute), report (render).
 
-:class:`StudyConfig` imports without the tasks extra; the rest loads on first use.
+:mod:`deimos.study.grid` runs a grid of methods x seeds (local or Ray backends),
+:mod:`deimos.study.analysis` computes a study's numbers in memory and
+:mod:`deimos.study.report` renders them; :mod:`deimos.study.definition` is the paper's study as
+data. :class:`StudyConfig` imports without the tasks extra; the rest loads on first use.
 """
 
 from __future__ import annotations
@@ -8,11 +11,13 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["RunSpec", "StudyConfig", "parse_seeds", "run_study", "study_runs"]
+__all__ = ["RunSpec", "StudyConfig", "analyse", "parse_seeds", "run_study", "study_runs",
+           "write_report"]
 
-_HOME = {"StudyConfig": "deimos.study.config", "parse_seeds": "deimos.cli_types",
-         "RunSpec": "deimos.study.runner", "run_study": "deimos.study.runner",
-         "study_runs": "deimos.study.runner"}
+_HOME = {"StudyConfig": "deimos.study.grid.config", "parse_seeds": "deimos.cli_types",
+         "RunSpec": "deimos.study.grid.runner", "run_study": "deimos.study.grid.runner",
+         "study_runs": "deimos.study.grid.runner", "analyse": "deimos.study.analysis.analyse",
+         "write_report": "deimos.study.report.write"}
 
 
 def __getattr__(name: str) -> Any:

@@ -2,7 +2,7 @@
 
 Plain frozen dataclasses, validated on construction, importable without the tasks extra:
 ``deimos train`` is :class:`TrainConfig` on the command line (``--ppo.gamma 0.995``,
-``--eval.cells medium:2``), and :class:`~deimos.study.config.StudyConfig` holds one.
+``--eval.cells medium:2``), and :class:`~deimos.study.grid.config.StudyConfig` holds one.
 """
 
 from __future__ import annotations

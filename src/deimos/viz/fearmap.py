@@ -28,6 +28,7 @@ import torch
 from torch import Tensor
 
 from deimos.goals.metrics import roc_auc
+from deimos.goals.samplers.registry import FEAR_SAMPLERS
 from deimos.train.checkpoints import checkpoint_config
 from deimos.viz.checkpoints import checkpoints_in, load_sampler_state, spread
 
@@ -38,7 +39,6 @@ __all__ = ["CheckpointMaps", "FearMap", "FearMapConfig", "Probe", "buffer_auc",
            "checkpoint_maps", "draw_fear_maps", "fear_map", "representative_states",
            "write_fear_maps"]
 
-FEAR_SAMPLERS = ("deimos", "deimos-canonical", "deimos-min-threshold", "deimos-minmax-threshold")
 _MIN_RISE = 0.03
 """Metres the ground must rise (or drop) ahead of the base for a stairs state; a medium-preset
 riser is 12-16 cm."""

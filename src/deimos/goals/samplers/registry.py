@@ -16,12 +16,14 @@ from deimos.goals.samplers.fear import (
     DeimosMinMaxThresholdSampler,
     DeimosMinThresholdSampler,
     DeimosSampler,
+    FearSampler,
 )
 from deimos.goals.samplers.rnd import RNDSampler
 from deimos.goals.samplers.uniform import UniformSampler
 from deimos.goals.space import GoalSpace
 
-__all__ = ["SAMPLERS", "hyperparameters", "make_sampler"]
+__all__ = ["FEAR_SAMPLERS", "SAMPLERS", "THRESHOLD_SAMPLERS", "hyperparameters", "make_sampler",
+           "samplers_of"]
 
 _CLASSES: tuple[type[GoalSampler], ...] = (
     UniformSampler,
@@ -37,6 +39,18 @@ SAMPLERS: Mapping[str, type[GoalSampler]] = MappingProxyType({c.name: c for c in
 """Registered sampler names -> classes: ``uniform``, ``cl``, ``rnd``, ``deimos``,
 ``deimos-canonical``, ``deimos-min-threshold`` (the paper's six) and
 ``deimos-minmax-threshold`` (an extra variant)."""
+
+
+
+def samplers_of(kind: type[GoalSampler]) -> tuple[str, ...]:
+    """The registered sampler names whose class is ``kind`` or derives from it, in order."""
+    return tuple(name for name, cls in SAMPLERS.items() if issubclass(cls, kind))
+
+
+FEAR_SAMPLERS = samplers_of(FearSampler)
+"""The samplers that learn a fear network (the DEIMOS variants)."""
+THRESHOLD_SAMPLERS = samplers_of(DeimosSampler)
+"""The fear samplers that choose by a threshold rule (``_thresholded``, then ``>= threshold``)."""
 
 _COMMON = ("self", "space", "state_dim", "device", "seed")
 

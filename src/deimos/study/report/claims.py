@@ -1,0 +1,282 @@
+"""The paper's claims rendered: the lines the README block and ``report.md`` share.
+
+:func:`claim_lines` renders a :class:`~deimos.study.analysis.claims.Judgement` (and the
+analysis' training tables beside it) as markdown; the README block
+(:mod:`deimos.study.report.readme`) wraps the lines in its markers, ``report.md`` in its last
+section. Links and commands are relative to the file the lines go into.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable
+from pathlib import Path
+
+from deimos.study.analysis.analyse import Analysis
+from deimos.study.analysis.claims import ALPHA, EQUIVALENCE_MARGIN, POWER_SEEDS, Judgement, Verdict
+from deimos.study.analysis.stats import mean_se
+from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, WALK_GROUP, Cell, primary_first
+from deimos.study.grid.machine_time import MAX_GAP_MIN
+from deimos.study.report import templates as t
+from deimos.study.report.tables import pm
+
+__all__ = ["LISTED_RUNS", "cell_text", "claim_lines"]
+
+LISTED_RUNS = 5
+"""A point of the sweep with at most this many runs lists them (more: the mean ± SE alone)."""
+FEAR_COLUMNS = (("sampler/heldout_auc", "held-out AUC"), ("sampler/pass_fraction", "pass"),
+                ("sampler/fallback_fraction", "fallback"))
+"""The fear diagnostics the claims show beside the training table, and their headers."""
+
+
+def cell_text(cell: Cell) -> str:
+    """``"medium, T = 2 s"``."""
+    return f"{cell[0]}, T = {cell[1]:g} s"
+
+
+def _capital(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
+                boxplot: bool = True) -> list[str]:
+    """The claims' lines for the file ``target`` (links relative to its folder).
+
+    ``study``: how a command run in ``target``'s folder names the study (default: as the
+    analysis was given it); ``boxplot``: show the crashes' box plot (``report.md`` has it).
+    """
+    from deimos.study.report.tables import readme_path
+
+    def link(path: Path) -> str:
+        return readme_path(path, target)
+
+    study = str(a.root) if study is None else study
+
+    def mse(cell: Cell, method: str, key: str = "crashes", digits: int = 1) -> str:
+        return pm(*j.summary(cell, method, key), digits)
+
+    others = (", and " + ", ".join(t.FINISHED_OTHER.format(n=j.counts[m], method=m)
+                                   for m in j.others)) if j.others else ""
+    lines = [t.FINISHED.format(
+        n_baseline=j.counts[BASELINE], baseline=BASELINE, n_method=j.counts[METHOD],
+        method=METHOD, others=others, report=link(a.root / "report.md"),
+        terrain_title=_capital(PRIMARY_CELL[0]), table=j.table.name), "",
+        t.PAPER_HEADER.format(baseline=BASELINE, method=METHOD, seeds=j.table.seeds),
+        "|---|---|---|---|---|"]
+    for period, paper in j.table.crashes.items():
+        cell = (j.table.terrain, period)
+        here = [f"{mse(cell, m)} ({len(j.values(cell, m))})" if j.values(cell, m) else "-"
+                for m in (BASELINE, METHOD)]
+        lines.append(f"| {period:g} s | {here[0]} | {here[1]} | {pm(*paper[BASELINE], 2)} | "
+                     f"{pm(*paper[METHOD], 2)} |")
+    lines += ["", *([t.BOXPLOT_LINK.format(path=link(a.root / "crashes_boxplot.png")), ""]
+                    if boxplot else [])]
+
+    def iqm(method: str) -> str:
+        value, low, high = j.iqm[method]
+        return t.IQM.format(iqm=value, low=low, high=high)
+
+    lines.append(t.IQM_LINE.format(
+        cell_title=_capital(cell_text(PRIMARY_CELL)), method=METHOD, baseline=BASELINE,
+        iqm_method=iqm(METHOD), iqm_baseline=iqm(BASELINE), p=f"{j.p_fewer(BASELINE):.2f}"))
+    if j.listed:
+        lines += [t.OTHERS.format(methods="; ".join(t.OTHER.format(
+            name=m, mse=mse(PRIMARY_CELL, m), n=j.counts[m],
+            runs=", ".join(f"{v:.1f}" for v in j.values(PRIMARY_CELL, m)), method=METHOD,
+            p=f"{j.p_fewer(m):.2f}") for m in j.listed))]
+    lines += ["", t.CLAIMS_HEAD.format(alpha=ALPHA, margin=EQUIVALENCE_MARGIN)]
+    lines += [_verdict_line(v, j, mse) for v in j.verdicts]
+    if j.sweep:
+        lines += ["", _sweep_line(j)]
+    lines += ["", _power_line(j, study)]
+    lines += _equal_tracking_lines(j)
+    lines += _training_lines(a)
+    lines += _early_lines(a)
+    lines += _correlation_lines(a)
+    lines += _machine_time_lines(a, study)
+    return lines
+
+
+def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
+    c, n = v.claim, v.numbers
+    if v.outcome == "not run yet":
+        return t.NOT_RUN.format(subject=c.subject)
+    if c.kind == "most":
+        seeds = f"{n['seeds']} seeds"
+        return t.CLAIM[c.key].format(subject=c.subject, verdict=t.VERDICT.format(
+            outcome=v.outcome, seeds=seeds), higher=n["higher"], total=n["total"],
+            lower=n["lower"], worst=n["worst"])
+    assert c.cell is not None and c.other is not None
+    x, y = j.values(c.cell, c.subject), j.values(c.cell, c.other)
+    # The claim's seeds name the paper's method first, then the baseline.
+    first, second = (c.subject, c.other) if c.subject == METHOD else (c.other, c.subject)
+    seeds = t.SEEDS_TWO.format(n_subject=len(j.values(c.cell, first)), subject=first,
+                               n_other=len(j.values(c.cell, second)), other=second)
+    verdict = t.VERDICT.format(outcome=v.outcome, seeds=seeds)
+    common = {"subject": c.subject, "other": c.other, "verdict": verdict}
+    paper = {}
+    if c.cell != PRIMARY_CELL:
+        from deimos.study.definition import paper_cell
+
+        cells = paper_cell(c.cell)[1]
+        paper = {"paper_x": pm(*cells[c.subject], 2), "paper_y": pm(*cells[c.other], 2)}
+    if v.outcome == "not evaluated":
+        return t.NOT_EVALUATED[c.key].format(**common, **paper,
+                                             cell=f"{c.cell[0]}:{c.cell[1]:g}")
+    if c.kind == "near":
+        groups = "; ".join(t.CLAIM_GROUP.format(
+            group=g, subject=c.subject, x=mse(c.cell, c.subject, f"reward_{g}", 2),
+            other=c.other, y=mse(c.cell, c.other, f"reward_{g}", 2), outcome=word)
+            for g, word in n["groups"].items())
+        return t.CLAIM[c.key].format(**common, groups=groups)
+    return t.CLAIM[c.key].format(
+        **common, **paper, x=mse(c.cell, c.subject), y=mse(c.cell, c.other), p=n["p"],
+        se="smaller" if n["smaller_se"] else "larger",
+        runs_x=", ".join(f"{v:.0f}" for v in x), runs_y=", ".join(f"{v:.0f}" for v in y))
+
+
+def _sweep_line(j: Judgement) -> str:
+    assert j.sweep is not None
+    parts, tested, fewer, more = [], 0, 0, 0
+    for point in j.sweep:
+        if math.isnan(point.p):
+            judged = t.SWEEP_ONE_RUN if len(point.values) < 2 else t.SWEEP_NO_SPREAD
+        else:
+            judged = f"p = {point.p:.2f}, " + t.SWEEP_WORDS.get(point.outcome,
+                                                              t.SWEEP_NO_DIFFERENCE)
+            tested += 1
+            fewer += point.outcome == "holds"
+            more += point.outcome == "does not hold"
+        runs = ("; runs " + ", ".join(f"{v:.1f}" for v in point.values)
+                if 1 < len(point.values) <= LISTED_RUNS else "")
+        parts.append(t.SWEEP_POINT.format(tau=point.tau, method=point.method,
+                                          mse=pm(*mean_se(point.values), 1),
+                                          n=len(point.values), runs=runs, judged=judged))
+    return t.SWEEP.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
+                          mse=pm(*j.summary(PRIMARY_CELL, BASELINE), 1), alpha=ALPHA,
+                          points="; ".join(parts), fewer=fewer, tested=tested, more=more)
+
+
+def _power_line(j: Judgement, study: str) -> str:
+    p = j.power
+    n0, n1 = POWER_SEEDS
+    return t.POWER.format(
+        cell_text=cell_text(PRIMARY_CELL), alpha=ALPHA, sd_b=p.sd_baseline, baseline=BASELINE,
+        n_b=p.runs_baseline, sd_m=p.sd_method, method=METHOD, n_m=p.runs_method, n0=n0, n1=n1,
+        found0=p.found[n0], found1=p.found[n1], pct0=100 * p.found[n0] / p.mean_baseline,
+        pct1=100 * p.found[n1] / p.mean_baseline, mean_b=p.mean_baseline,
+        paper=100 * p.paper_relative, paper_crashes=p.paper_relative * p.mean_baseline,
+        power0=100 * p.power[n0], power1=100 * p.power[n1], study=study)
+
+
+def _equal_tracking_lines(j: Judgement) -> list[str]:
+    rows = j.equal_tracking
+    if not rows:
+        return []
+
+    def ci(r: dict) -> str:
+        low, high = r["difference_ci_low"], r["difference_ci_high"]
+        if math.isnan(low) or math.isnan(high):  # too few runs to resample
+            return t.NO_INTERVAL
+        return f"[{low:+.1f}, {high:+.1f}]"
+
+    med = next((r for r in rows if (r["terrain"], r["goal_period"]) == PRIMARY_CELL), None)
+    excluding = [r for r in rows if r["difference_ci_low"] > 0 or r["difference_ci_high"] < 0]
+    text = []
+    if med is not None:
+        def diff(key: str) -> str:
+            return pm(med[key], med[f"{key}_se"], 1, sign=True)
+
+        text.append(t.EQUAL_PRIMARY.format(cell_text=cell_text(PRIMARY_CELL),
+                                           difference=diff("difference"), ci=ci(med),
+                                           raw=diff("raw_difference")))
+    rest = [r["difference"] for r in rows if r is not med]
+    if rest:
+        text.append(t.EQUAL_REST.format(low=min(rest), high=max(rest)))
+    text.append(t.EQUAL_EXCLUDING.format(cells=", ".join(
+        f"{cell_text((r['terrain'], r['goal_period']))} {ci(r)}" for r in excluding)
+        if excluding else "none"))
+    return ["", t.EQUAL, "; ".join(text) + ".", ""]
+
+
+def _training_lines(a: Analysis) -> list[str]:
+    """The curriculum's turn and level beside the fear diagnostics, per method."""
+    if not a.terrain:
+        return []
+    from deimos.study.report.sections import preset_levels
+
+    terrain = {r["method"]: r for r in a.terrain}
+    fear = {r["method"]: r for r in a.fear} if a.fear_variants else {}
+    lines = [t.TRAINED.format(preset=PRIMARY_CELL[0], levels=preset_levels()[PRIMARY_CELL[0]]), "",
+             t.TRAINED_HEADER.format(fear=" | ".join(h for _, h in FEAR_COLUMNS)),
+             "|---|---|---|---|" + "---|" * len(FEAR_COLUMNS)]
+    for method in primary_first(terrain):
+        r = terrain[method]
+        turn = pm(r["turn_mean"], r["turn_se"], 1)
+        turned, seeds = r["turned_runs"], r["seeds"]
+        low, high = r["turn_min"], r["turn_max"]
+        notes = [f"{low:.0f}–{high:.0f}"] if turned > 1 and low != high else []
+        notes += [t.TURNED.format(turned=turned, seeds=seeds)] if turned < seeds else []
+        turn += f" ({'; '.join(notes)})" if notes else ""
+        f = fear.get(method, {})
+        cells = [pm(f[f"{k}_mean"], f[f"{k}_se"], 2) if f"{k}_mean" in f else "-"
+                 for k, _ in FEAR_COLUMNS]
+        lines.append(f"| {method} | {seeds} | {turn} | "
+                     f"{pm(r['terrain_level_mean'], r['terrain_level_se'], 2)} | "
+                     + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def _early_lines(a: Analysis) -> list[str]:
+    """The baseline's and the method's walk reward and crashes before the primary cell's tail."""
+    found: dict[int, dict[str, list[tuple[float, float]]]] = {}
+    if WALK_GROUP not in a.agg.groups:
+        return []
+    for r in a.early_rows:
+        if r["method"] in (BASELINE, METHOD) and (r["terrain"], r["goal_period"]) == PRIMARY_CELL:
+            found.setdefault(r["iteration"], {}).setdefault(r["method"], []).append(
+                (r[f"reward_{WALK_GROUP}"], r["crashes"]))
+    if not found:
+        return []
+
+    def spread(values: list[float], digits: int) -> str:
+        values = [v for v in values if not math.isnan(v)]  # a run not evaluated there
+        if not values:
+            return "-"
+        return (f"{statistics.median(values):.{digits}f} "
+                f"({min(values):.{digits}f}–{max(values):.{digits}f})")
+
+    methods = [m for m in (BASELINE, METHOD) if any(m in v for v in found.values())]
+    lines = [t.BEFORE_TAIL.format(cell_text=cell_text(PRIMARY_CELL)), "",
+             "| iteration | " + " | ".join(f"{m} {WALK_GROUP} reward" for m in methods) + " | "
+             + " | ".join(f"{m} crashes" for m in methods) + " |",
+             "|---|" + "---|" * 2 * len(methods)]
+    for it in sorted(found):
+        at = found[it]
+        cells = [spread([b for b, _ in at[m]], 2) if m in at else "-" for m in methods]
+        cells += [spread([c for _, c in at[m]], 0) if m in at else "-" for m in methods]
+        lines.append(f"| {it} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def _correlation_lines(a: Analysis) -> list[str]:
+    ranges: dict[str, dict[str, list[float]]] = {}
+    for r in a.correlations:
+        if r["method"] in (BASELINE, METHOD) and not math.isnan(r["pearson_r"]):
+            ranges.setdefault(r["group"], {}).setdefault(r["method"], []).append(r["pearson_r"])
+    if not ranges:
+        return []
+    parts = [t.CORRELATION.format(group=g, ranges=", ".join(
+        f"{m} {min(v):+.2f} to {max(v):+.2f}" for m, v in sorted(ranges[g].items())))
+        for g in sorted(ranges)]
+    return [t.CORRELATIONS.format(parts="; ".join(parts)), ""]
+
+
+def _machine_time_lines(a: Analysis, study: str) -> list[str]:
+    found = a.machine_time()
+    if found is None:
+        return []
+    return [t.MACHINE_TIME.format(
+        runs=len(found.spans), machine=found.machine_hours, run=found.run_hours,
+        command=f"python bench/study_machine_time.py {study}", gap=MAX_GAP_MIN), ""]

@@ -1,0 +1,65 @@
+"""The README's generated Results block: the claims' lines between two marker lines.
+
+``deimos report STUDY --readme README.md`` rewrites the block between :data:`BEGIN` and
+:data:`END` from the same :class:`~deimos.study.analysis.analyse.Analysis` that the report has
+just rendered, so that the README's numbers and verdicts are the report's and no one retypes
+them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from deimos.atomic import write_text_atomic
+from deimos.study.analysis.analyse import Analysis, analyse
+from deimos.study.report import templates as t
+from deimos.study.report.claims import claim_lines
+from deimos.study.report.tables import readme_path
+
+__all__ = ["BEGIN", "END", "results_block", "update_readme"]
+
+BEGIN = "<!-- results: begin"
+"""Prefix of the block's first line; the line names the command that wrote it."""
+END = "<!-- results: end -->"
+
+
+def results_block(study: str | Path | Analysis, readme: str | Path) -> str:
+    """The README's Results block for a quad-arm study (an analysis of it, or its directory).
+
+    ValueError where the claims cannot be judged (see
+    :func:`~deimos.study.analysis.claims.judge`).
+    """
+    a = study if isinstance(study, Analysis) else analyse(study)
+    readme = Path(readme)
+    where = readme_path(a.root, readme)
+    command = f"deimos report {where} --readme {readme.name}"
+    return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "",
+                      *claim_lines(a, a.judgement, readme, where), END])
+
+
+def update_readme(study: str | Path | Analysis, readme: str | Path) -> Path:
+    """Replace the README's Results block (between :data:`BEGIN` and :data:`END`)."""
+    readme = Path(readme)
+    if not readme.is_file():
+        raise ValueError(f"--readme {readme} does not exist")
+    with readme.open(encoding="utf-8", newline="") as f:
+        lines = f.read().splitlines(keepends=True)
+    begins, ends, fenced = [], [], False
+    for i, line in enumerate(lines):
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+        elif not fenced and line.startswith(BEGIN):
+            begins.append(i)
+        elif not fenced and line.rstrip("\r\n") == END:
+            ends.append(i)
+    if len(begins) != 1 or len(ends) != 1 or ends[0] < begins[0]:
+        raise ValueError(f"{readme} must hold, outside code fences, one line starting "
+                         f"'{BEGIN}' and after it one line '{END}'; the block is written "
+                         f"between them (found {len(begins)} and {len(ends)})")
+    (b,), (e,) = begins, ends
+    newline = "\r\n" if lines[b].endswith("\r\n") else "\n"
+    block = results_block(study, readme).replace("\n", newline)
+    tail = lines[e][len(END):]  # the end line's own line ending, if any
+    write_text_atomic(readme, "".join(lines[:b]) + block + tail + "".join(lines[e + 1:]))
+    return readme
+

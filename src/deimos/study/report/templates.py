@@ -1,0 +1,201 @@
+"""Every sentence the report and the README block print, in one place.
+
+Each template is ``str.format``-ed by :mod:`deimos.study.report.sections` (``report.md``) or
+:mod:`deimos.study.report.claims` (the claims, in ``report.md`` and the README block) with
+numbers already formatted; the roles of the methods (``{baseline}``, ``{method}``) and the cells
+come from :mod:`deimos.study.definition`.
+"""
+
+from __future__ import annotations
+
+# report.md: the paper's tables
+TITLE = "# Study report: {study}"
+INTRO = ("Per run and cell, the evaluation series got a rolling average (window 5) and the last "
+         "10 values were summed (paper, app. 7.2.3); mean ± SE over seeds. Crashes: the sum of "
+         "10 rolled crash counts. Rewards: the sum of 10 rolled goal rewards, each a fraction of "
+         "its maximum (0 to 1), so a reward column runs from 0 to 10.")
+WARNINGS = "## Warnings"
+LEFT_OUT = "runs with fewer than {min_points} points in a cell are left out of it"
+CELL = "## terrain {terrain}, T = {period} s"
+ROBUST = "## Robust statistics (crashes)"
+ROBUST_TEXT = ("IQM over seeds with a 95 % bootstrap CI; P(improvement) = P(reference has fewer "
+               "crashes than the method) with reference `{reference}`.")
+BOXPLOT = "The paper aggregate of crashes over seeds, one box per method and cell:"
+
+# report.md: per run
+PER_RUN = "## Per run: crashes against goal reward"
+PER_RUN_TEXT = ("Each run's paper aggregate of crashes per cell, and of each group's goal reward "
+                "(0 to 10) as the run's mean over the cells (all rows: `table_runs.csv`). A "
+                "method whose runs crash less only where they also track less is slower, not "
+                "safer; the figure plots crashes against goal reward per cell, one point per "
+                "run. The last columns: the run's training terrain level (0 to 9), its mean over "
+                "the last 10 % of iterations, and the iteration of its lowest level (when the "
+                "run started to walk its goals: see the terrain section).")
+CORRELATION_TEXT = ("Pearson r of crashes with goal reward over each method's runs, per cell "
+                    "(`table_correlations.csv`; needs 3 runs). Near +1: the method's runs that "
+                    "track more crash more.")
+
+# report.md: crashes at equal tracking
+EQUAL_TRACKING = "## Crashes at equal tracking"
+EQUAL_TRACKING_TEXT = (
+    "Per cell, a straight line of crashes on the goal rewards ({groups}) fitted to every "
+    "evaluation point of `{baseline}`'s runs; per run, the mean residual of its points: crashes "
+    "per evaluation above (+) or below (−) what `{baseline}`'s runs have at the same goal "
+    "rewards; then mean ± SE over runs. Each `{baseline}` run is measured against the line of "
+    "the other `{baseline}` runs, so that its residual is out of sample like every other "
+    "method's. Difference: against `{baseline}`'s mean residual, SEs combined (the line's own "
+    "uncertainty is not in it); 95 % interval: percentile bootstrap of the difference, "
+    "resampling the method's and `{baseline}`'s runs with replacement and refitting the line "
+    "each time ({reps} resamples; only for methods with two runs or more, and {min_baseline} "
+    "`{baseline}` runs or more), so the line's uncertainty is in it; raw difference: the same "
+    "for crashes per evaluation without the line, over all of each run's evaluation points (not "
+    "only the last 14 of the paper's aggregate). A method that crashes less only because its "
+    "runs track less (e.g. learned later) has a raw difference but none at equal tracking. The "
+    "line is straight: where the early, standing policies (few crashes, low reward) bend the "
+    "true relation, it misfits them. Inside range: the share of a method's points within "
+    "`{baseline}`'s range of every reward, where the line does not extrapolate.")
+UNDETERMINED = "{baseline}'s points do not determine the line"
+
+# report.md: before the tail
+EARLY = "## Before the tail: when the runs start to walk (terrain {terrain}, T = {period} s)"
+EARLY_TEXT = ("Each run's evaluations before the last {points}, which the paper's aggregate "
+              "reads, at each iteration: crashes, then each group's goal reward as a fraction of "
+              "its maximum (0 to 1; {groups}). A policy that still stands has few crashes and a "
+              "low reward; one that has begun to walk its goals has more of both. Every cell: "
+              "`table_early.csv`.")
+
+# report.md: final policy
+FINAL = "## Final policy (5x env-steps per cell)"
+FINAL_TEXT = ("Each run's final policy, evaluated once per cell with `final_eval_factor` (5) "
+              "times the cell's env-steps: crashes are that evaluation's count, rewards the mean "
+              "goal reward as a fraction of its maximum (0 to 1); mean ± SE over seeds.")
+
+# report.md: training logs
+TRAINING = "## Training curves"
+TRAINING_TEXT = ("Per PPO iteration, mean ± SE band over seeds: crashes per 1 000 training "
+                 "env-steps and the mean goal-matching reward per group of the interaction "
+                 "windows closed in that iteration.")
+TERRAIN = "## Training terrain level"
+TERRAIN_TEXT = ("The training curriculum's mean terrain level (0 to 9) per iteration, mean ± SE "
+                "over seeds; the table: each run's mean over its last 10 % of iterations, then "
+                "mean ± SE over seeds. The evaluation's `medium` preset uses curriculum levels "
+                "{medium} (of 0–9), `easy` lower ones ({easy}) and `hard` higher ones ({hard}): "
+                "compare them with the levels reached to see whether a method trained on the "
+                "terrain it is judged on. The level falls while the robots cannot yet walk their "
+                "goals (every level starts above 0) and rises once they can: the iteration of "
+                "its lowest value says when a run started to walk.")
+FEAR = "## Fear-network diagnostics"
+FEAR_TEXT = ("Per DEIMOS variant over training, mean ± SE over seeds: (a) ROC AUC of the fear "
+             "network on the buffer it was just trained on and on the newly closed interactions "
+             "before training on them (held out); (b) the share of candidates passing the "
+             "threshold and of goal changes where none passed (fallback); (c) the mean fear of "
+             "the chosen goals against the mean over all scored candidates; (d) the crash "
+             "fraction of the chosen interactions (labelled closed windows) against the "
+             "{baseline} runs' at the same iteration (it reads 1.0 early in every run: before T "
+             "has passed only crashed windows can close). The fear is the network's ranking of "
+             "goals, not a calibrated crash probability. The table: each run's mean over its "
+             "last 10 % of iterations, then mean ± SE over seeds.")
+THRESHOLDS = "## The fear at other thresholds"
+THRESHOLDS_TEXT = ("Each run's fear networks, from its checkpoints, rescored at other thresholds "
+                   "(`deimos.study.grid.rescore`, kept by `deimos collect` as `{csv}`): at "
+                   "the decision points of the FIFO, the share of candidates passing τ, of "
+                   "decision points where none does (fallback: a uniform goal) and of those "
+                   "where some do and some do not (mixed: the only ones where the choice is not "
+                   "uniform); and the state share of the fear's variance (near 1: the fear tells "
+                   "where the robot is in danger more than which next goal is). Each run's mean "
+                   "over the checkpoints of its last {tail:.0%} of iterations, then mean ± SE "
+                   "over seeds.")
+THRESHOLDS_METHOD = "`{method}` ({seeds}; state share of the fear's variance {share}):"
+FEAR_MAPS = "## Fear maps over training"
+FEAR_MAPS_TEXT = ("One row per checkpoint (evenly spread over training), one map per kind of "
+                  "state met in a 3 s rollout of that checkpoint's policy on the medium preset "
+                  "(standing on flat ground, stairs up, stairs down, mid-gait on rough ground): "
+                  "the fear network's F(s, g, g') over next goals vx x vy, the other goal dims at "
+                  "the centre (`deimos fear-map`, docs/play.md). Each map has its own colour "
+                  "scale: the fear is the network's ranking of goals, not a calibrated crash "
+                  "probability. Beside each map, the network's ROC AUC on the buffer saved with "
+                  "the checkpoint.")
+CLAIMS = "## The paper's claims"
+CLAIMS_TEXT = ("The claims of the paper's appendix 7.3 judged on this study, as the README's "
+               "Results block shows them (`deimos report STUDY --readme README.md`).")
+
+# The claims (report.md's last section and the README block)
+BLOCK_BEGIN = ("{begin} (generated by `{command}` in the README's folder; edit the code, "
+               "`src/deimos/study/report/`, not this block) -->")
+FINISHED = ("So far **{n_baseline} seeds of `{baseline}` and {n_method} of `{method}`** have "
+            "finished{others} ([{report}]({report}) has every number). {terrain_title} terrain, "
+            "crashes as the paper aggregates them, mean ± SE over seeds, beside the paper's "
+            "{table}:")
+FINISHED_OTHER = "{n} of `{method}`"
+PAPER_HEADER = ("| T | {baseline} here (n) | {method} here (n) | {baseline}, paper (n = {seeds}) "
+                "| {method}, paper (n = {seeds}) |")
+BOXPLOT_LINK = "![Per cell, the paper aggregate of crashes per seed, one box per method]({path})"
+IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline}; "
+            "P({method} has fewer crashes than {baseline}) = {p}.")
+IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
+OTHERS = "The other methods there: {methods}."
+OTHER = "`{name}` {mse} (n = {n}; runs {runs}; P({method} fewer) = {p})"
+CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}; "
+               "\"nearly the same\": within ± {margin:.0%} of Uniform's mean by two one-sided "
+               "tests):")
+VERDICT = "{outcome} at {seeds}"
+SEEDS_TWO = "{n_subject} seeds of {subject}, {n_other} of {other}"
+CLAIM = {
+    "safer": ("- DEIMOS has fewer crashes than Uniform on medium terrain at T = 2 s, with a "
+              "smaller SE: *{verdict}* ({subject} {x}, {other} {y}, p = {p:.2f}; DEIMOS's SE is "
+              "the {se}; runs: {subject} {runs_x}; {other} {runs_y})."),
+    "easy": ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: {subject} "
+             "{paper_x}, {other} {paper_y}): *{verdict}* ({subject} {x}, {other} {y}, "
+             "p = {p:.2f})."),
+    "canonical": ("- `{subject}` crashes more than every other method in every cell (paper: "
+                  "≈ 10 k crashes everywhere): *{verdict}* (significantly more in {higher} of "
+                  "{total} method-and-cell comparisons, significantly fewer in {lower} "
+                  "(Bonferroni over the {total}); its highest run anywhere: {worst:.1f})."),
+    "tracking": ("- DEIMOS's goal rewards are nearly the same as Uniform's (medium, T = 2 s, 0 "
+                 "to 10): *{verdict}* ({groups})."),
+}
+CLAIM_GROUP = "{group}: {subject} {x}, {other} {y}, {outcome}"
+NOT_EVALUATED = {
+    "easy": ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: {subject} "
+             "{paper_x}, {other} {paper_y}): *not evaluated* (it needs >= 2 runs of each at "
+             "{cell})."),
+}
+NOT_RUN = "- `{subject}` crashes more than every other method: *not run yet*."
+SWEEP = ("The τ sweep (DEIMOS's rule at each threshold tried; {cell_text}, against {baseline}'s "
+         "{mse}, two-sided Welch at α = {alpha} each, uncorrected): {points}. Significantly "
+         "fewer crashes than {baseline} at {fewer} of the {tested} tested, more at {more}.")
+SWEEP_POINT = "τ = {tau:g} (`{method}`) {mse} (n = {n}{runs}; {judged})"
+SWEEP_WORDS = {"holds": "fewer", "does not hold": "more"}
+SWEEP_NO_DIFFERENCE = "no significant difference"
+SWEEP_ONE_RUN = "one run: no test"
+SWEEP_NO_SPREAD = "no spread: no test"
+POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, with the spreads so "
+         "far: SD {sd_b:.0f} for {baseline} over {n_b} runs, {sd_m:.0f} for {method} over "
+         "{n_m}): {n0} seeds each find a difference of {found0:.0f} crashes ({pct0:.0f} % of "
+         "{baseline}'s {mean_b:.0f}) with 80 % power, {n1} seeds each {found1:.0f} "
+         "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
+         "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
+         "{n1} (`python bench/study_power.py {study}` for other counts).")
+EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"; crashes per evaluation "
+         "against Uniform's line at the same goal rewards, bootstrap 95 % over runs):")
+EQUAL_PRIMARY = "{cell_text} {difference} {ci}, against a raw {raw}"
+EQUAL_REST = "the other cells {low:+.1f} to {high:+.1f}"
+EQUAL_EXCLUDING = "intervals that exclude 0: {cells}"
+NO_INTERVAL = "(no bootstrap interval)"
+TRAINED = ("How the runs trained (report, \"Training terrain level\" and \"Fear-network "
+           "diagnostics\"; each run's mean over its last 10 % of iterations, then mean ± SE "
+           "over seeds; the curriculum turns, from demoting to promoting, at its lowest level, "
+           "when a run starts to walk its goals; `{preset}` evaluates levels {levels} of 0–9; pass "
+           "and fallback: the shares of candidates over τ and of goal changes with none):")
+TRAINED_HEADER = ("| method | runs | curriculum turn, iteration (range) | training terrain "
+                  "level | {fear} |")
+TURNED = "{turned} of {seeds} turned"
+BEFORE_TAIL = ("Before the tail (report, \"Before the tail\"; {cell_text}): the runs' base reward "
+               "(0 to 1) and crashes at each earlier evaluation, median (lowest–highest); a "
+               "policy that still stands has a low reward and few crashes:")
+CORRELATIONS = ("Per run, how crashes follow tracking (report, \"Per run\"; Pearson r over a "
+                "method's runs, lowest to highest over the cells): {parts}.")
+CORRELATION = "against {group} tracking {ranges}"
+MACHINE_TIME = ("Machine time: the {runs} finished runs took {machine:.1f} h ({run:.1f} "
+                "run-hours; `{command}`: each run's own clock, a pair of runs at once counted "
+                "once, stops over {gap:g} min left out).")

@@ -1,0 +1,78 @@
+"""The redesigned report gives the numbers of the report before it, to 1e-9.
+
+``fixtures/tiny_study_tables`` holds the tiny study's tables as the report wrote them before
+``study/`` became grid, analysis and report (commit d08e218); ``results/v1/quad-arm``'s
+committed tables were written then too, and its ``report.md`` and the README's Results block
+are what ``deimos report results/v1/quad-arm --readme README.md`` writes now.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from deimos.study.report import write_report
+from deimos.study.report.readme import BEGIN, END, results_block
+
+ROOT = Path(__file__).parents[3]
+FIXTURES = Path(__file__).parents[1] / "fixtures"
+RESULTS = ROOT / "results" / "v1" / "quad-arm"
+RUN_FILES = ("config.json", "done.json", "eval.jsonl", "final_eval.jsonl", "progress.csv",
+             "fear_thresholds.csv")
+
+
+def _same(a: str, b: str) -> bool:
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return a == b
+    return (math.isnan(x) and math.isnan(y)) or math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def _assert_same_tables(before: Path, after: Path) -> None:
+    names = sorted(p.name for p in before.glob("table_*.csv"))
+    assert names and names == sorted(p.name for p in after.glob("table_*.csv"))
+    for name in names:
+        with (before / name).open(newline="") as f:
+            old = list(csv.reader(f))
+        with (after / name).open(newline="") as f:
+            new = list(csv.reader(f))
+        assert old[0] == new[0], name  # the columns, in order
+        assert len(old) == len(new), name
+        for i, (a, b) in enumerate(zip(old[1:], new[1:], strict=True), 2):
+            bad = [(k, x, y) for k, x, y in zip(old[0], a, b, strict=True) if not _same(x, y)]
+            assert not bad, f"{name}:{i}: {bad}"
+
+
+def _copy_runs(src: Path, dest: Path) -> Path:
+    """The runs' own files only (no report, no policies)."""
+    for path in src.glob("*/seed*/*"):
+        if path.name in RUN_FILES:
+            target = dest / path.relative_to(src)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+    return dest
+
+
+def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> None:
+    study = _copy_runs(FIXTURES / "tiny_study", tmp_path / "tiny_study")
+    write_report(study)
+    _assert_same_tables(FIXTURES / "tiny_study_tables", study)
+
+
+@pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")
+def test_the_committed_results_report_readme_block_and_tables_are_regenerated(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # As `deimos report results/v1/quad-arm --readme README.md` runs in the repository's root.
+    monkeypatch.chdir(tmp_path)
+    study = _copy_runs(RESULTS, Path("results") / "v1" / "quad-arm")
+    report = write_report(study).read_text()
+    _assert_same_tables(RESULTS, study)
+    assert report == (RESULTS / "report.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    start, end = readme.index(BEGIN), readme.index(END) + len(END)
+    assert results_block(study, Path("README.md")) == readme[start:end]
