@@ -1,4 +1,4 @@
-"""results/queue.sh starts the quad-arm study's remaining runs, each from its method's commit.
+"""tools/queue.sh starts the quad-arm study's remaining runs, each from its method's commit.
 
 The script is run on a scratch layout like the session machine's: a checkout ``main/`` with its
 ``results/``, and beside it the two worktrees and venvs it sets up. The commits 813c5b8 and
@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[2]
-sys.path.insert(0, str(ROOT / "results"))
+sys.path.insert(0, str(ROOT / "tools"))
 from queue_plan import NEW, OLD, QUEUE  # noqa: E402
 
 VENVS = {OLD: "venv-study", NEW: "venv-study2"}
@@ -60,9 +60,11 @@ def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     """``main/`` with the queue's scripts, a tag per study commit, and fake venvs beside it."""
     main = tmp_path / "main"
     (main / "results" / "v1" / "quad-arm").mkdir(parents=True)
-    for name in ("results/queue.sh", "results/queue_plan.py", "constraints.txt"):
+    (main / "tools").mkdir()
+    for name in ("tools/queue.sh", "tools/queue_plan.py", "constraints.txt"):
         shutil.copy(ROOT / name, main / name)
     env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t",
+           "LAB_DIR": str(main.parent),
            "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t",
            "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     for name in ("FAKE_FAIL", "QUEUE_STOP_AT", "QUEUE_PAIR_MINUTES", "QUEUE_DRY_RUN", "GIT_DIR",
@@ -84,7 +86,7 @@ def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
 
 
 def _queue(main: Path, env: dict[str, str], **extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "results/queue.sh"], cwd=main, env={**env, **extra},
+    return subprocess.run(["bash", "tools/queue.sh"], cwd=main, env={**env, **extra},
                           capture_output=True, text=True, timeout=300)
 
 

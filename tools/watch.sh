@@ -1,18 +1,25 @@
 #!/usr/bin/env bash
 # Keeps a session's finished study runs safe: every 2 minutes, collects the runs that finished
-# in ../study-runs/quad-arm into results/v1/quad-arm, regenerates the report and commits results/
+# in $LAB_DIR/study-runs/quad-arm into results/v1/quad-arm, regenerates the report and commits results/
 # only, naming each run and the commit it ran from (its config.json, "code"). Where README.md
 # has no uncommitted edits, it also rewrites and commits README's generated Results block
 # (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
 # Where the report fails, the collected runs are committed all the same.
 #
-#   nohup bash results/watch.sh > ../study-runs/watch.out 2>&1 &   # from the main checkout
-#   WATCH_ONCE=1 bash results/watch.sh                              # one pass, then stop
+#   LAB_DIR=.. nohup bash tools/watch.sh > ../study-runs/watch.out 2>&1 &   # from the checkout
+#   LAB_DIR=.. WATCH_ONCE=1 bash tools/watch.sh                     # one pass, then stop
 #
 # It runs at normal priority: beside two study processes a `nice`d report takes ten times longer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-runs="$(dirname "$PWD")/study-runs/quad-arm"
+if [[ -z "${LAB_DIR:-}" ]]; then
+    echo "error: set LAB_DIR to the folder whose study-runs/quad-arm holds the runs," \
+         "e.g. LAB_DIR=.. for the checkout's parent" >&2
+    exit 1
+fi
+lab="$LAB_DIR"
+[[ -d "$lab" ]] || { echo "error: LAB_DIR=$LAB_DIR is not a folder" >&2; exit 1; }
+runs="$lab/study-runs/quad-arm"
 command -v deimos > /dev/null || { echo "error: no deimos on PATH (activate the venv)" >&2; exit 1; }
 
 say() { echo "$(date -u '+%F %T') $*"; }
@@ -40,7 +47,7 @@ once() {
         say "the report or README's block failed (above): committing the runs without the block"
     fi
     git add -- results/v1/quad-arm
-    git commit -q -m "Study: ${names% } finished (collected by results/watch.sh); $report" \
+    git commit -q -m "Study: ${names% } finished (collected by tools/watch.sh); $report" \
         -- results/v1/quad-arm "${readme[@]}"
     say "committed ${names% }"
 }

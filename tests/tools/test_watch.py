@@ -1,4 +1,4 @@
-"""results/watch.sh collects a session's finished study runs and commits them, README aside."""
+"""tools/watch.sh collects a session's finished study runs and commits them, README aside."""
 
 from __future__ import annotations
 
@@ -22,12 +22,13 @@ def _git(repo: Path, *args: str) -> str:
 
 @pytest.fixture
 def layout(tmp_path: Path) -> tuple[Path, Path, dict[str, str]]:
-    """A checkout ``main/`` with ``results/watch.sh`` and ``../study-runs/quad-arm`` beside it."""
+    """A checkout ``main/`` with ``tools/watch.sh`` and ``../study-runs/quad-arm`` beside it."""
     main = tmp_path / "main"
     (main / "results" / "quad-arm").mkdir(parents=True)
-    shutil.copy(ROOT / "results" / "watch.sh", main / "results" / "watch.sh")
+    (main / "tools").mkdir()
+    shutil.copy(ROOT / "tools" / "watch.sh", main / "tools" / "watch.sh")
     (main / "README.md").write_text(README)
-    env = {**os.environ, "WATCH_ONCE": "1",
+    env = {**os.environ, "WATCH_ONCE": "1", "LAB_DIR": str(main.parent),
            "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
            "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
            "GIT_COMMITTER_EMAIL": "t@t"}
@@ -39,8 +40,15 @@ def layout(tmp_path: Path) -> tuple[Path, Path, dict[str, str]]:
     return main, runs, env
 
 
+def test_the_watcher_needs_the_lab_folder_named(layout: tuple[Path, Path, dict]) -> None:
+    main, _, env = layout
+    done = subprocess.run(["bash", "tools/watch.sh"], cwd=main, capture_output=True, text=True,
+                          env={k: v for k, v in env.items() if k != "LAB_DIR"})
+    assert done.returncode == 1 and "error: set LAB_DIR to the folder" in done.stderr
+
+
 def _watch(main: Path, env: dict[str, str]) -> str:
-    done = subprocess.run(["bash", "results/watch.sh"], cwd=main, env=env, capture_output=True,
+    done = subprocess.run(["bash", "tools/watch.sh"], cwd=main, env=env, capture_output=True,
                           text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return done.stdout
@@ -62,7 +70,7 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
     out = _watch(main, env)
     assert "the report or README's block failed" in out
     assert _log(main)[0] == ("Study: deimos/seed0 (0000000) uniform/seed0 (0000000) "
-                             "uniform/seed1 (0000000) finished (collected by results/watch.sh); "
+                             "uniform/seed1 (0000000) finished (collected by tools/watch.sh); "
                              "the report or README's block failed")
     assert (main / "README.md").read_text() == README
     assert "results/v1/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
@@ -71,7 +79,7 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
     shutil.copy(FIXTURE / "deimos/seed1/done.json", runs / "deimos/seed1/done.json")
     _watch(main, env)
     assert _log(main)[0] == ("Study: deimos/seed1 (0000000) finished (collected by "
-                             "results/watch.sh); report regenerated")
+                             "tools/watch.sh); report regenerated")
     text = (main / "README.md").read_text()
     assert "old numbers" not in text and "| 2 s | 40.0 ± 10.0 (2) | 15.0 ± 5.0 (2) |" in text
     assert text.startswith("# x\n\n<!-- results: begin") and text.endswith("end -->\n\nhand text\n")
@@ -92,6 +100,6 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
     (runs / "rnd/seed1/progress.csv").write_text("iteration,time,train/terrain_level\n0,1,high\n")
     out = _watch(main, env)
     assert "the report failed" in out
-    assert _log(main)[0].endswith("rnd/seed1 (0000000) finished (collected by results/watch.sh); "
+    assert _log(main)[0].endswith("rnd/seed1 (0000000) finished (collected by tools/watch.sh); "
                                   "the report failed")
     assert _git(main, "status", "--short") == " M README.md\n"

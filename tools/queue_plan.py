@@ -1,9 +1,9 @@
 """The quad-arm study's queue: its runs in order, and which of them to start next.
 
-Run:  python results/queue_plan.py RUNS [--minutes-left M] [--plan]
+Run:  python tools/queue_plan.py RUNS [--minutes-left M] [--plan]
       [--pair-minutes 95] [--solo-minutes 65]
 
-``results/queue.sh`` asks it for the next unit of work and starts what it prints: one line per
+``tools/queue.sh`` asks it for the next unit of work and starts what it prints: one line per
 ``deimos study`` process, ``<commit> <log name> <arguments>``. Two runs at once, one thread each,
 get the most out of two cores; but a session's end cuts off a pair that cannot finish before it,
 and the machine is often not kept. So with ``--minutes-left`` below a pair's time but above a

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The quad-arm study's queue, from wherever it stands: sets up what is missing, then starts the
-# remaining runs, two at a time, in the order and pairs that results/queue_plan.py gives.
+# remaining runs, two at a time, in the order and pairs that tools/queue_plan.py gives.
 #
-#   bash results/queue.sh            # from the main checkout; logs to ../study-runs/queue.log
-#   QUEUE_STOP_AT="+160 min" bash results/queue.sh   # the session ends then (`date -d` reads it)
-#   QUEUE_DRY_RUN=1 bash results/queue.sh   # set up, copy and cut back, but only print the plan
-#   QUEUE_PAIR_MINUTES=80 QUEUE_STOP_AT=... bash results/queue.sh   # nothing else will run beside
+#   LAB_DIR=.. bash tools/queue.sh   # from the main checkout; logs to $LAB_DIR/study-runs/queue.log
+#   QUEUE_STOP_AT="+160 min" bash tools/queue.sh   # the session ends then (`date -d` reads it)
+#   QUEUE_DRY_RUN=1 bash tools/queue.sh   # set up, copy and cut back, but only print the plan
+#   QUEUE_PAIR_MINUTES=80 QUEUE_STOP_AT=... bash tools/queue.sh   # nothing else will run beside
 #
 # With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
-# cores, which can (results/queue_plan.py). A pair counts 95 min, the slow end with development
+# cores, which can (tools/queue_plan.py). A pair counts 95 min, the slow end with development
 # work or CI beside it; QUEUE_PAIR_MINUTES sets another figure (pairs alone took 74-77). Each
 # method's runs come from one fixed commit, in its own worktree and venv beside this checkout:
 # the paper's six from 813c5b8 (../study-wt, ../venv-study), the later methods from d3f0293
@@ -21,7 +21,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 main="$PWD"
-top="$(dirname "$main")"
+# The lab's folder: study-runs/ (the runs and logs), the worktrees and venvs of the study's
+# commits. No default: a user's checkout has no such folder beside it.
+if [[ -z "${LAB_DIR:-}" ]]; then
+    echo "error: set LAB_DIR to the folder for study-runs/, the worktrees and the venvs," \
+         "e.g. LAB_DIR=.. for the checkout's parent" >&2
+    exit 1
+fi
+top="$LAB_DIR"
+top="$(cd "$top" && pwd)" || { echo "error: LAB_DIR=$LAB_DIR is not a folder" >&2; exit 1; }
 runs="$top/study-runs/quad-arm"
 log="$top/study-runs/queue.log"
 # The mujoco and rsl_rl of every committed run (config.json, "code"): others move a run's numbers.
@@ -95,10 +103,10 @@ for run in sorted(Path(sys.argv[1]).glob("*/seed*")):
         truncate_logs(run, int(ckpt.stem.removeprefix("model_")))
 EOF
 
-# The queue's runs and the choice of what to start next live in results/queue_plan.py. Each of
+# The queue's runs and the choice of what to start next live in tools/queue_plan.py. Each of
 # its lines is one `deimos study` process: "<commit> <log name> <arguments>".
 plan() {
-    python3 results/queue_plan.py "$runs" "$@" \
+    python3 tools/queue_plan.py "$runs" "$@" \
         ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))} \
         ${QUEUE_PAIR_MINUTES:+--pair-minutes "$QUEUE_PAIR_MINUTES"}
 }

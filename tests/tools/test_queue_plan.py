@@ -1,4 +1,4 @@
-"""results/queue_plan.py picks the study queue's next runs: pairs, or one run alone near the end."""
+"""tools/queue_plan.py picks the study queue's next runs: pairs, or one run alone near the end."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from types import ModuleType
 
 import pytest
 
-SCRIPT = Path(__file__).parents[2] / "results" / "queue_plan.py"
+SCRIPT = Path(__file__).parents[2] / "tools" / "queue_plan.py"
 
 
 @pytest.fixture(scope="module")
