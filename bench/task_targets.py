@@ -1,0 +1,175 @@
+"""Read task v2's targets (the task issue's) from training runs' own files.
+
+Run:  python bench/task_targets.py RUN [RUN ...]
+
+Each RUN is a run directory (``config.json``, ``progress.csv``, ``eval.jsonl``), as
+``deimos train`` or ``deimos collect`` writes it. Per run it prints each target's figure and
+whether it is met; a ``cl`` run gets the ``cl`` target instead of the uniform ones. The last
+line says which targets every run given meets. Definitions:
+
+- **walks early**: the first iteration whose ``train/base_tracking`` passes 0.36, before 60;
+- **trains on the band**: the mean ``train/terrain_level`` over the last 10 % of iterations,
+  at least 4.0;
+- **competent on medium**: over the tail evaluations (the ``eval_tail`` scheduled at the
+  end; an unfinished run's latest ``eval_tail`` evaluated iterations stand in), medium
+  T = 2 s crashes per evaluation at most 27, base reward at least 0.59 and arm at least 0.66
+  (flat and easy T = 2 s crashes are printed beside them);
+- **converged**: the sparse evaluations (every ``eval_every``-th iteration) in the last 40 % of
+  the planned iterations, at least 3 of them, stay within ±20 % of their mean crashes, and
+  their least-squares line rises by no more than 20 % of that mean across the window;
+- **cl**: base tracking at least 0.5 at the end and both ranges at the full box (1.0).
+
+A run that has not reached its planned iterations is read as far as it goes and says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+WALK, WALK_BEFORE = 0.36, 60
+LEVEL_MIN = 4.0
+MEDIUM_CRASHES_MAX, BASE_MIN, ARM_MIN = 27.0, 0.59, 0.66
+BAND = 0.2
+CL_TRACKING_MIN = 0.5
+CELL = ("medium", 2.0)
+
+
+class Target(NamedTuple):
+    """One target's reading: its name, the figure as text, and whether it is met."""
+
+    name: str
+    figure: str
+    met: bool
+
+
+def _rows(run: Path) -> list[dict[str, float]]:
+    with (run / "progress.csv").open(newline="") as f:
+        rows = [{k: float(v) for k, v in r.items() if v not in ("", None)}
+                for r in csv.DictReader(f)]
+    if not rows:
+        raise ValueError(f"{run}/progress.csv has no rows")
+    return rows
+
+
+def _evals(run: Path) -> list[dict]:
+    path = run / "eval.jsonl"
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _cell(evals: list[dict], terrain: str, period: float, iterations: set[int]) -> list[dict]:
+    return [e for e in evals if e["terrain"] == terrain and e["goal_period"] == period
+            and e["iteration"] in iterations]
+
+
+def _mean(xs: list[float]) -> float:
+    return sum(xs) / len(xs) if xs else math.nan
+
+
+def walk_iteration(rows: list[dict[str, float]]) -> int | None:
+    """The first iteration whose training base-tracking fraction passes :data:`WALK`."""
+    return next((int(r["iteration"]) for r in rows
+                 if r.get("train/base_tracking", 0.0) > WALK), None)
+
+
+def converged(points: list[tuple[int, float]]) -> tuple[bool, str]:
+    """Whether ``(iteration, crashes)`` stay within ±20 % of their mean and do not rise more."""
+    if len(points) < 3:
+        return False, f"{len(points)} sparse evaluation(s) in the window, 3 needed"
+    its, ys = [p[0] for p in points], [p[1] for p in points]
+    mean = _mean(ys)
+    mx = _mean(its)
+    slope = (sum((x - mx) * (y - mean) for x, y in points)
+             / sum((x - mx) ** 2 for x in its))
+    rise = slope * (its[-1] - its[0])
+    spread = max(abs(y - mean) for y in ys)
+    inside = spread <= BAND * mean if mean > 0 else spread == 0
+    flat = rise <= BAND * mean if mean > 0 else rise <= 0
+    text = (f"{', '.join(f'{y:.0f}' for y in ys)} at iterations "
+            f"{', '.join(map(str, its))}: mean {mean:.1f}, largest deviation {spread:.1f}, "
+            f"the line rises {rise:+.1f}")
+    return inside and flat, text
+
+
+def read_targets(run: Path) -> tuple[str, list[Target]]:
+    """A run's header line and its targets."""
+    config = json.loads((run / "config.json").read_text())
+    rows, evals = _rows(run), _evals(run)
+    steps_per_it = config["num_envs"] * config["ppo"]["num_steps_per_env"]
+    planned = max(1, math.ceil(config["steps"] / steps_per_it))
+    done = len(rows)
+    head = (f"{run} ({config['sampler']}, seed {config['seed']}, task "
+            f"{config.get('task_version', 'v1')}): {done} of {planned} iterations"
+            + ("" if done >= planned else " (unfinished: read as far as it goes)"))
+    if config["sampler"] == "cl":
+        last = rows[-1]
+        ranges = (last.get("sampler/range/base", math.nan), last.get("sampler/range/arm", math.nan))
+        bt = last.get("train/base_tracking", math.nan)
+        return head, [Target("cl walks and widens",
+                             f"base tracking {bt:.3f}, ranges base {ranges[0]:.2f} / arm "
+                             f"{ranges[1]:.2f}", bt >= CL_TRACKING_MIN and min(ranges) >= 1.0)]
+    walk = walk_iteration(rows)
+    tail_rows = rows[-max(1, math.ceil(0.1 * done)):]
+    level = _mean([r["train/terrain_level"] for r in tail_rows])
+    evaluated = sorted({e["iteration"] for e in evals})
+    schedule = {planned - 1 - k * config["eval_tail_every"] for k in range(config["eval_tail"])}
+    tail = schedule & set(evaluated)
+    tail_name = "tail evaluations"
+    if not tail:  # the tail is not reached yet: the latest evaluations stand in for it
+        tail = set(evaluated[-config["eval_tail"]:]) if config["eval_tail"] else set()
+        tail_name = "latest evaluations (no tail yet)"
+    medium = _cell(evals, *CELL, tail)
+    crashes = _mean([e["crashes"] for e in medium])
+    base = _mean([e["goal_reward/base"] for e in medium])
+    arm = _mean([e.get("goal_reward/arm", math.nan) for e in medium])
+    beside = ", ".join(f"{t} {_mean(c):.1f}" if c else f"{t} not evaluated"
+                       for t in ("flat", "easy")
+                       for c in [[e["crashes"] for e in _cell(evals, t, 2.0, tail)]])
+    every = config["eval_every"]
+    window = [(e["iteration"], e["crashes"]) for e in _cell(evals, *CELL, set(evaluated))
+              if every and (e["iteration"] + 1) % every == 0 and e["iteration"] >= 0.6 * planned]
+    ok, trend = converged(sorted(window))
+    has_arm = not math.isnan(arm)
+    return head, [
+        Target("walks early", f"iteration {walk}" if walk is not None else (
+            "never passes 0.36" if "train/base_tracking" in rows[0]
+            else "progress.csv has no train/base_tracking (runs before task v2 lack it)"),
+               walk is not None and walk < WALK_BEFORE),
+        Target("trains on the band", f"mean level {level:.2f} over the last {len(tail_rows)} "
+               "iterations", level >= LEVEL_MIN),
+        Target("competent on medium",
+               f"{len(medium)} {tail_name}: {crashes:.1f} crashes, base {base:.3f}"
+               + (f", arm {arm:.3f}" if has_arm else "") + f" (T = 2 s crashes: {beside})",
+               bool(medium) and crashes <= MEDIUM_CRASHES_MAX and base >= BASE_MIN
+               and (not has_arm or arm >= ARM_MIN)),
+        Target("converged", trend, ok),
+    ]
+
+
+def main() -> None:
+    """Parse the run directories and print every target per run, then the summary."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, nargs="+")
+    args = parser.parse_args()
+    met: dict[str, list[bool]] = {}
+    for run in args.runs:
+        try:
+            head, targets = read_targets(run)
+        except (OSError, ValueError, KeyError) as err:
+            raise SystemExit(f"error: {run}: {err!r}") from None
+        print(head)
+        for t in targets:
+            print(f"  {t.name}: {t.figure}: {'met' if t.met else 'not met'}")
+            met.setdefault(t.name, []).append(t.met)
+    print("every run: " + "; ".join(f"{name} {'met' if all(v) else 'not met'} "
+                                    f"({sum(v)} of {len(v)})" for name, v in met.items()))
+
+
+if __name__ == "__main__":
+    main()
