@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Annotated, Any, Union
+from typing import Annotated, Any, Union
 
 import tyro
 from rich.console import Console
@@ -19,9 +19,6 @@ from deimos.study.grid.config import StudyConfig
 from deimos.train.config import TrainConfig
 from deimos.train.export import ExportArgs
 from deimos.viz.config import FearMapArgs, PlayConfig
-
-if TYPE_CHECKING:
-    from deimos.study.status import RunStatus
 
 __all__ = ["DemoArgs", "main"]
 
@@ -278,7 +275,7 @@ class StatusArgs:
 
 def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
     """Print the study's runs as a table, then a count per state."""
-    from deimos.study.grid.status import study_status
+    from deimos.study.grid.status import status_footer, status_table, study_status
 
     if args.recent < 2:
         raise SystemExit(f"error: --recent {args.recent}: the pace needs 2 iterations or more")
@@ -293,44 +290,9 @@ def run_status_cli(args: StatusArgs, console: Console | None = None) -> None:
     if not runs:
         console.print(f"no runs under {args.study_dir} (<method>/seed<k>/config.json)")
         return
-    console.print(_status_table(runs, args.study_dir, args.recent))
-    for r in runs:
-        if r.problem:
-            console.print(f"{r.method} seed {r.seed}: unreadable: {r.problem}")
-    states = [r.state for r in runs]
-    console.print(f"{len(runs)} run(s): " + ", ".join(
-        f"{states.count(s)} {s}" for s in ("done", "running", "elsewhere", "stopped", "failed",
-                                           "unfinished", "not started", "unreadable")
-        if s in states))
-
-
-def _status_table(runs: Sequence[RunStatus], study_dir: str, recent: int) -> Table:
-    """One row per run of :func:`~deimos.study.status.study_status`, with a caption."""
-    from rich import box
-
-    table = Table(title=f"Study {study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
-                  padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
-                  f"was; it/min: the median over the last {recent} logged iterations; min "
-                  "left: at that pace (evaluations still ahead add to it)")
-    for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
-        table.add_column(name, no_wrap=True)
-    for r in runs:
-        moving = r.state not in ("done", "unreadable") and r.iterations_per_min is not None
-        shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
-        state = f"on {r.host}" if r.state == "elsewhere" else r.state
-        table.add_row(r.method, str(r.seed), state, shown,
-                      "-" if r.checkpoint is None else str(r.checkpoint),
-                      "-" if r.last_write_s is None else _ago(r.last_write_s),
-                      f"{r.iterations_per_min:.2f}" if moving else "-",
-                      f"{r.minutes_left:.0f}" if moving else "-")
-    return table
-
-
-def _ago(seconds: float) -> str:
-    """How long ago: ``"40 s"``, ``"12 min"`` or ``"3.5 h"``."""
-    if seconds < 90:
-        return f"{max(0.0, seconds):.0f} s"
-    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
+    console.print(status_table(runs, args.study_dir, args.recent))
+    for line in status_footer(runs):
+        console.print(line)
 
 
 @dataclass(frozen=True)

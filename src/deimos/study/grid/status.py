@@ -22,13 +22,17 @@ import re
 import socket
 import statistics
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+from rich import box
+from rich.table import Table
 
 from deimos.rundir import latest_checkpoint, lock_holder
 from deimos.train.progress import progress_column
 
-__all__ = ["RunStatus", "run_status", "study_status"]
+__all__ = ["RunStatus", "run_status", "status_footer", "status_table", "study_status"]
 
 
 @dataclass(frozen=True)
@@ -122,6 +126,46 @@ def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
             out.append(RunStatus(key[0], key[1], "unreadable", 0, 0, None, None, None,
                                  problem=str(exc)))
     return out
+
+
+STATES = ("done", "running", "elsewhere", "stopped", "failed", "unfinished", "not started",
+          "unreadable")
+"""Every state a run can be in, in the order ``deimos status`` counts them."""
+
+
+def status_table(runs: Sequence[RunStatus], study_dir: str | Path, recent: int) -> Table:
+    """``deimos status``'s table: one row per run of :func:`study_status`, with a caption."""
+    table = Table(title=f"Study {study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
+                  padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
+                  f"was; it/min: the median over the last {recent} logged iterations; min "
+                  "left: at that pace (evaluations still ahead add to it)")
+    for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
+        table.add_column(name, no_wrap=True)
+    for r in runs:
+        moving = r.state not in ("done", "unreadable") and r.iterations_per_min is not None
+        shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
+        state = f"on {r.host}" if r.state == "elsewhere" else r.state
+        table.add_row(r.method, str(r.seed), state, shown,
+                      "-" if r.checkpoint is None else str(r.checkpoint),
+                      "-" if r.last_write_s is None else _ago(r.last_write_s),
+                      f"{r.iterations_per_min:.2f}" if moving else "-",
+                      f"{r.minutes_left:.0f}" if moving else "-")
+    return table
+
+
+def status_footer(runs: Sequence[RunStatus]) -> list[str]:
+    """The lines under the table: each unreadable run's problem, then a count per state."""
+    lines = [f"{r.method} seed {r.seed}: unreadable: {r.problem}" for r in runs if r.problem]
+    states = [r.state for r in runs]
+    counts = ", ".join(f"{states.count(s)} {s}" for s in STATES if s in states)
+    return [*lines, f"{len(runs)} run(s): {counts}"]
+
+
+def _ago(seconds: float) -> str:
+    """How long ago: ``"40 s"``, ``"12 min"`` or ``"3.5 h"``."""
+    if seconds < 90:
+        return f"{max(0.0, seconds):.0f} s"
+    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
 
 
 def _seed(run: Path) -> int | None:
