@@ -2,7 +2,8 @@
 # The quad-arm study's queue, from wherever it stands: sets up what is missing, then starts the
 # remaining runs, two at a time, in the order and pairs that tools/queue_plan.py gives.
 #
-#   LAB_DIR=.. bash tools/queue.sh   # from the main checkout; logs to $LAB_DIR/study-runs/queue.log
+#   LAB_DIR=DIR STUDY_COMMIT_PAPER=C1 STUDY_COMMIT_LATER=C2 bash tools/queue.sh
+#       # from the main checkout; logs to $LAB_DIR/study-runs/queue.log
 #   QUEUE_STOP_AT="+160 min" bash tools/queue.sh   # the session ends then (`date -d` reads it)
 #   QUEUE_DRY_RUN=1 bash tools/queue.sh   # set up, copy and cut back, but only print the plan
 #   QUEUE_PAIR_MINUTES=80 QUEUE_STOP_AT=... bash tools/queue.sh   # nothing else will run beside
@@ -10,14 +11,15 @@
 # With QUEUE_STOP_AT, a pair that could not finish before it gives way to one run alone on both
 # cores, which can (tools/queue_plan.py). A pair counts 95 min, the slow end with development
 # work or CI beside it; QUEUE_PAIR_MINUTES sets another figure (pairs alone took 74-77). Each
-# method's runs come from one fixed commit, in its own worktree and venv beside this checkout:
-# the paper's six from 813c5b8 (../study-wt, ../venv-study), the later methods from d3f0293
-# (../study-wt2, ../venv-study2), each with constraints.txt's mujoco and rsl_rl, the committed
-# runs'. Finished runs are skipped, so the script is safe to rerun. Where ../study-runs/quad-arm
-# is missing (a new machine), the committed finished runs are copied in first so that the
-# studies skip them; runs that a stop cut off resume from their newest checkpoint, their logs
-# cut back to it first (813c5b8 does not do that itself). Collecting finished runs into
-# results/ is separate (results/README.md, step 6).
+# method's runs come from one fixed commit, in its own worktree and venv in $LAB_DIR
+# (study-wt-<commit>, venv-study-<commit>), each with constraints.txt's mujoco and rsl_rl, the
+# committed runs': the paper's six from STUDY_COMMIT_PAPER, the later methods from
+# STUDY_COMMIT_LATER (tools/README.md names results/v1's; there is no default). Finished runs
+# are skipped, so the script is safe to rerun. Where $LAB_DIR/study-runs/quad-arm lacks them (a
+# new machine), the committed finished runs are copied in first so that the studies skip them;
+# runs that a stop cut off resume from their newest checkpoint, their logs cut back to it first
+# (the paper's commit does not do that itself). Collecting finished runs into results/ is
+# tools/watch.sh's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 main="$PWD"
@@ -32,13 +34,32 @@ top="$LAB_DIR"
 top="$(cd "$top" && pwd)" || { echo "error: LAB_DIR=$LAB_DIR is not a folder" >&2; exit 1; }
 runs="$top/study-runs/quad-arm"
 log="$top/study-runs/queue.log"
+# The commits the two groups of tools/queue_plan.py run from: no default, since a user's study
+# has its own and results/v1's are history (tools/README.md).
+commit_of() {  # commit_of VARIABLE: the full hash it names, or an error naming it
+    local name=$1 sha
+    if [[ -z "${!name:-}" ]]; then
+        echo "error: set $name to the commit the ${2} run from (tools/README.md names" \
+             "results/v1's; each run's config.json records its own under code.git_commit)" >&2
+        exit 1
+    fi
+    sha=$(git rev-parse --verify --quiet "${!name}^{commit}") ||
+        { echo "error: $name=${!name} is not a commit of this repository" >&2; exit 1; }
+    echo "$sha"
+}
+paper=$(commit_of STUDY_COMMIT_PAPER "paper's six methods")
+later=$(commit_of STUDY_COMMIT_LATER "tau sweep and the later methods")
 # The mujoco and rsl_rl of every committed run (config.json, "code"): others move a run's numbers.
 constraints="$main/constraints.txt"
 
 say() { echo "$(date -u '+%F %T') $*" | tee -a "$log"; }
 
-setup() {  # setup COMMIT WORKTREE VENV
-    local commit=$1 tree=$2 venv=$3
+tree_of() { echo "$top/study-wt-${1:0:7}"; }  # a commit's worktree and venv in the lab folder
+venv_of() { echo "$top/venv-study-${1:0:7}"; }
+
+setup() {  # setup COMMIT: its worktree and its venv, pinned
+    local commit=$1 tree venv
+    tree=$(tree_of "$commit") venv=$(venv_of "$commit")
     if [[ ! -d "$tree" ]]; then
         git worktree prune
         git worktree add --detach "$tree" "$commit"
@@ -73,15 +94,15 @@ if [[ -n "${QUEUE_STOP_AT:-}" ]]; then  # read once: "+160 min" means from now, 
         { echo "error: QUEUE_STOP_AT=$QUEUE_STOP_AT is not a time that date -d reads" >&2; exit 1; }
     say "the session ends at $(date -u -d "@$stop" '+%F %T') UTC"
 fi
-# Never under a running study: the cut-back below would drop a live run's rows. 813c5b8's
-# studies take no lock, so look for the process too.
+# Never under a running study: the cut-back below would drop a live run's rows. The paper's
+# commit's studies take no lock, so look for the process too.
 if pgrep -f "deimos study .*--out $runs" > /dev/null ||
         ! flock --nonblock "$runs/.lock" true 2> /dev/null; then
     echo "error: a study is running in $runs; wait for it or stop it first" >&2
     exit 1
 fi
-setup 813c5b8 "$top/study-wt" "$top/venv-study"
-setup d3f0293 "$top/study-wt2" "$top/venv-study2"
+setup "$paper"
+setup "$later"
 for done in results/v1/quad-arm/*/seed*/done.json; do
     run="${done%/done.json}"
     target="$runs/${run#results/v1/quad-arm/}"
@@ -90,7 +111,7 @@ for done in results/v1/quad-arm/*/seed*/done.json; do
         say "copied the finished run $run into $runs"
     fi
 done
-"$top/venv-study2/bin/python" - "$runs" <<'EOF'
+"$(venv_of "$later")/bin/python" - "$runs" <<'EOF'
 import sys
 from pathlib import Path
 
@@ -104,7 +125,7 @@ for run in sorted(Path(sys.argv[1]).glob("*/seed*")):
 EOF
 
 # The queue's runs and the choice of what to start next live in tools/queue_plan.py. Each of
-# its lines is one `deimos study` process: "<commit> <log name> <arguments>".
+# its lines is one `deimos study` process: "<group> <log name> <arguments>".
 plan() {
     python3 tools/queue_plan.py "$runs" "$@" \
         ${stop:+--minutes-left $(( (stop - $(date +%s)) / 60 ))} \
@@ -120,13 +141,14 @@ while :; do
     mapfile -t unit <<< "$next"
     before=$(plan --plan | tail -n 1)
     for line in "${unit[@]}"; do
-        read -r commit name args <<< "$line"
-        # shellcheck disable=SC2086  # the plan's arguments hold no spaces
-        case $commit in
-            813c5b8) study "$top/study-wt" "$top/venv-study" "$name" $args & ;;
-            d3f0293) study "$top/study-wt2" "$top/venv-study2" "$name" $args & ;;
-            *) echo "error: the plan names an unknown commit: $line" >&2; exit 1 ;;
+        read -r group name args <<< "$line"
+        case $group in
+            paper) commit=$paper ;;
+            later) commit=$later ;;
+            *) echo "error: the plan names an unknown group: $line" >&2; exit 1 ;;
         esac
+        # shellcheck disable=SC2086  # the plan's arguments hold no spaces
+        study "$(tree_of "$commit")" "$(venv_of "$commit")" "$name" $args &
     done
     wait
     if [[ "$(plan --plan | tail -n 1)" == "$before" ]]; then

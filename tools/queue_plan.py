@@ -4,7 +4,7 @@ Run:  python tools/queue_plan.py RUNS [--minutes-left M] [--plan]
       [--pair-minutes 95] [--solo-minutes 65]
 
 ``tools/queue.sh`` asks it for the next unit of work and starts what it prints: one line per
-``deimos study`` process, ``<commit> <log name> <arguments>``. Two runs at once, one thread each,
+``deimos study`` process, ``<group> <log name> <arguments>``. Two runs at once, one thread each,
 get the most out of two cores; but a session's end cuts off a pair that cannot finish before it,
 and the machine is often not kept. So with ``--minutes-left`` below a pair's time but above a
 single run's, the next run goes alone on every core (``--workers 1``), which finishes in about
@@ -13,10 +13,13 @@ whole order of units instead, as if each took its estimated time. A run that res
 checkpoint needs only the share of a run's time still to go, read from the finished runs' own
 clocks (``left``), so a resumed pair is not mistaken for a full one.
 
-Every run of one method comes from one commit: the paper's six from 813c5b8, the later methods
-from d3f0293 (``results/README.md``). 813c5b8's studies take no lock and d3f0293's lock the
-study directory, so two runs at once are one grid (the same commit, and the same seed or the same
-method) or two one-run studies of which at most one is d3f0293's.
+Every run of one method comes from one commit, named here by its *group*: ``paper`` for the
+paper's six methods, ``later`` for the tau sweep and the extra methods. Which commit each group
+is, ``queue.sh`` reads from ``STUDY_COMMIT_PAPER`` and ``STUDY_COMMIT_LATER``
+(``results/README.md`` names those of results/v1's runs). The two commits' CLIs differ
+(``BASE_ARGS``), and only the later one's studies lock the study directory, so two runs at once
+are one grid (the same group, and the same seed or the same method) or two one-run studies of
+which at most one is the later group's.
 """
 
 from __future__ import annotations
@@ -32,18 +35,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 CELLS = "medium:0.5,medium:2,medium:10,easy:2,hard:2"
-OLD, NEW = "813c5b8", "d3f0293"
+PAPER, LATER = "paper", "later"
+"""The groups: the runs of the paper's six methods, and those of the methods added later."""
 BASE_ARGS = {  # the two commits' CLIs name the same settings differently
-    OLD: ["--task", "quad-arm", "--steps", "13e6", "--cells", CELLS],
-    NEW: ["--train.task", "quad-arm", "--train.steps", "13e6", "--train.eval.cells", CELLS],
+    PAPER: ["--task", "quad-arm", "--steps", "13e6", "--cells", CELLS],
+    LATER: ["--train.task", "quad-arm", "--train.steps", "13e6", "--train.eval.cells", CELLS],
 }
 
 
 @dataclass(frozen=True)
 class Run:
-    """One run of the study: a method (its directory name), how to ask for it, and a seed."""
+    """One run of the study: its group, a method (its directory name), a seed, how to ask."""
 
-    commit: str
+    group: str
+    """``PAPER`` or ``LATER``: which of the study's two commits it runs from."""
     name: str
     seed: int
     spec: str = ""
@@ -61,19 +66,19 @@ class Run:
         return runs / self.name / f"seed{self.seed}"
 
 
-def _grid(commit: str, methods: list[tuple[str, str, str]], seeds: range) -> list[Run]:
+def _grid(group: str, methods: list[tuple[str, str, str]], seeds: range) -> list[Run]:
     """A study's runs in its own order, seed by seed."""
-    return [Run(commit, name, k, spec, args) for k in seeds for name, spec, args in methods]
+    return [Run(group, name, k, spec, args) for k in seeds for name, spec, args in methods]
 
 
 QUEUE: list[Run] = [
-    *_grid(OLD, [("deimos-canonical", "", ""), ("cl", "", ""), ("deimos-min-threshold", "", ""),
+    *_grid(PAPER, [("deimos-canonical", "", ""), ("cl", "", ""), ("deimos-min-threshold", "", ""),
                  ("rnd", "", "")], range(3)),
-    *_grid(OLD, [("uniform", "", ""), ("deimos", "", "")], range(10)),
-    *_grid(NEW, [("deimos-tau0.1", "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1"),
+    *_grid(PAPER, [("uniform", "", ""), ("deimos", "", "")], range(10)),
+    *_grid(LATER, [("deimos-tau0.1", "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1"),
                  ("deimos-tau0.3", "deimos-tau0.3=deimos", "deimos-tau0.3:threshold=0.3")],
            range(3)),
-    *_grid(NEW, [("deimos-minmax-threshold", "", ""),
+    *_grid(LATER, [("deimos-minmax-threshold", "", ""),
                  ("deimos-warm60", "deimos-warm60=deimos", "deimos-warm60:warmup_updates=60")],
            range(5)),
 ]
@@ -142,32 +147,32 @@ def left(todo: list[Run], runs: Path) -> dict[Run, float]:
 
 def _one_grid(a: Run, b: Run) -> bool:
     """Whether one ``deimos study`` grid holds exactly ``a`` and ``b``."""
-    return a.commit == b.commit and (a.seed == b.seed or a.name == b.name)
+    return a.group == b.group and (a.seed == b.seed or a.name == b.name)
 
 
 def _partner(head: Run, rest: list[Run]) -> Run | None:
     """The first run that can run beside ``head``.
 
     One in one grid with it, or one in a study process of its own unless both would lock the
-    study directory (d3f0293's).
+    study directory (the later group's).
     """
     for run in rest:
-        if _one_grid(head, run) or OLD in (head.commit, run.commit):
+        if _one_grid(head, run) or PAPER in (head.group, run.group):
             return run
     return None
 
 
 def _study(runs: list[Run], workers: int) -> str:
-    """One ``deimos study`` process for ``runs`` (one grid): its commit, log name, arguments."""
+    """One ``deimos study`` process for ``runs`` (one grid): its group, log name, arguments."""
     samplers = list(dict.fromkeys(r.sampler for r in runs))
     seeds = list(dict.fromkeys(str(r.seed) for r in runs))
     items = list(dict.fromkeys(r.args for r in runs if r.args))
     log = "-".join(dict.fromkeys(r.name for r in runs)) + "-seed" + "-".join(seeds)
-    args = [*BASE_ARGS[runs[0].commit], "--samplers", ",".join(samplers), "--seeds",
+    args = [*BASE_ARGS[runs[0].group], "--samplers", ",".join(samplers), "--seeds",
             ",".join(seeds)]
     if items:
         args += ["--sampler-args", *items]
-    return " ".join([runs[0].commit, log, *args, "--workers", str(workers)])
+    return " ".join([runs[0].group, log, *args, "--workers", str(workers)])
 
 
 def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 95,
@@ -191,7 +196,7 @@ def next_unit(todo: list[Run], minutes_left: float = math.inf, pair_minutes: flo
     pair = [head, partner]
     if _one_grid(head, partner):
         return pair, [_study(pair, workers=2)]
-    # Two one-run studies, at most one of them d3f0293's; --workers 2 gives each one thread.
+    # Two one-run studies, at most one of them the later group's; --workers 2: one thread each.
     return pair, [_study([head], workers=2), _study([partner], workers=2)]
 
 
@@ -218,7 +223,8 @@ def plan(todo: list[Run], minutes_left: float = math.inf, pair_minutes: float = 
 def main() -> None:
     """Print the next unit's processes (or, with ``--plan``, every unit)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", type=Path, help="the study directory (../study-runs/quad-arm)")
+    parser.add_argument("runs", type=Path,
+                        help="the study directory ($LAB_DIR/study-runs/quad-arm)")
     parser.add_argument("--minutes-left", type=float, default=math.inf,
                         help="minutes until the session ends (default: no end)")
     parser.add_argument("--pair-minutes", type=float, default=95,

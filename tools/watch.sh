@@ -6,8 +6,8 @@
 # (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
 # Where the report fails, the collected runs are committed all the same.
 #
-#   LAB_DIR=.. nohup bash tools/watch.sh > ../study-runs/watch.out 2>&1 &   # from the checkout
-#   LAB_DIR=.. WATCH_ONCE=1 bash tools/watch.sh                     # one pass, then stop
+#   LAB_DIR=DIR nohup bash tools/watch.sh > DIR/study-runs/watch.out 2>&1 &   # from the checkout
+#   LAB_DIR=DIR WATCH_ONCE=1 bash tools/watch.sh                     # one pass, then stop
 #
 # It runs at normal priority: beside two study processes a `nice`d report takes ten times longer.
 set -euo pipefail

@@ -1,9 +1,10 @@
 """tools/queue.sh starts the quad-arm study's remaining runs, each from its method's commit.
 
 The script is run on a scratch layout like the session machine's: a checkout ``main/`` with its
-``results/``, and beside it the two worktrees and venvs it sets up. The commits 813c5b8 and
-d3f0293 are tags in the scratch repository, and each venv's ``deimos`` is a stand-in that logs
-the study it was asked for and marks its runs finished, so the test needs no training.
+``results/``, and beside it (``LAB_DIR``) the two worktrees and venvs it sets up. The two
+commits are tagged ``paper-commit`` and ``later-commit`` in the scratch repository and named by
+``STUDY_COMMIT_PAPER`` and ``STUDY_COMMIT_LATER``; each venv's ``deimos`` is a stand-in that
+logs the study it was asked for and marks its runs finished, so the test needs no training.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ import pytest
 
 ROOT = Path(__file__).parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
-from queue_plan import NEW, OLD, QUEUE  # noqa: E402
+from queue_plan import LATER, PAPER, QUEUE  # noqa: E402
 
-VENVS = {OLD: "venv-study", NEW: "venv-study2"}
-TREES = {OLD: "study-wt", NEW: "study-wt2"}
+TAGS = {PAPER: "paper-commit", LATER: "later-commit"}
+VARIABLES = {PAPER: "STUDY_COMMIT_PAPER", LATER: "STUDY_COMMIT_LATER"}
 
 FAKE_DEIMOS = """#!{python}
 import json, os, sys, time
@@ -55,6 +56,11 @@ def _git(repo: Path, *args: str) -> str:
                           text=True, env=env).stdout
 
 
+def _short(main: Path, group: str) -> str:
+    """The short hash of a group's commit, which names its worktree and venv."""
+    return _git(main, "rev-parse", TAGS[group]).strip()[:7]
+
+
 @pytest.fixture
 def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     """``main/`` with the queue's scripts, a tag per study commit, and fake venvs beside it."""
@@ -67,19 +73,21 @@ def layout(tmp_path: Path) -> tuple[Path, dict[str, str]]:
            "LAB_DIR": str(main.parent),
            "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t",
            "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    env.update({VARIABLES[group]: tag for group, tag in TAGS.items()})
     for name in ("FAKE_FAIL", "QUEUE_STOP_AT", "QUEUE_PAIR_MINUTES", "QUEUE_DRY_RUN", "GIT_DIR",
                  "GIT_INDEX_FILE", "GIT_WORK_TREE"):  # neither the caller's queue nor its repo
         env.pop(name, None)
     subprocess.run(["git", "init", "-q", str(main)], check=True, env=env)
     _git(main, "add", ".")
-    for commit in (OLD, NEW):  # two commits, so that a swapped worktree shows
+    for group, tag in TAGS.items():  # two commits, so that a swapped worktree shows
         subprocess.run(["git", "-C", str(main), "-c", "commit.gpgsign=false", "commit", "-q",
-                        "--allow-empty", "-m", commit], check=True, env=env)
-        _git(main, "tag", commit)
-        bin_ = tmp_path / VENVS[commit] / "bin"
+                        "--allow-empty", "-m", tag], check=True, env=env)
+        _git(main, "tag", tag)
+        venv = f"venv-study-{_short(main, group)}"
+        bin_ = tmp_path / venv / "bin"
         bin_.mkdir(parents=True)
         for name, text in (("deimos", FAKE_DEIMOS), ("python", FAKE_PYTHON)):
-            (bin_ / name).write_text(text.format(python=sys.executable, venv=VENVS[commit],
+            (bin_ / name).write_text(text.format(python=sys.executable, venv=venv,
                                                  log=str(tmp_path / f"{name}.log")))
             (bin_ / name).chmod(0o755)
     return main, env
@@ -105,9 +113,9 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
         tmp_path: Path, layout: tuple[Path, dict[str, str]]) -> None:
     main, env = layout
     runs = tmp_path / "study-runs" / "quad-arm"
-    # Every run finished but seed 9 of uniform and deimos (813c5b8's) and the last four
-    # (d3f0293's); the committed ones only in results/, one more (uniform seed 0) also already
-    # in the study directory, with a checkpoint before its last rows that must stay.
+    # Every run finished but seed 9 of uniform and deimos (the paper group's) and the last four
+    # (the later group's); the committed ones only in results/, one more (uniform seed 0) also
+    # already in the study directory, with a checkpoint before its last rows that must stay.
     old = [r for r in QUEUE if r.seed == 9 and r.name in ("uniform", "deimos")]
     _finish(main / "results" / "v1" / "quad-arm", [r for r in QUEUE[:-4] if r not in old])
     _finish(runs, [r for r in QUEUE if (r.name, r.seed) == ("uniform", 0)])
@@ -130,25 +138,28 @@ def test_the_queue_copies_finished_runs_cuts_back_and_starts_the_rest_from_their
     assert (kept / "progress.csv").read_text() == rows  # a finished run is never cut back
     assert done.stdout.rstrip().endswith("queue done")
     assert not [r for r in QUEUE if not (r.directory(runs) / "done.json").exists()]
-    # The seed-9 pair is one 813c5b8 grid, from its worktree with its CLI; the four left are
-    # two pairs of one d3f0293 grid each: one process per seed.
+    # The seed-9 pair is one grid of the paper's commit, from its worktree with its CLI; the
+    # four left are two pairs of one grid each of the later commit: one process per seed.
+    paper, later = _short(main, PAPER), _short(main, LATER)
     first, *studies = _studies(tmp_path)
-    assert first["venv"] == "venv-study" and first["cwd"] == str(tmp_path / "study-wt")
+    assert first["venv"] == f"venv-study-{paper}"
+    assert first["cwd"] == str(tmp_path / f"study-wt-{paper}")
     assert " ".join(first["args"]).startswith(
         "study --task quad-arm --steps 13e6 --cells medium:0.5,medium:2,medium:10,easy:2,hard:2 "
         f"--samplers uniform,deimos --seeds 9 --workers 2 --out {runs}")
-    assert [s["venv"] for s in studies] == ["venv-study2"] * 2
-    assert {s["cwd"] for s in studies} == {str(tmp_path / "study-wt2")}
+    assert [s["venv"] for s in studies] == [f"venv-study-{later}"] * 2
+    assert {s["cwd"] for s in studies} == {str(tmp_path / f"study-wt-{later}")}
     for seed, study in zip((3, 4), studies, strict=True):
         args = " ".join(study["args"])
         assert args.startswith("study --train.task quad-arm --train.steps 13e6 ")
         assert (f"--samplers deimos-minmax-threshold,deimos-warm60=deimos --seeds {seed} "
                 "--sampler-args deimos-warm60:warmup_updates=60 --workers 2 --out "
                 f"{runs}") in args
-    for commit in (OLD, NEW):  # each worktree at its commit, each venv pinned by constraints
-        assert _git(tmp_path / TREES[commit], "rev-parse", "HEAD") == _git(
-            main, "rev-parse", commit)
-        assert (f"{VENVS[commit]} -m pip install --quiet -c {main}/constraints.txt mujoco "
+    for group, tag in TAGS.items():  # each worktree at its commit, each venv pinned
+        short = _short(main, group)
+        assert _git(tmp_path / f"study-wt-{short}", "rev-parse", "HEAD") == _git(
+            main, "rev-parse", tag)
+        assert (f"venv-study-{short} -m pip install --quiet -c {main}/constraints.txt mujoco "
                 "rsl-rl-lib") in (tmp_path / "python.log").read_text()
     again = _queue(main, env)  # nothing is left: no study, and nothing copied again
     assert again.returncode == 0 and "copied" not in again.stdout
@@ -180,4 +191,18 @@ def test_bad_settings_and_a_running_study_are_refused(
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         done = _queue(main, env)
     assert done.returncode == 1 and "a study is running in" in done.stderr
-    assert not _studies(tmp_path) and not (tmp_path / "study-wt").exists()
+    assert not _studies(tmp_path) and not list(tmp_path.glob("study-wt-*"))
+
+
+def test_the_commits_must_be_named_and_exist(
+        tmp_path: Path, layout: tuple[Path, dict[str, str]]) -> None:
+    main, env = layout
+    for variable in VARIABLES.values():
+        unset = {k: v for k, v in env.items() if k != variable}
+        done = subprocess.run(["bash", "tools/queue.sh"], cwd=main, env=unset,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 1 and f"error: set {variable} to the commit" in done.stderr
+        done = _queue(main, env, **{variable: "no-such-commit"})
+        assert done.returncode == 1
+        assert f"{variable}=no-such-commit is not a commit of this repository" in done.stderr
+    assert not _studies(tmp_path) and not list(tmp_path.glob("study-wt-*"))

@@ -34,8 +34,8 @@ def test_the_queue_holds_every_run_once_in_the_issues_order(qp: ModuleType) -> N
     assert len(names) == len(set(names)) == 4 * 3 + 2 * 10 + 2 * 3 + 2 * 5
     assert names[:4] == [("deimos-canonical", 0), ("cl", 0), ("deimos-min-threshold", 0),
                          ("rnd", 0)]
-    assert {r.commit for r in qp.QUEUE[:32]} == {qp.OLD}
-    assert {r.commit for r in qp.QUEUE[32:]} == {qp.NEW}
+    assert {r.group for r in qp.QUEUE[:32]} == {qp.PAPER}
+    assert {r.group for r in qp.QUEUE[32:]} == {qp.LATER}
 
 
 def test_pending_skips_runs_with_done_json_only(qp: ModuleType, tmp_path: Path) -> None:
@@ -50,7 +50,7 @@ def test_pending_skips_runs_with_done_json_only(qp: ModuleType, tmp_path: Path) 
 def test_a_pair_of_one_seed_is_one_study_with_one_thread_each(qp: ModuleType) -> None:
     runs, lines = qp.next_unit(qp.QUEUE)
     assert runs == qp.QUEUE[:2]
-    assert lines == ["813c5b8 deimos-canonical-cl-seed0 --task quad-arm --steps 13e6 --cells "
+    assert lines == ["paper deimos-canonical-cl-seed0 --task quad-arm --steps 13e6 --cells "
                      f"{qp.CELLS} --samplers deimos-canonical,cl --seeds 0 --workers 2"]
 
 
@@ -58,7 +58,7 @@ def test_one_run_goes_alone_when_a_pair_would_not_finish_before_the_end(qp: Modu
     # 70 minutes left: under a pair's 95, over a single run's 65.
     runs, lines = qp.next_unit(qp.QUEUE, minutes_left=70)
     assert runs == qp.QUEUE[:1]
-    assert lines == [f"813c5b8 deimos-canonical-seed0 {' '.join(qp.BASE_ARGS[qp.OLD])} "
+    assert lines == [f"paper deimos-canonical-seed0 {' '.join(qp.BASE_ARGS[qp.PAPER])} "
                      "--samplers deimos-canonical --seeds 0 --workers 1"]
     # Less than a single run's time: nothing finishes, so a pair starts for a kept machine.
     assert qp.next_unit(qp.QUEUE, minutes_left=20)[0] == qp.QUEUE[:2]
@@ -66,21 +66,23 @@ def test_one_run_goes_alone_when_a_pair_would_not_finish_before_the_end(qp: Modu
 
 
 def test_runs_of_different_seeds_and_methods_start_as_two_studies(qp: ModuleType) -> None:
-    rnd2 = qp.Run(qp.OLD, "rnd", 2)
-    tau = qp.Run(qp.NEW, "deimos-tau0.1", 0, "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1")
+    rnd2 = qp.Run(qp.PAPER, "rnd", 2)
+    tau = qp.Run(qp.LATER, "deimos-tau0.1", 0, "deimos-tau0.1=deimos",
+                 "deimos-tau0.1:threshold=0.1")
     runs, lines = qp.next_unit([rnd2, tau])
     assert runs == [rnd2, tau]
     assert lines == [
-        f"813c5b8 rnd-seed2 {' '.join(qp.BASE_ARGS[qp.OLD])} --samplers rnd --seeds 2 --workers 2",
-        f"d3f0293 deimos-tau0.1-seed0 {' '.join(qp.BASE_ARGS[qp.NEW])} --samplers "
+        f"paper rnd-seed2 {' '.join(qp.BASE_ARGS[qp.PAPER])} --samplers rnd --seeds 2 --workers 2",
+        f"later deimos-tau0.1-seed0 {' '.join(qp.BASE_ARGS[qp.LATER])} --samplers "
         "deimos-tau0.1=deimos --seeds 0 --sampler-args deimos-tau0.1:threshold=0.1 --workers 2"]
 
 
-def test_locking_commit_pairs_only_within_one_grid(qp: ModuleType) -> None:
-    tau1 = qp.Run(qp.NEW, "deimos-tau0.1", 1, "deimos-tau0.1=deimos", "deimos-tau0.1:threshold=0.1")
-    minmax0 = qp.Run(qp.NEW, "deimos-minmax-threshold", 0)
-    minmax1 = qp.Run(qp.NEW, "deimos-minmax-threshold", 1)
-    # tau seed 1 and minmax seed 0 are no grid of two, and two d3f0293 studies would share
+def test_the_locking_group_pairs_only_within_one_grid(qp: ModuleType) -> None:
+    tau1 = qp.Run(qp.LATER, "deimos-tau0.1", 1, "deimos-tau0.1=deimos",
+                  "deimos-tau0.1:threshold=0.1")
+    minmax0 = qp.Run(qp.LATER, "deimos-minmax-threshold", 0)
+    minmax1 = qp.Run(qp.LATER, "deimos-minmax-threshold", 1)
+    # tau seed 1 and minmax seed 0 are no grid of two, and two later-group studies would share
     # the directory's lock: the first one that is (minmax seed 1) is its partner.
     runs, lines = qp.next_unit([tau1, minmax0, minmax1])
     assert runs == [tau1, minmax1]
@@ -111,7 +113,7 @@ def test_main_prints_the_next_unit_and_refuses_bad_input(
     _finish(tmp_path, *(f"{r.name}/seed{r.seed}" for r in qp.QUEUE[:-1]))
     monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path)])
     qp.main()
-    assert capsys.readouterr().out.split()[:2] == ["d3f0293", "deimos-warm60-seed4"]
+    assert capsys.readouterr().out.split()[:2] == ["later", "deimos-warm60-seed4"]
     monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path), "--plan"])
     qp.main()
     assert capsys.readouterr().out.splitlines()[-1] == "1 run(s) to go"
@@ -159,8 +161,8 @@ def test_a_resumed_run_counts_only_the_share_of_its_time_still_to_go(
     _finished_run(tmp_path / "rnd" / "seed1", [0, 40, 60, 90], 100)
     _finished_run(tmp_path / "cl" / "seed0", [5, 6], 5)  # finished when it started: left out
     _finished_run(tmp_path / "cl" / "seed1", [0, 90, 95], 100)  # another length: left out
-    head, partner, fresh = qp.Run(qp.OLD, "uniform", 0), qp.Run(qp.OLD, "deimos", 0), \
-        qp.Run(qp.OLD, "uniform", 1)
+    head, partner, fresh = qp.Run(qp.PAPER, "uniform", 0), qp.Run(qp.PAPER, "deimos", 0), \
+        qp.Run(qp.PAPER, "uniform", 1)
     for run in (head, partner, fresh):  # 4 iterations: ceil(16 steps / (2 envs * 2 steps))
         run.directory(tmp_path).mkdir(parents=True)
         (run.directory(tmp_path) / "config.json").write_text(json.dumps(
