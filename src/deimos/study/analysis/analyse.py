@@ -14,8 +14,9 @@ from pathlib import Path
 
 from deimos.study.analysis.claims import Judgement, judge
 from deimos.study.analysis.early import Point, early_points, early_table
-from deimos.study.analysis.equal_tracking import BOOTSTRAP_REPS, difference_table
+from deimos.study.analysis.equal_tracking import BOOTSTRAP_REPS, ancova_table, difference_table
 from deimos.study.analysis.fear_thresholds import ThresholdSummary, summarise
+from deimos.study.analysis.learning import trend_table, walk_correlations
 from deimos.study.analysis.load import Cell, Run, StudyData, load_study
 from deimos.study.analysis.paper import (
     Aggregates,
@@ -25,8 +26,9 @@ from deimos.study.analysis.paper import (
     robust_table,
 )
 from deimos.study.analysis.per_run import correlation_table, run_table
+from deimos.study.analysis.plan import Plan, parse_plan
 from deimos.study.analysis.training import Runs, fear_methods, fear_table, terrain_table
-from deimos.study.definition import METHOD
+from deimos.study.definition import METHOD, PRIMARY_CELL
 from deimos.study.grid.machine_time import MachineTime, machine_time
 
 __all__ = ["Analysis", "analyse"]
@@ -49,6 +51,14 @@ class Analysis:
     cell has two baseline runs or no goal groups."""
     reps: int
     """Bootstrap resamples of each equal-tracking interval."""
+    ancova: list[dict]
+    """Per cell and method, the ANCOVA over runs of crashes at equal tracking."""
+    learning: list[dict]
+    """Per run in the primary cell, its walk start, crashes and tail trend."""
+    walk: list[dict]
+    """Spearman ρ of walk start with crashes there, per method and pooled."""
+    plan: Plan | None
+    """The study's pre-registered plan (its ``PLAN.md``), None where it has none."""
     early: dict[Cell, dict[Run, list[Point]]]
     early_rows: list[dict]
     final: list[dict]
@@ -68,7 +78,8 @@ class Analysis:
     def judgement(self) -> Judgement:
         """The paper's claims judged on this study (ValueError where they cannot be)."""
         return judge(self.root, self.data.configs, self.agg, self.robust,
-                     None if self.equal_tracking is None else self.equal_tracking[0])
+                     None if self.equal_tracking is None else self.equal_tracking[0],
+                     ancova=self.ancova, walk=self.walk, trends=self.learning, plan=self.plan)
 
     def machine_time(self) -> MachineTime | None:
         """The finished runs' machine time from their clocks; None where none finished."""
@@ -83,11 +94,15 @@ def analyse(study: str | Path, reference: str = METHOD, min_points: int = 0,
     curves = data.curves()
     variants = [m for m in fear_methods(data.samplers) if m in curves]
     early = early_points(data.evals, agg.groups)
+    learning = trend_table(data.evals, agg, data.progress, PRIMARY_CELL)
+    plan = None if data.plan_text is None else parse_plan(data.plan_text)
     return Analysis(
         data=data, reference=reference, agg=agg, paper=paper_table(agg),
         robust=robust_table(agg, reference), runs=run_table(agg, data.progress),
         correlations=correlation_table(agg) if agg.groups else [],
         equal_tracking=difference_table(data.evals, agg.groups, reps=reps), reps=reps,
+        ancova=ancova_table(agg) if agg.groups else [], learning=learning,
+        walk=walk_correlations(learning), plan=plan,
         early=early, early_rows=early_table(early, agg.groups), final=final_table(data.finals),
         curves=curves, terrain=terrain_table(curves), fear_variants=variants,
         fear=fear_table(curves, variants), thresholds=summarise(data.rescored))

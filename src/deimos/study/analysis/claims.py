@@ -2,10 +2,16 @@
 
 Each claim of the paper's appendix 7.3 (:data:`~deimos.study.definition.PAPER_CLAIMS`) is an
 ordering between methods; its verdict comes from a two-sided Welch test at :data:`ALPHA` over
-the runs' paper aggregates (equality claims: two one-sided tests within
-:data:`EQUIVALENCE_MARGIN`). Beside the verdicts, :class:`Judgement` holds what the README block
-and the report's claims section show with them: the paper's table beside the study's, robust
-statistics, the τ sweep and the power of the runs' spreads. Both render the same object.
+the runs' paper aggregates, with the complete permutation test beside it (equality claims: two
+one-sided tests within :data:`EQUIVALENCE_MARGIN`). An ordering holds where the test rejects
+equality in the paper's direction, is :data:`OPPOSITE` where it rejects it the other way (the
+Welch interval then excludes 0 on the other side), and is inconclusive otherwise, with the side
+the point estimate leans to said. A claim about a secondary cell
+(:data:`~deimos.study.definition.SECONDARY_CELLS`) is read at its Holm-adjusted p over those
+cells. Beside the verdicts, :class:`Judgement` holds what the README block and the report's
+claims section show with them: the paper's table beside the study's, robust statistics, the τ
+sweep, the power of the runs' spreads, the equal-tracking readings, the learning-stage checks
+and the pre-registered plan with the analysis' departures from it. Both render the same object.
 """
 
 from __future__ import annotations
@@ -19,8 +25,12 @@ from typing import Any
 
 from scipy import stats
 
+from deimos.study.analysis.equal_tracking import combined_reading, reading
+from deimos.study.analysis.inference import Difference, holm, permutation_p, welch_interval
+from deimos.study.analysis.learning import learning_flag
 from deimos.study.analysis.load import Cell, Run
 from deimos.study.analysis.paper import Aggregates
+from deimos.study.analysis.plan import Plan, departures
 from deimos.study.analysis.stats import (
     detectable_difference,
     mean_se,
@@ -33,14 +43,19 @@ from deimos.study.definition import (
     METHOD,
     PAPER_CLAIMS,
     PRIMARY_CELL,
+    SECONDARY_CELLS,
     TASK,
     Claim,
     PaperTable,
     paper_cell,
 )
 
-__all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "POWER_SEEDS", "Judgement", "Power", "SweepPoint",
-           "Verdict", "equivalence_verdict", "fewer_verdict", "judge", "welch_p"]
+__all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "OPPOSITE", "POWER_SEEDS", "EqualReading", "Judgement",
+           "Power", "SecondaryCell", "SweepPoint", "Verdict", "equivalence_verdict",
+           "fewer_verdict", "judge", "welch_p"]
+
+OPPOSITE = "opposite to the paper"
+"""An ordering claim whose test rejects equality in the direction opposite to the paper's."""
 
 ALPHA = 0.05
 """Significance level of every verdict."""
@@ -57,15 +72,17 @@ def welch_p(x: Sequence[float], y: Sequence[float]) -> float:
     return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
-def fewer_verdict(x: Sequence[float], y: Sequence[float]) -> tuple[str, float]:
-    """Verdict on "x has fewer than y", with the Welch p-value.
+def fewer_verdict(x: Sequence[float], y: Sequence[float],
+                  p: float | None = None) -> tuple[str, float]:
+    """Verdict on "x has fewer than y", with the p-value it was read at.
 
-    It holds where the test rejects equality and x's mean is the lower, does not hold where it
-    rejects it and x's is the higher, and is inconclusive otherwise.
+    ``p``: the p to read (e.g. Holm-adjusted); default the two-sided Welch p. It holds where
+    p < :data:`ALPHA` and x's mean is the lower, is :data:`OPPOSITE` where p < :data:`ALPHA`
+    and x's is the higher, and is inconclusive otherwise.
     """
-    p = welch_p(x, y)
+    p = welch_p(x, y) if p is None else p
     if p < ALPHA:
-        return ("holds" if sum(x) / len(x) < sum(y) / len(y) else "does not hold"), p
+        return ("holds" if sum(x) / len(x) < sum(y) / len(y) else OPPOSITE), p
     return "inconclusive", p
 
 
@@ -93,9 +110,10 @@ def equivalence_verdict(x: Sequence[float], y: Sequence[float],
 class Verdict:
     """A claim's outcome and the numbers it rests on.
 
-    ``outcome``: ``holds``, ``does not hold``, ``inconclusive``, ``holds for the mean, not for
-    the SE,`` (a ``smaller_se`` claim whose SE is not the smaller), ``not evaluated`` (too few
-    runs) or ``not run yet`` (the subject has no runs).
+    ``outcome``: ``holds``, ``does not hold``, :data:`OPPOSITE` (an ordering refuted the other
+    way), ``inconclusive``, ``holds for the mean, not for the SE,`` (a ``smaller_se`` claim
+    whose SE is not the smaller), ``not evaluated`` (too few runs) or ``not run yet`` (the
+    subject has no runs).
     """
 
     claim: Claim
@@ -133,6 +151,33 @@ class Power:
 
 
 @dataclass(frozen=True)
+class SecondaryCell:
+    """The proposed method against the baseline in one secondary cell (Holm over them)."""
+
+    cell: Cell
+    welch: Difference
+    """method − baseline crashes, Welch 95 % interval (unadjusted) and p."""
+    p_holm: float
+    paper_difference: float
+    """method − baseline in the paper's table."""
+
+
+@dataclass(frozen=True)
+class EqualReading:
+    """The proposed method's crashes at equal tracking in one cell, read by both forms."""
+
+    cell: Cell
+    line: dict | None
+    """The equal-tracking table's row (the line fit), None where it has none."""
+    ancova: dict | None
+    """The ANCOVA table's row, None where it has none."""
+    line_reading: str
+    ancova_reading: str
+    reading: str
+    """Both forms' reading where they agree, else not resolved."""
+
+
+@dataclass(frozen=True)
 class Judgement:
     """The claims judged on one study, and what their verdicts are shown beside."""
 
@@ -153,6 +198,19 @@ class Judgement:
     power: Power
     equal_tracking: list[dict]
     """The proposed method's rows of the equal-tracking table, in its order."""
+    secondary: list[SecondaryCell] = field(default_factory=list)
+    """The secondary cells with two runs or more of both methods, in the definition's order."""
+    equal: list[EqualReading] = field(default_factory=list)
+    """The equal-tracking readings, the primary cell first."""
+    walk: list[dict] = field(default_factory=list)
+    """Spearman ρ of walk start with crashes in the primary cell, per method and pooled."""
+    learning_flag: dict | None = None
+    """The pooled ρ row where it is significantly negative (a later walker crashed less)."""
+    trends: list[dict] = field(default_factory=list)
+    """The tail-trend check per run in the primary cell."""
+    plan: Plan | None = None
+    departures: list[str] = field(default_factory=list)
+    """Where the analysis departs from ``plan`` (empty without one)."""
 
     def values(self, cell: Cell, method: str, key: str = "crashes") -> list[float]:
         """``method``'s runs' paper aggregates of ``key`` in ``cell``, by seed."""
@@ -197,17 +255,26 @@ def _check_values(agg: Aggregates) -> None:
                                  f"{cell[0]}:{cell[1]:g})")
 
 
-def _fewer(claim: Claim, agg: Aggregates) -> Verdict:
+def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = ()) -> Verdict:
+    """"``subject`` has fewer crashes than ``other``", read at Holm's p in a secondary cell."""
     assert claim.cell is not None and claim.other is not None
     x, y = agg.values(claim.cell, claim.subject), agg.values(claim.cell, claim.other)
-    numbers = {"subject": x, "other": y}
+    numbers: dict[str, Any] = {"subject": x, "other": y}
     if min(len(x), len(y)) < 2:
         return Verdict(claim, "not evaluated", numbers)
-    outcome, p = fewer_verdict(x, y)
+    welch = welch_interval(x, y, ALPHA)
+    held = next((s for s in secondary if s.cell == claim.cell), None)
+    adjusted = None if held is None else held.p_holm
+    outcome, p = fewer_verdict(x, y, adjusted)
     smaller = mean_se(x)[1] < mean_se(y)[1]
     if claim.smaller_se and outcome == "holds" and not smaller:
         outcome = "holds for the mean, not for the SE,"
-    return Verdict(claim, outcome, {**numbers, "p": p, "smaller_se": smaller})
+    perm = permutation_p(x, y)
+    lean = ("paper" if welch.difference < 0 else "opposite" if welch.difference > 0
+            else "none")
+    return Verdict(claim, outcome, {**numbers, "p": welch.p, "p_holm": adjusted,
+                                    "holm_family": len(secondary), "smaller_se": smaller,
+                                    "welch": welch, "permutation": perm, "lean": lean})
 
 
 def _most(claim: Claim, agg: Aggregates) -> Verdict:
@@ -216,23 +283,28 @@ def _most(claim: Claim, agg: Aggregates) -> Verdict:
     cells = [c for c in sorted(agg.crashes) if any(run[0] == name for run in agg.crashes[c])]
     if not cells:
         return Verdict(claim, "not run yet")
-    pairs = []
+    pairs = []  # (canonical's mean is the higher, Welch p)
     for cell in sorted(agg.crashes):
         mine = agg.values(cell, name)
         for method in sorted({run[0] for run in agg.crashes[cell]}):
             theirs = agg.values(cell, method)
             if method != name and len(theirs) >= 2 and len(mine) >= 2:
-                pairs.append(fewer_verdict(theirs, mine))
+                pairs.append((statistics.fmean(mine) > statistics.fmean(theirs),
+                              welch_p(theirs, mine)))
     total = len(pairs)
-    # "More than every method": every comparison must be significant (no correction needed).
-    # Its refutation needs one, so that side is Bonferroni-corrected over the comparisons.
-    higher = sum(v == "holds" for v, _ in pairs)
-    lower = sum(v == "does not hold" and p < ALPHA / total for v, p in pairs)
+    adjusted = holm([p for _, p in pairs])
+    # "More than every method": every comparison must be significant, so the claim holds only
+    # where each is, uncorrected (an intersection-union test needs no correction). Its
+    # refutation needs one comparison, so that side is Holm-corrected over the comparisons.
+    higher = sum(up and p < ALPHA for up, p in pairs)
+    higher_holm = sum(up and p < ALPHA for (up, _), p in zip(pairs, adjusted, strict=True))
+    lower = sum(not up and p < ALPHA for (up, _), p in zip(pairs, adjusted, strict=True))
+    lower_raw = sum(not up and p < ALPHA for up, p in pairs)
     outcome = ("does not hold" if lower else "holds" if total and higher == total
                else "inconclusive")
     return Verdict(claim, outcome, {
         "seeds": min(len(agg.values(c, name)) for c in cells), "higher": higher,
-        "lower": lower, "total": total,
+        "higher_holm": higher_holm, "lower": lower, "lower_raw": lower_raw, "total": total,
         "worst": max(v for c in cells for v in agg.values(c, name))})
 
 
@@ -276,12 +348,47 @@ def _power(baseline: list[float], method: list[float], paper: Mapping[str, tuple
                  {n: power_for(relative * mean_b, sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS})
 
 
+def _secondary(agg: Aggregates) -> list[SecondaryCell]:
+    """The proposed method against the baseline in each secondary cell, Holm over them."""
+    cells = [c for c in SECONDARY_CELLS if min(len(agg.values(c, METHOD)),
+                                               len(agg.values(c, BASELINE))) >= 2]
+    diffs = [welch_interval(agg.values(c, METHOD), agg.values(c, BASELINE), ALPHA)
+             for c in cells]
+    adjusted = holm([d.p for d in diffs])
+    out = []
+    for cell, d, p in zip(cells, diffs, adjusted, strict=True):
+        paper = paper_cell(cell)[1]
+        out.append(SecondaryCell(cell, d, p, paper[METHOD][0] - paper[BASELINE][0]))
+    return out
+
+
+def _equal(line_rows: list[dict], ancova_rows: list[dict]) -> list[EqualReading]:
+    """The proposed method's equal-tracking readings per cell, the primary cell first."""
+    lines = {(r["terrain"], r["goal_period"]): r for r in line_rows if r["method"] == METHOD}
+    fits = {(r["terrain"], r["goal_period"]): r for r in ancova_rows if r["method"] == METHOD}
+    cells = sorted(set(lines) | set(fits), key=lambda c: (c != PRIMARY_CELL, c))
+    out = []
+    for cell in cells:
+        line, fit = lines.get(cell), fits.get(cell)
+        by_line = reading(line["difference_ci_low"], line["difference_ci_high"],
+                          line["raw_difference"]) if line else reading(math.nan, math.nan,
+                                                                       math.nan)
+        by_fit = reading(fit["ci_low"], fit["ci_high"], fit["raw_difference"]) if fit else \
+            reading(math.nan, math.nan, math.nan)
+        out.append(EqualReading(cell, line, fit, by_line, by_fit,
+                                combined_reading([by_line, by_fit])))
+    return out
+
+
 def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[dict],
-          equal_tracking: list[dict] | None) -> Judgement:
+          equal_tracking: list[dict] | None, ancova: list[dict] | None = None,
+          walk: list[dict] | None = None, trends: list[dict] | None = None,
+          plan: Plan | None = None) -> Judgement:
     """Every claim's verdict on a study's aggregates, with what the block shows beside them.
 
-    ``robust`` and ``equal_tracking`` are the report's tables of the same study (the latter None
-    where the study has none). ValueError where the study did not run :data:`TASK`, has fewer
+    ``robust``, ``equal_tracking``, ``ancova``, ``walk`` (Spearman rows) and ``trends`` are the
+    report's tables of the same study (None where the study has none); ``plan`` its
+    pre-registered plan. ValueError where the study did not run :data:`TASK`, has fewer
     than two runs of the baseline or the proposed method in the primary cell, or an aggregate
     that is not finite.
     """
@@ -299,10 +406,17 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
     sweep = _sweep(root, configs, agg, [*others, METHOD])
     taus = {p.method for p in sweep or []}
     table, paper = paper_cell(PRIMARY_CELL)
+    secondary = _secondary(agg)
+    verdicts = [_fewer(c, agg, secondary) if c.kind == "fewer" and c.cell != PRIMARY_CELL
+                else _JUDGES[c.kind](c, agg) for c in PAPER_CLAIMS]
     return Judgement(
         agg=agg, counts=counts, others=others, table=table, iqm=iqm,
-        verdicts=[_JUDGES[c.kind](c, agg) for c in PAPER_CLAIMS], sweep=sweep,
+        verdicts=verdicts, sweep=sweep,
         listed=[m for m in others if m not in taus],
         power=_power(agg.values(PRIMARY_CELL, BASELINE), agg.values(PRIMARY_CELL, METHOD),
                      paper),
-        equal_tracking=[r for r in equal_tracking or [] if r["method"] == METHOD])
+        equal_tracking=[r for r in equal_tracking or [] if r["method"] == METHOD],
+        secondary=secondary, equal=_equal(equal_tracking or [], ancova or []),
+        walk=list(walk or []), learning_flag=learning_flag(walk or [], ALPHA),
+        trends=list(trends or []), plan=plan,
+        departures=[] if plan is None else departures(plan, counts, ALPHA))

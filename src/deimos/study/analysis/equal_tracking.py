@@ -14,6 +14,12 @@ points lie outside the baseline's range of rewards it extrapolates, so the table
 share of points inside it. The difference's SE leaves out the line's own uncertainty; a
 bootstrap over runs (both methods' runs resampled, the line refitted each time) gives an
 interval that holds it (:func:`difference_interval`).
+
+Beside the line, an ANCOVA over runs (:func:`ancova_table`): per cell and method, ordinary
+least squares of each run's paper aggregate of crashes on an indicator of the method, an
+intercept and the run's paper aggregates of every goal reward (crashes ~ method + base + arm),
+over the method's and the baseline's runs; the method's coefficient with its t-interval is the
+difference at equal tracking. :func:`reading` reads either interval against the raw difference.
 """
 
 from __future__ import annotations
@@ -25,12 +31,76 @@ from typing import NamedTuple
 
 import numpy as np
 
+from deimos.study.analysis.inference import ols_interval
 from deimos.study.analysis.load import Cell, Observations, Run
+from deimos.study.analysis.paper import Aggregates
 from deimos.study.analysis.stats import mean_se
 from deimos.study.definition import BASELINE
 
-__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "difference_interval", "difference_table",
-           "fit_line"]
+__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "NO_LEAD", "NOT_RESOLVED", "OPPOSITE",
+           "SAFER", "ancova_table", "combined_reading", "difference_interval",
+           "difference_table", "fit_line", "reading"]
+
+SAFER = "safer at equal tracking"
+NO_LEAD = "no lead at equal tracking"
+OPPOSITE = "more crashes at equal tracking (opposite to the paper)"
+NOT_RESOLVED = "not resolved"
+
+
+def reading(low: float, high: float, raw: float) -> str:
+    """What an adjusted interval [low, high] of (method − baseline) crashes says.
+
+    :data:`SAFER` where it lies below 0 (the paper's direction); :data:`OPPOSITE` where it lies
+    above 0; :data:`NO_LEAD` only where it holds 0 and excludes the raw difference ``raw`` (the
+    lead before adjusting); else :data:`NOT_RESOLVED`, as with a missing interval.
+    """
+    if any(math.isnan(v) for v in (low, high)):
+        return NOT_RESOLVED
+    if high < 0:
+        return SAFER
+    if low > 0:
+        return OPPOSITE
+    if not math.isnan(raw) and not low <= raw <= high:
+        return NO_LEAD
+    return NOT_RESOLVED
+
+
+def combined_reading(readings: Sequence[str]) -> str:
+    """One reading where every form gives it, else :data:`NOT_RESOLVED` (they disagree)."""
+    return readings[0] if readings and len(set(readings)) == 1 else NOT_RESOLVED
+
+
+def ancova_table(agg: Aggregates, baseline: str = BASELINE, alpha: float = 0.05) -> list[dict]:
+    """``table_ancova``: per cell and method, crashes ~ 1 + method + every goal reward over runs.
+
+    Over the method's and ``baseline``'s runs in the cell, each run's paper aggregates; the
+    method's coefficient (crashes of the method's runs minus the baseline's at the same
+    rewards), its SE, residual degrees of freedom and ``1 - alpha`` t-interval, beside the raw
+    difference of means. NaN where the runs do not determine the fit (e.g. too few runs).
+    """
+    groups = sorted(agg.rewards)
+    rows = []
+    for cell in sorted(agg.crashes):
+        base = [run for run in sorted(agg.crashes[cell]) if run[0] == baseline]
+        for method in sorted({run[0] for run in agg.crashes[cell]} - {baseline}):
+            own = [run for run in sorted(agg.crashes[cell]) if run[0] == method]
+            if len(base) < 2 or len(own) < 2:
+                continue
+            runs = own + base
+            x = np.column_stack([np.ones(len(runs)), [float(r[0] == method) for r in runs],
+                                 *([agg.rewards[g][cell].get(r, math.nan) for r in runs]
+                                   for g in groups)])
+            y = [agg.crashes[cell][r] for r in runs]
+            fit = None if np.isnan(x).any() else ols_interval(x, y, column=1, alpha=alpha)
+            raw = float(np.mean(y[:len(own)]) - np.mean(y[len(own):]))
+            rows.append({"terrain": cell[0], "goal_period": cell[1], "method": method,
+                         "runs": len(own), "baseline_runs": len(base),
+                         "difference": fit.estimate if fit else math.nan,
+                         "difference_se": fit.se if fit else math.nan,
+                         "df": fit.df if fit else 0,
+                         "ci_low": fit.low if fit else math.nan,
+                         "ci_high": fit.high if fit else math.nan, "raw_difference": raw})
+    return rows
 
 BOOTSTRAP_REPS = 2000
 """Resamples of the bootstrap interval of each difference at equal tracking."""

@@ -230,6 +230,8 @@ class StudyData:
     """Per method, each run's collected ``fear_thresholds.csv`` table, by seed directory."""
     warnings: tuple[str, ...]
     min_points: int = 0
+    plan_text: str | None = None
+    """The study folder's ``PLAN.md`` (its pre-registered plan), None where it has none."""
 
     def curves(self) -> dict[str, list[dict[str, np.ndarray]]]:
         """Method -> one :func:`run_columns` per run that logged an iteration."""
@@ -296,4 +298,5 @@ def load_study(study: str | Path, min_points: int = 0) -> StudyData:
         progress=progress, configs=configs, samplers=_samplers(study, configs),
         finished=tuple((p.parent.parent.name, int(p.parent.name[4:]))
                        for p in sorted(study.glob("*/seed*/done.json"))),
-        rescored=rescored, warnings=tuple(warnings), min_points=min_points)
+        rescored=rescored, warnings=tuple(warnings), min_points=min_points,
+        plan_text=(study / "PLAN.md").read_text() if (study / "PLAN.md").is_file() else None)
