@@ -13,7 +13,7 @@ from scipy import stats
 
 from deimos.cli import main
 from deimos.study.analysis.analyse import analyse
-from deimos.study.analysis.claims import equivalence_verdict, fewer_verdict
+from deimos.study.analysis.claims import OPPOSITE, _equal, equivalence_verdict, fewer_verdict
 from deimos.study.analysis.stats import PAPER_POINTS, detectable_difference, power_for
 from deimos.study.report import write_report
 from deimos.study.report.claims import _equal_tracking_lines
@@ -25,7 +25,8 @@ def test_fewer_verdict_follows_welchs_test() -> None:
     # freedom, which lies between the 2.776 (two-sided 5 %) and 3.747 (2 %) of a t table.
     verdict, p = fewer_verdict([1, 2, 3], [4, 5, 6])
     assert verdict == "holds" and 0.02 < p < 0.05
-    assert fewer_verdict([4, 5, 6], [1, 2, 3]) == ("does not hold", p)
+    assert fewer_verdict([4, 5, 6], [1, 2, 3]) == (OPPOSITE, p)  # refuted the other way
+    assert fewer_verdict([1, 2, 3], [4, 5, 6], p=0.06) == ("inconclusive", 0.06)  # e.g. Holm's
     # 1,2,3 against 2,3,4: t = 1.22, far from 2.776.
     assert fewer_verdict([1, 2, 3], [2, 3, 4])[0] == "inconclusive"
     verdict, p = fewer_verdict([1], [2, 3])  # one run has no spread
@@ -72,8 +73,13 @@ def test_the_tiny_studys_block_has_its_hand_computed_numbers(tmp_path: Path, stu
     assert "(results/tiny_study/crashes_boxplot.png)" in text
     assert "P(deimos has fewer crashes than uniform) = 1.00." in text  # 10, 20 < 30, 50
     (claim,) = [line for line in block if line.startswith("- DEIMOS has fewer crashes")]
+    # Welch: difference -25, SE 11.18, t = -2.24 on 1.47 df, p = 0.20. The 6 relabellings of
+    # {10, 20, 30, 50} into 2 + 2 give d = -25, -15, 5, -5, 15, 25: |d| >= 25 in 2: p = 2/6.
     assert "*inconclusive at 2 seeds of deimos, 2 of uniform* (deimos 15.0 ± 5.0, uniform " \
-        "40.0 ± 10.0, p = 0.20;" in claim
+        "40.0 ± 10.0; deimos − uniform: -25.0, Welch 95 % CI [" in claim
+    assert "p = 0.20; exact permutation p = 0.33; the point estimate is on the paper's side, " \
+        "its test does not separate it from 0;" in claim
+    assert "Pre-registration: no pre-registered plan" in text
     assert "DEIMOS's SE is the smaller; runs: deimos 10, 20; uniform 30, 50)" in claim
     assert "on easy terrain (T = 2 s; paper: uniform 24.12 ± 2.53, deimos 54.27 ± 7.08): " \
         "*not evaluated* (it needs >= 2 runs of each at easy:2)." in text
@@ -92,28 +98,50 @@ def test_the_tiny_studys_block_has_its_hand_computed_numbers(tmp_path: Path, stu
     assert block[-3].startswith("Machine time: the 4 finished runs took")
 
 
-def test_equal_tracking_line_names_the_intervals_that_exclude_zero(study: Path) -> None:
+def test_equal_tracking_reading_rule_by_hand() -> None:
+    from deimos.study.analysis.equal_tracking import NO_LEAD, NOT_RESOLVED, SAFER, reading
+
+    assert reading(-8.0, -0.2, -12.7) == SAFER  # below 0
+    assert reading(-9.0, 3.6, -10.9) == NO_LEAD  # holds 0, excludes the raw -10.9
+    assert reading(-147.5, 43.5, -128.3) == NOT_RESOLVED  # holds 0 and the raw lead
+    assert reading(0.5, 4.0, 2.0).startswith("more crashes")  # above 0: opposite
+    assert reading(float("nan"), float("nan"), -5.0) == NOT_RESOLVED  # no interval
+
+
+def test_equal_tracking_line_reads_both_forms_per_cell(study: Path) -> None:
     columns = ["terrain", "goal_period", "method", "difference", "difference_se",
                "difference_ci_low", "difference_ci_high", "raw_difference", "raw_difference_se"]
     rows = [["medium", 2.0, "deimos", -2.6, 3.7, -9.0, 3.6, -10.9, 5.0],
             ["medium", 10.0, "deimos", -4.2, 2.2, -8.0, -0.2, -12.7, 3.0],
             ["easy", 2.0, "deimos", 1.5, 2.0, 0.5, 4.0, 2.0, 1.0]]
+    fits = [{"terrain": "medium", "goal_period": 2.0, "method": "deimos", "difference": -52.0,
+             "ci_low": -147.5, "ci_high": 43.5, "raw_difference": -128.3},
+            {"terrain": "medium", "goal_period": 10.0, "method": "deimos", "difference": -40.0,
+             "ci_low": -90.0, "ci_high": -5.0, "raw_difference": -150.0}]
     judgement = analyse(study).judgement
 
-    def line(table: list[list]) -> str:
-        found = dataclasses.replace(judgement, equal_tracking=[
-            dict(zip(columns, r, strict=True)) for r in table])
-        return _equal_tracking_lines(found)[2]
+    def line(table: list[list], ancova: list[dict]) -> str:
+        found = dataclasses.replace(judgement, equal=_equal(
+            [dict(zip(columns, r, strict=True)) for r in table], ancova))
+        return _equal_tracking_lines(found, ["arm", "base"])[2]
 
-    assert line(rows) == (
-        "medium, T = 2 s -2.6 ± 3.7 [-9.0, +3.6], against a raw -10.9 ± 5.0; the "
-        "other cells -4.2 to +1.5; intervals that exclude 0: medium, T = 10 s "
-        "[-8.0, -0.2], easy, T = 2 s [+0.5, +4.0].")
+    text = line(rows, fits)
+    # The primary cell first: the line fit reads no lead, the ANCOVA not resolved: the cell is
+    # not resolved. 2.6 of the raw 10.9 is 24 % of the lead.
+    assert text.startswith(
+        "medium, T = 2 s: line fit -2.6 ± 3.7 [-9.0, +3.6] against a raw -10.9 ± 5.0 per "
+        "evaluation (no lead at equal tracking), ANCOVA -52.0 [-147.5, +43.5] against a raw "
+        "-128.3 (not resolved): *not resolved*, 24 % of the raw lead kept by the line fit; ")
+    assert "medium, T = 10 s: line fit -4.2 ± 2.2 [-8.0, -0.2] against a raw -12.7 ± 3.0 per " \
+        "evaluation (safer at equal tracking), ANCOVA -40.0 [-90.0, -5.0] against a raw " \
+        "-150.0 (safer at equal tracking): *safer at equal tracking*" in text
+    # easy: no ANCOVA row, the line's interval above 0: the forms disagree.
+    assert "easy, T = 2 s: line fit +1.5 ± 2.0 [+0.5, +4.0] against a raw +2.0 ± 1.0 per " \
+        "evaluation (more crashes at equal tracking (opposite to the paper)), ANCOVA - " in text
     # With fewer than 3 baseline runs the report has a difference but no interval.
     rows[0][5:7] = [float("nan"), float("nan")]
-    assert line(rows).startswith("medium, T = 2 s -2.6 ± 3.7 (no bootstrap interval), against "
-                                 "a raw")
-    assert _equal_tracking_lines(dataclasses.replace(judgement, equal_tracking=[])) == []
+    assert "line fit -2.6 ± 3.7 (no bootstrap interval) against a raw" in line(rows, fits)
+    assert _equal_tracking_lines(dataclasses.replace(judgement, equal=[]), []) == []
 
 
 def test_report_cli_rewrites_only_the_block_and_is_idempotent(
@@ -212,15 +240,21 @@ GRID = {("medium:2", "uniform"): [100, 110, 120], ("medium:2", "deimos"): [10, 1
 def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> None:
     text = results_block(_synthetic(tmp_path / "a", GRID), tmp_path / "README.md")
     # deimos 15 ± 2.9 against 110 ± 5.8: t = 14.7 on 2.9 degrees of freedom; smaller SE.
+    # The exact permutation test: of the 20 splits of 6 runs into 3 + 3, only the observed
+    # split and its mirror reach |d| = 95, so p = 2/20.
     assert "Uniform on medium terrain at T = 2 s, with a smaller SE: *holds at 3 seeds of " \
-        "deimos, 3 of uniform* (deimos 15.0 ± 2.9, uniform 110.0 ± 5.8, p = 0.00; DEIMOS's SE " \
-        "is the smaller;" in text
+        "deimos, 3 of uniform* (deimos 15.0 ± 2.9, uniform 110.0 ± 5.8; deimos − uniform: " \
+        "-95.0, Welch 95 % CI [" in text
+    assert "p = 0.00; exact permutation p = 0.10; DEIMOS's SE is the smaller;" in text
+    # easy is the one secondary cell with runs here, so Holm over 1 leaves its p.
     assert "deimos 54.27 ± 7.08): *holds at 3 seeds of deimos, 3 of uniform* (uniform 20.0 ± " \
-        "5.8, deimos 110.0 ± 5.8, p = 0.00)." in text
+        "5.8, deimos 110.0 ± 5.8; uniform − deimos: -90.0, Welch 95 % CI [" in text
+    assert "Holm's p over the 1 secondary cells 0.00; exact permutation p = 0.10)." in text
     # canonical against uniform, deimos and rnd in two cells: 6 comparisons, all far above.
     assert "every cell (paper: ≈ 10 k crashes everywhere): *holds at 3 seeds* (significantly " \
-        "more in 6 of 6 method-and-cell comparisons, significantly fewer in 0 (Bonferroni " \
-        "over the 6); its highest run anywhere: 1020.0)." in text
+        "more in 6 of 6 method-and-cell comparisons uncorrected, 6 with Holm over the 6; " \
+        "significantly fewer in 0 with Holm over the 6, 0 uncorrected; its highest run " \
+        "anywhere: 1020.0)." in text
     # The same rewards for both (arm 5; base 5, 5.05, 5.1): no spread in arm, equal base.
     assert "(arm: deimos 5.00 ± 0.00, uniform 5.00 ± 0.00, holds; base: deimos 5.05 ± 0.03, " \
         "uniform 5.05 ± 0.03, holds)" in text
@@ -236,8 +270,11 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
     # not significantly below uniform's 10, 20, 30 (p = 0.08).
     low = {**GRID, ("easy:2", "deimos-canonical"): [0, 1, 2]}
     text = results_block(_synthetic(tmp_path / "b", low), tmp_path / "README.md")
+    # Holm over the 6: the two far-below comparisons have the smallest p's (well below
+    # 0.05 / 6), so both stay significant; uniform's (p = 0.08) is not, even uncorrected.
     assert "*does not hold at 3 seeds* (significantly more in 3 of 6 method-and-cell " \
-        "comparisons, significantly fewer in 2 (Bonferroni over the 6)" in text
+        "comparisons uncorrected, 3 with Holm over the 6; significantly fewer in 2 with Holm " \
+        "over the 6, 2 uncorrected" in text
 
 
 def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Path) -> None:
@@ -267,7 +304,8 @@ def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Pat
         "τ = 0.3 (`deimos-tau0.3`) 210.0 ± 5.8 (n = 3; runs 200.0, 210.0, 220.0; p = 0.00, "
         "more); τ = 0.5 (`deimos`) 15.0 ± 2.9 (n = 3; runs 10.0, 15.0, 20.0; p = 0.00, fewer); "
         "τ = 0.9 (`deimos-tau0.9`) 40.0 (n = 1; one run: no test). Significantly fewer crashes "
-        "than uniform at 1 of the 3 tested, more at 1.")
+        "than uniform at 1 of the 3 tested, more at 1 (uncorrected); with Holm over the 3, "
+        "fewer at 1, more at 1.")
     study = _synthetic(tmp_path / "c", grid, configs)
     config = study / "deimos-tau0.3" / "seed1" / "config.json"
     good = config.read_text()

@@ -210,6 +210,7 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
                         "## Crashes at equal tracking",
                         "## Before the tail: when the runs start to walk (terrain medium, "
                         "T = 2.0 s)",
+                        "## Learning stage (terrain medium, T = 2.0 s)",
                         "## Final policy (5x env-steps per cell)", "## Training curves",
                         "## Training terrain level", "## Fear-network diagnostics",
                         "## The paper's claims"]

@@ -33,9 +33,11 @@ def _same(a: str, b: str) -> bool:
     return (math.isnan(x) and math.isnan(y)) or math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9)
 
 
-def _assert_same_tables(before: Path, after: Path) -> None:
+def _assert_same_tables(before: Path, after: Path, new: tuple[str, ...] = ()) -> None:
+    """``before``'s tables are ``after``'s, which may add the tables ``new``."""
     names = sorted(p.name for p in before.glob("table_*.csv"))
-    assert names and names == sorted(p.name for p in after.glob("table_*.csv"))
+    assert names and names == sorted(p.name for p in after.glob("table_*.csv")
+                                     if p.name not in new)
     for name in names:
         with (before / name).open(newline="") as f:
             old = list(csv.reader(f))
@@ -61,7 +63,9 @@ def _copy_runs(src: Path, dest: Path) -> Path:
 def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> None:
     study = _copy_runs(FIXTURES / "tiny_study", tmp_path / "tiny_study")
     write_report(study)
-    _assert_same_tables(FIXTURES / "tiny_study_tables", study)
+    # Issue 31 added the ANCOVA, per-run learning-stage and walk-start tables.
+    _assert_same_tables(FIXTURES / "tiny_study_tables", study,
+                        new=("table_ancova.csv", "table_learning.csv", "table_walk.csv"))
 
 
 @pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")

@@ -265,7 +265,7 @@ def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = (
     welch = welch_interval(x, y, ALPHA)
     held = next((s for s in secondary if s.cell == claim.cell), None)
     adjusted = None if held is None else held.p_holm
-    outcome, p = fewer_verdict(x, y, adjusted)
+    outcome, _ = fewer_verdict(x, y, adjusted)
     smaller = mean_se(x)[1] < mean_se(y)[1]
     if claim.smaller_se and outcome == "holds" and not smaller:
         outcome = "holds for the mean, not for the SE,"
@@ -365,7 +365,8 @@ def _secondary(agg: Aggregates) -> list[SecondaryCell]:
 def _equal(line_rows: list[dict], ancova_rows: list[dict]) -> list[EqualReading]:
     """The proposed method's equal-tracking readings per cell, the primary cell first."""
     lines = {(r["terrain"], r["goal_period"]): r for r in line_rows if r["method"] == METHOD}
-    fits = {(r["terrain"], r["goal_period"]): r for r in ancova_rows if r["method"] == METHOD}
+    fits = {(r["terrain"], r["goal_period"]): r for r in ancova_rows
+            if r["method"] == METHOD and not math.isnan(r["ci_low"])}  # determined fits only
     cells = sorted(set(lines) | set(fits), key=lambda c: (c != PRIMARY_CELL, c))
     out = []
     for cell in cells:

@@ -37,9 +37,20 @@ from deimos.study.analysis.paper import Aggregates
 from deimos.study.analysis.stats import mean_se
 from deimos.study.definition import BASELINE
 
-__all__ = ["BOOTSTRAP_REPS", "MIN_BOOTSTRAP_BASELINE", "NO_LEAD", "NOT_RESOLVED", "OPPOSITE",
-           "SAFER", "ancova_table", "combined_reading", "difference_interval",
-           "difference_table", "fit_line", "reading"]
+__all__ = [
+    "BOOTSTRAP_REPS",
+    "MIN_BOOTSTRAP_BASELINE",
+    "NOT_RESOLVED",
+    "NO_LEAD",
+    "OPPOSITE",
+    "SAFER",
+    "ancova_table",
+    "combined_reading",
+    "difference_interval",
+    "difference_table",
+    "fit_line",
+    "reading",
+]
 
 SAFER = "safer at equal tracking"
 NO_LEAD = "no lead at equal tracking"

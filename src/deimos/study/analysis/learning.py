@@ -1,11 +1,12 @@
-"""The learning stage: did a method crash less, or only learn to walk later?
+"""The learning stage: whether a method crashed less, or only learned to walk later.
 
 Two checks on the primary cell, beside the paper aggregate:
 
 - **Walk start and crashes.** A run's walk start is the iteration of its curriculum turn
   (:func:`~deimos.study.analysis.training.lowest_level_iteration`: the training terrain level
-  falls while the robots stand and rises once they walk their goals; no per-iteration walk
-  threshold is logged, and v1's ρ = −0.51 was found with this iteration). Spearman's ρ between
+  falls while the robots stand and rises once they walk their goals; the training base reward
+  is logged too, but the project defines no walk threshold on it, and v1's ρ = −0.51 was
+  found with this iteration). Spearman's ρ between
   it and the run's paper aggregate of crashes, per method and pooled over the baseline's and the
   proposed method's runs (:func:`walk_correlations`). A significantly negative pooled ρ says a
   later walker crashed less, so a difference of crashes may measure learning speed.

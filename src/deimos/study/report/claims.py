@@ -15,8 +15,19 @@ from pathlib import Path
 
 from deimos.study.analysis.analyse import Analysis
 from deimos.study.analysis.claims import ALPHA, EQUIVALENCE_MARGIN, POWER_SEEDS, Judgement, Verdict
+from deimos.study.analysis.inference import holm
+from deimos.study.analysis.learning import POOLED, TAIL_BAND, TAIL_SHARE
+from deimos.study.analysis.plan import provisional
 from deimos.study.analysis.stats import mean_se
-from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, WALK_GROUP, Cell, primary_first
+from deimos.study.definition import (
+    BASELINE,
+    METHOD,
+    PRIMARY_CELL,
+    SECONDARY_CELLS,
+    WALK_GROUP,
+    Cell,
+    primary_first,
+)
 from deimos.study.grid.machine_time import MAX_GAP_MIN
 from deimos.study.report import templates as t
 from deimos.study.report.tables import pm, preset_levels
@@ -85,14 +96,19 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
             name=m, mse=mse(PRIMARY_CELL, m), n=j.counts[m],
             runs=", ".join(f"{v:.1f}" for v in j.values(PRIMARY_CELL, m)), method=METHOD,
             p=f"{j.p_fewer(m):.2f}") for m in j.listed))]
-    lines += ["", t.CLAIMS_HEAD.format(alpha=ALPHA, margin=EQUIVALENCE_MARGIN)]
+    lines += ["", _plan_line(j), "",
+              t.CLAIMS_HEAD.format(alpha=ALPHA, margin=EQUIVALENCE_MARGIN,
+                                   secondary=len(SECONDARY_CELLS))]
     lines += [_verdict_line(v, j, mse) for v in j.verdicts]
+    if j.secondary:
+        lines += ["", _secondary_line(j)]
     if j.sweep:
         lines += ["", _sweep_line(j)]
     lines += ["", _power_line(j, study)]
-    lines += _equal_tracking_lines(j)
+    lines += _equal_tracking_lines(j, a.agg.groups)
     lines += _training_lines(a)
     lines += _early_lines(a)
+    lines += _learning_lines(j)
     lines += _correlation_lines(a)
     lines += _machine_time_lines(a, study)
     return lines
@@ -106,7 +122,8 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
         seeds = f"{n['seeds']} seeds"
         return t.CLAIM[c.key].format(subject=c.subject, verdict=t.VERDICT.format(
             outcome=v.outcome, seeds=seeds), higher=n["higher"], total=n["total"],
-            lower=n["lower"], worst=n["worst"])
+            higher_holm=n["higher_holm"], lower=n["lower"], lower_raw=n["lower_raw"],
+            worst=n["worst"])
     assert c.cell is not None and c.other is not None
     x, y = j.values(c.cell, c.subject), j.values(c.cell, c.other)
     # The claim's seeds name the paper's method first, then the baseline.
@@ -124,21 +141,42 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     if v.outcome == "not evaluated":
         return t.NOT_EVALUATED[c.key].format(**common, **paper,
                                              cell=f"{c.cell[0]}:{c.cell[1]:g}")
+    if c.cell == PRIMARY_CELL and (note := provisional(j.plan, j.counts, METHOD)
+                                   or provisional(j.plan, j.counts, BASELINE)):
+        common["verdict"] += t.PROVISIONAL.format(text=note)
     if c.kind == "near":
         groups = "; ".join(t.CLAIM_GROUP.format(
             group=g, subject=c.subject, x=mse(c.cell, c.subject, f"reward_{g}", 2),
             other=c.other, y=mse(c.cell, c.other, f"reward_{g}", 2), outcome=word)
             for g, word in n["groups"].items())
         return t.CLAIM[c.key].format(**common, groups=groups)
+    w = n["welch"]
+    difference = t.DIFFERENCE.format(first=c.subject, second=c.other, difference=w.difference,
+                                     low=w.low, high=w.high, p=w.p)
+    if n["p_holm"] is not None:
+        difference += t.HOLM_P.format(family=n["holm_family"], p=n["p_holm"])
+    perm_p, exact = n["permutation"]
+    flag = j.learning_flag if c.cell == PRIMARY_CELL else None
     return t.CLAIM[c.key].format(
-        **common, **paper, x=mse(c.cell, c.subject), y=mse(c.cell, c.other), p=n["p"],
+        **common, **paper, x=mse(c.cell, c.subject), y=mse(c.cell, c.other),
+        difference=difference,
+        permutation=t.PERMUTATION.format(kind=t.PERMUTATION_KIND[exact], p=perm_p),
+        lean=t.LEAN[n["lean"]] if v.outcome == "inconclusive" else "",
         se="smaller" if n["smaller_se"] else "larger",
-        runs_x=", ".join(f"{v:.0f}" for v in x), runs_y=", ".join(f"{v:.0f}" for v in y))
+        runs_x=", ".join(f"{v:.0f}" for v in x), runs_y=", ".join(f"{v:.0f}" for v in y),
+        flag="" if flag is None else t.LEARNING_FLAG.format(
+            rho=flag["rho"], p=flag["p"], runs=flag["runs"], pooled=POOLED))
 
 
 def _sweep_line(j: Judgement) -> str:
     assert j.sweep is not None
     parts, tested, fewer, more = [], 0, 0, 0
+    judged_points = [p for p in j.sweep if not math.isnan(p.p)]
+    adjusted = holm([p.p for p in judged_points])
+    fewer_holm = sum(q < ALPHA and p.outcome == "holds"
+                     for p, q in zip(judged_points, adjusted, strict=True))
+    more_holm = sum(q < ALPHA and p.outcome != "holds"
+                    for p, q in zip(judged_points, adjusted, strict=True))
     for point in j.sweep:
         if math.isnan(point.p):
             judged = t.SWEEP_ONE_RUN if len(point.values) < 2 else t.SWEEP_NO_SPREAD
@@ -147,7 +185,7 @@ def _sweep_line(j: Judgement) -> str:
                                                               t.SWEEP_NO_DIFFERENCE)
             tested += 1
             fewer += point.outcome == "holds"
-            more += point.outcome == "does not hold"
+            more += point.outcome not in ("holds", "inconclusive")
         runs = ("; runs " + ", ".join(f"{v:.1f}" for v in point.values)
                 if 1 < len(point.values) <= LISTED_RUNS else "")
         parts.append(t.SWEEP_POINT.format(tau=point.tau, method=point.method,
@@ -155,7 +193,8 @@ def _sweep_line(j: Judgement) -> str:
                                           n=len(point.values), runs=runs, judged=judged))
     return t.SWEEP.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
                           mse=pm(*j.summary(PRIMARY_CELL, BASELINE), 1), alpha=ALPHA,
-                          points="; ".join(parts), fewer=fewer, tested=tested, more=more)
+                          points="; ".join(parts), fewer=fewer, tested=tested, more=more,
+                          fewer_holm=fewer_holm, more_holm=more_holm)
 
 
 def _power_line(j: Judgement, study: str) -> str:
@@ -170,9 +209,32 @@ def _power_line(j: Judgement, study: str) -> str:
         power0=100 * p.power[n0], power1=100 * p.power[n1], study=study)
 
 
-def _equal_tracking_lines(j: Judgement) -> list[str]:
-    rows = j.equal_tracking
-    if not rows:
+def _plan_line(j: Judgement) -> str:
+    """Whether the study was pre-registered, and where the analysis departs from the plan."""
+    if j.plan is None:
+        return t.NO_PLAN
+    return t.PLAN.format(
+        primary=cell_text(j.plan.primary_cell), secondary=len(j.plan.secondary_cells),
+        seeds=", ".join(f"{m} {n}" for m, n in j.plan.seeds.items()),
+        departures="; ".join(j.departures) or t.NO_DEPARTURE)
+
+
+def _secondary_line(j: Judgement) -> str:
+    """The proposed method against the baseline in each secondary cell, Holm over them."""
+    cells = [t.SECONDARY_CELL.format(cell_text=cell_text(s.cell), difference=s.welch.difference,
+                                     low=s.welch.low, high=s.welch.high, p=s.welch.p,
+                                     p_holm=s.p_holm, paper=s.paper_difference)
+             for s in j.secondary]
+    return t.SECONDARY.format(
+        method=METHOD, baseline=BASELINE, n=len(j.secondary), cells="; ".join(cells),
+        raw=sum(s.welch.p < ALPHA for s in j.secondary),
+        holm=sum(s.p_holm < ALPHA for s in j.secondary),
+        same=sum((s.welch.difference < 0) == (s.paper_difference < 0) for s in j.secondary))
+
+
+def _equal_tracking_lines(j: Judgement, groups: list[str]) -> list[str]:
+    """Per cell, the line fit's and the ANCOVA's difference at equal tracking and their reading."""
+    if not j.equal:
         return []
 
     def ci(r: dict) -> str:
@@ -181,23 +243,46 @@ def _equal_tracking_lines(j: Judgement) -> list[str]:
             return t.NO_INTERVAL
         return f"[{low:+.1f}, {high:+.1f}]"
 
-    med = next((r for r in rows if (r["terrain"], r["goal_period"]) == PRIMARY_CELL), None)
-    excluding = [r for r in rows if r["difference_ci_low"] > 0 or r["difference_ci_high"] < 0]
-    text = []
-    if med is not None:
-        def diff(key: str) -> str:
-            return pm(med[key], med[f"{key}_se"], 1, sign=True)
+    parts = []
+    for e in j.equal:
+        line, fit = e.line, e.ancova
+        if line is None:
+            diff, interval, raw = "-", "", "-"
+        else:
+            diff = pm(line["difference"], line["difference_se"], 1, sign=True)
+            interval, raw = ci(line), pm(line["raw_difference"], line["raw_difference_se"], 1,
+                                         sign=True)
+        ancova = t.NO_ANCOVA if fit is None or math.isnan(fit["ci_low"]) else (
+            f"{fit['difference']:+.1f} [{fit['ci_low']:+.1f}, {fit['ci_high']:+.1f}]")
+        text = t.EQUAL_CELL.format(
+            cell_text=cell_text(e.cell), difference=diff, ci=interval, raw=raw,
+            line_reading=e.line_reading, ancova=ancova,
+            ancova_raw=math.nan if fit is None else fit["raw_difference"],
+            ancova_reading=e.ancova_reading, reading=e.reading)
+        if line is not None and line["raw_difference"] < 0 and line["difference"] < 0:
+            text += t.EQUAL_KEPT.format(kept=100 * line["difference"] / line["raw_difference"])
+        parts.append(text)
+    return ["", t.EQUAL.format(groups=" + ".join(groups)), "; ".join(parts) + ".", ""]
 
-        text.append(t.EQUAL_PRIMARY.format(cell_text=cell_text(PRIMARY_CELL),
-                                           difference=diff("difference"), ci=ci(med),
-                                           raw=diff("raw_difference")))
-    rest = [r["difference"] for r in rows if r is not med]
-    if rest:
-        text.append(t.EQUAL_REST.format(low=min(rest), high=max(rest)))
-    text.append(t.EQUAL_EXCLUDING.format(cells=", ".join(
-        f"{cell_text((r['terrain'], r['goal_period']))} {ci(r)}" for r in excluding)
-        if excluding else "none"))
-    return ["", t.EQUAL, "; ".join(text) + ".", ""]
+
+def _learning_lines(j: Judgement) -> list[str]:
+    """Spearman ρ of walk start with crashes, and the tail-trend check, in the primary cell."""
+    if not j.walk and not j.trends:
+        return []
+    order = [BASELINE, METHOD, POOLED]
+    shown = sorted((r for r in j.walk if r["method"] in order),
+                   key=lambda r: order.index(r["method"]))
+    walk = ", ".join(t.LEARNING_WALK.format(**r) for r in shown) or "-"
+    trends = []
+    for method in (BASELINE, METHOD):
+        rows = [r for r in j.trends if r["method"] == method and r["converged"] is not None]
+        if rows:
+            trends.append(t.LEARNING_TREND.format(
+                method=method, runs=len(rows), converged=sum(r["converged"] for r in rows),
+                rising=sum(r["rising"] for r in rows)))
+    return [t.LEARNING.format(cell_text=cell_text(PRIMARY_CELL), walk=walk,
+                              share=100 * TAIL_SHARE, band=100 * TAIL_BAND,
+                              trends="; ".join(trends) or "-"), ""]
 
 
 def _training_lines(a: Analysis) -> list[str]:

@@ -14,6 +14,7 @@ from typing import NamedTuple
 from deimos.study.analysis.analyse import Analysis
 from deimos.study.analysis.equal_tracking import MIN_BOOTSTRAP_BASELINE
 from deimos.study.analysis.fear_thresholds import TAIL
+from deimos.study.analysis.learning import EXACT_SPEARMAN, TAIL_BAND, TAIL_SHARE
 from deimos.study.analysis.stats import PAPER_POINTS
 from deimos.study.analysis.training import FEAR_QUANTITIES
 from deimos.study.definition import BASELINE, PRIMARY_CELL
@@ -163,7 +164,54 @@ def equal_tracking(a: Analysis) -> Section:
         lines.append(f"| {cell[0]} | {cell[1]} | {r['method']} | {r['runs']} | "
                      f"{pm(r['residual_mean'], r['residual_se'], 2, sign=True)} | "
                      + " | ".join(shown) + f" | {r['inside_range']:.2f} |")
-    return Section([*lines, ""], {"table_equal_tracking": table})
+    tables = {"table_equal_tracking": table}
+    if a.ancova:
+        lines += ["", t.ANCOVA_TEXT.format(groups=", ".join(a.agg.groups), baseline=BASELINE),
+                  "", "| terrain | T | method | runs | difference ± SE | 95 % interval | df | "
+                  "raw difference |", "|---|---|---|---|---|---|---|---|"]
+        for r in a.ancova:
+            interval = "-" if math.isnan(r["ci_low"]) else (
+                f"[{_signed(r['ci_low'])}, {_signed(r['ci_high'])}]")
+            lines.append(f"| {r['terrain']} | {r['goal_period']} | {r['method']} | "
+                         f"{r['runs']} + {r['baseline_runs']} | "
+                         f"{pm(r['difference'], r['difference_se'], 2, sign=True)} | "
+                         f"{interval} | {r['df']} | {_signed(r['raw_difference'])} |")
+        tables["table_ancova"] = a.ancova
+    return Section([*lines, ""], tables)
+
+
+def learning(a: Analysis) -> Section:
+    """Per run in the primary cell: walk start, crashes, tail trend; and Spearman's ρ."""
+    if not a.learning:
+        return _EMPTY
+
+    def num(v: float, digits: int = 1) -> str:
+        return "-" if math.isnan(v) else f"{v:+.{digits}f}"
+
+    lines = [t.LEARNING_SECTION.format(terrain=PRIMARY_CELL[0], period=PRIMARY_CELL[1]), "",
+             t.LEARNING_TEXT.format(share=100 * TAIL_SHARE, band=100 * TAIL_BAND,
+                                    exact=EXACT_SPEARMAN), "",
+             "| method | seed | walk start | crashes | tail from (points) | largest departure | "
+             "slope per 100 iterations [95 %] | within | rising | converged |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in a.learning:
+        if r["converged"] is None:
+            check = ["-", "-", "-", "-", "-", "-"]
+        else:
+            check = [f"{r['tail_from']} ({r['tail_points']})", f"{r['max_deviation']:.2f}",
+                     f"{num(r['slope_per_100'])} [{num(r['slope_low_per_100'])}, "
+                     f"{num(r['slope_high_per_100'])}]",
+                     *("yes" if r[k] else "no" for k in ("within", "rising", "converged"))]
+        walk = "-" if r["walk_start"] is None else str(r["walk_start"])
+        lines.append(f"| {r['method']} | {r['seed']} | {walk} | {r['crashes']:.1f} | "
+                     + " | ".join(check) + " |")
+    tables = {"table_learning": a.learning}
+    if a.walk:
+        lines += ["", "| runs of | runs | Spearman ρ | p |", "|---|---|---|---|"]
+        lines += [f"| {r['method']} | {r['runs']} | {r['rho']:+.2f} | {r['p']:.3f} |"
+                  for r in a.walk]
+        tables["table_walk"] = a.walk
+    return Section([*lines, ""], tables)
 
 
 def early(a: Analysis) -> Section:
@@ -312,7 +360,8 @@ def claims(a: Analysis) -> Section:
 
 
 SECTIONS: tuple[Callable[[Analysis], Section], ...] = (
-    head, paper, robust, per_run, equal_tracking, early, final, training, terrain, fear,
+    head, paper, robust, per_run, equal_tracking, early, learning, final, training, terrain,
+    fear,
     thresholds, fear_maps, claims)
 """The sections of ``report.md``, in order."""
 

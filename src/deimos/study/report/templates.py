@@ -135,22 +135,46 @@ IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline};
 IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
 OTHERS = "The other methods there: {methods}."
 OTHER = "`{name}` {mse} (n = {n}; runs {runs}; P({method} fewer) = {p})"
-CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}; "
-               "\"nearly the same\": within ± {margin:.0%} of Uniform's mean by two one-sided "
-               "tests):")
+CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}, the "
+               "complete permutation test of the difference of means beside it; a claim about a "
+               "secondary cell is read at Holm's p over the {secondary} secondary cells; an "
+               "ordering refuted the other way is *opposite to the paper*; \"nearly the "
+               "same\": within ± {margin:.0%} of Uniform's mean by two one-sided tests):")
+NO_PLAN = ("Pre-registration: no pre-registered plan (the study's folder has no PLAN.md), so "
+           "every verdict below was read after the runs.")
+PLAN = ("Pre-registration: the study's PLAN.md (primary cell {primary}, Holm over {secondary} "
+        "secondary cells, verdicts read at the planned counts: {seeds}). Departures from it: "
+        "{departures}.")
+NO_DEPARTURE = "none"
+PROVISIONAL = "; {text}"
+DIFFERENCE = ("{first} − {second}: {difference:+.1f}, Welch 95 % CI [{low:+.1f}, {high:+.1f}], "
+              "p = {p:.2f}")
+HOLM_P = ", Holm's p over the {family} secondary cells {p:.2f}"
+PERMUTATION = "; {kind} permutation p = {p:.2f}"
+PERMUTATION_KIND = {True: "exact", False: "Monte-Carlo"}
+LEAN = {"paper": "; the point estimate is on the paper's side, its test does not separate it "
+                 "from 0",
+        "opposite": "; the point estimate is opposite to the paper's, its test does not "
+                    "separate it from 0",
+        "none": ""}
+LEARNING_FLAG = ("; a later walker crashed less (Spearman ρ = {rho:+.2f}, p = {p:.2f}, over the "
+                 "{runs} {pooled} runs, walk start against crashes here), so this may measure "
+                 "learning speed")
 VERDICT = "{outcome} at {seeds}"
 SEEDS_TWO = "{n_subject} seeds of {subject}, {n_other} of {other}"
 CLAIM = {
     "safer": ("- DEIMOS has fewer crashes than Uniform on medium terrain at T = 2 s, with a "
-              "smaller SE: *{verdict}* ({subject} {x}, {other} {y}, p = {p:.2f}; DEIMOS's SE is "
-              "the {se}; runs: {subject} {runs_x}; {other} {runs_y})."),
+              "smaller SE: *{verdict}* ({subject} {x}, {other} {y}; {difference}{permutation}"
+              "{lean}; DEIMOS's SE is the {se}; runs: {subject} {runs_x}; {other} {runs_y})"
+              "{flag}."),
     "easy": ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: {subject} "
-             "{paper_x}, {other} {paper_y}): *{verdict}* ({subject} {x}, {other} {y}, "
-             "p = {p:.2f})."),
+             "{paper_x}, {other} {paper_y}): *{verdict}* ({subject} {x}, {other} {y}; "
+             "{difference}{permutation}{lean})."),
     "canonical": ("- `{subject}` crashes more than every other method in every cell (paper: "
                   "≈ 10 k crashes everywhere): *{verdict}* (significantly more in {higher} of "
-                  "{total} method-and-cell comparisons, significantly fewer in {lower} "
-                  "(Bonferroni over the {total}); its highest run anywhere: {worst:.1f})."),
+                  "{total} method-and-cell comparisons uncorrected, {higher_holm} with Holm over "
+                  "the {total}; significantly fewer in {lower} with Holm over the {total}, "
+                  "{lower_raw} uncorrected; its highest run anywhere: {worst:.1f})."),
     "tracking": ("- DEIMOS's goal rewards are nearly the same as Uniform's (medium, T = 2 s, 0 "
                  "to 10): *{verdict}* ({groups})."),
 }
@@ -163,9 +187,17 @@ NOT_EVALUATED = {
 NOT_RUN = "- `{subject}` crashes more than every other method: *not run yet*."
 SWEEP = ("The τ sweep (DEIMOS's rule at each threshold tried; {cell_text}, against {baseline}'s "
          "{mse}, two-sided Welch at α = {alpha} each, uncorrected): {points}. Significantly "
-         "fewer crashes than {baseline} at {fewer} of the {tested} tested, more at {more}.")
+         "fewer crashes than {baseline} at {fewer} of the {tested} tested, more at {more} "
+         "(uncorrected); with Holm over the {tested}, fewer at {fewer_holm}, more at "
+         "{more_holm}.")
+SECONDARY = ("The paper's other cells (secondary; {method} − {baseline} crashes, Welch 95 % CI "
+             "unadjusted, p, then Holm's p over the {n}): {cells}. Significantly different in "
+             "{raw} of {n} uncorrected, {holm} of {n} with Holm; the point estimate's sign is "
+             "the paper's in {same} of {n}.")
+SECONDARY_CELL = ("{cell_text} {difference:+.1f} [{low:+.1f}, {high:+.1f}], p = {p:.2f}, Holm "
+                  "{p_holm:.2f} (paper {paper:+.1f})")
 SWEEP_POINT = "τ = {tau:g} (`{method}`) {mse} (n = {n}{runs}; {judged})"
-SWEEP_WORDS = {"holds": "fewer", "does not hold": "more"}
+SWEEP_WORDS = {"holds": "fewer", "opposite to the paper": "more"}
 SWEEP_NO_DIFFERENCE = "no significant difference"
 SWEEP_ONE_RUN = "one run: no test"
 SWEEP_NO_SPREAD = "no spread: no test"
@@ -176,9 +208,18 @@ POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, wi
          "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
          "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
          "{n1} (`python bench/study_power.py {study}` for other counts).")
-EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"; crashes per evaluation "
-         "against Uniform's line at the same goal rewards, bootstrap 95 % over runs):")
-EQUAL_PRIMARY = "{cell_text} {difference} {ci}, against a raw {raw}"
+EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"), two forms: the line fit "
+         "(crashes per evaluation against Uniform's line at the same goal rewards, bootstrap "
+         "95 % over runs) and an ANCOVA over runs (each run's paper aggregate of crashes ~ "
+         "method + {groups} reward, OLS, 95 % t-interval of the method's coefficient). Each "
+         "interval is read as *safer at equal tracking* where it lies below 0, *no lead at "
+         "equal tracking* only where it holds 0 and excludes the raw difference, else *not "
+         "resolved*; a cell's reading is the forms' where they agree, else not resolved:")
+EQUAL_CELL = ("{cell_text}: line fit {difference} {ci} against a raw {raw} per evaluation "
+              "({line_reading}), ANCOVA {ancova} against a raw {ancova_raw:+.1f} "
+              "({ancova_reading}): *{reading}*")
+EQUAL_KEPT = ", {kept:.0f} % of the raw lead kept by the line fit"
+NO_ANCOVA = "-"
 EQUAL_REST = "the other cells {low:+.1f} to {high:+.1f}"
 EQUAL_EXCLUDING = "intervals that exclude 0: {cells}"
 NO_INTERVAL = "(no bootstrap interval)"
@@ -193,6 +234,29 @@ TURNED = "{turned} of {seeds} turned"
 BEFORE_TAIL = ("Before the tail (report, \"Before the tail\"; {cell_text}): the runs' base reward "
                "(0 to 1) and crashes at each earlier evaluation, median (lowest–highest); a "
                "policy that still stands has a low reward and few crashes:")
+LEARNING = ("Learning stage (report, \"Learning stage\"; {cell_text}): Spearman ρ of a run's "
+            "walk start (its curriculum turn) with its crashes: {walk}. Tail trend over the "
+            "last {share:.0f} % of each run's iterations (converged: the rolled crashes within "
+            "± {band:.0f} % of their mean and no rising Theil–Sen trend): {trends}.")
+LEARNING_WALK = "{method} {rho:+.2f} (p = {p:.2f}, {runs} runs)"
+LEARNING_TREND = "{method} converged in {converged} of {runs}, rising in {rising}"
+ANCOVA_TEXT = ("ANCOVA over runs (`table_ancova.csv`): per cell and method, ordinary least "
+               "squares of each run's paper aggregate of crashes on an intercept, an indicator "
+               "of the method and the run's paper aggregates of the {groups} rewards, over the "
+               "method's and `{baseline}`'s runs; the method's coefficient (crashes above "
+               "`{baseline}`'s at the same rewards) with its SE and 95 % t-interval, beside the "
+               "raw difference of means.")
+LEARNING_SECTION = "## Learning stage (terrain {terrain}, T = {period} s)"
+LEARNING_TEXT = ("Per run (`table_learning.csv`): its walk start (the iteration of its curriculum "
+                 "turn, as in the terrain section; - where it has not turned), its paper "
+                 "aggregate of crashes, and the tail-trend check over the last {share:.0f} % of "
+                 "its iterations: the rolled crashes' (window 5) largest departure from their "
+                 "mean there, as a share of it (*within* at most {band:.0f} %), and the Theil–Sen "
+                 "slope of the crashes per evaluation in crashes per 100 iterations with its 95 % "
+                 "interval (*rising* where it lies above 0). Below it, Spearman's ρ of walk start "
+                 "with crashes (`table_walk.csv`; exact p up to {exact} runs): a significantly "
+                 "negative ρ says the runs that walked later crashed less, so a difference of "
+                 "crashes may measure learning speed.")
 CORRELATIONS = ("Per run, how crashes follow tracking (report, \"Per run\"; Pearson r over a "
                 "method's runs, lowest to highest over the cells): {parts}.")
 CORRELATION = "against {group} tracking {ranges}"
