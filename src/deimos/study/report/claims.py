@@ -51,11 +51,13 @@ def _capital(text: str) -> str:
 
 
 def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
-                boxplot: bool = True) -> list[str]:
+                boxplot: bool = True, before_tail: bool = True) -> list[str]:
     """The claims' lines for the file ``target`` (links relative to its folder).
 
     ``study``: how a command run in ``target``'s folder names the study (default: as the
-    analysis was given it); ``boxplot``: show the crashes' box plot (``report.md`` has it).
+    analysis was given it); ``boxplot``: show the crashes' box plot (``report.md`` has it);
+    ``before_tail``: the table of evaluations before the tail (the README leaves it to
+    ``report.md``, for its length).
     """
     from deimos.study.report.tables import readme_path
 
@@ -107,7 +109,7 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     lines += ["", _power_line(j, study)]
     lines += _equal_tracking_lines(j, a.agg.groups)
     lines += _training_lines(a)
-    lines += _early_lines(a)
+    lines += _early_lines(a) if before_tail else []
     lines += _learning_lines(j)
     lines += _correlation_lines(a)
     lines += _machine_time_lines(a, study)

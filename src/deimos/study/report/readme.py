@@ -34,7 +34,7 @@ def results_block(study: str | Path | Analysis, readme: str | Path) -> str:
     where = readme_path(a.root, readme)
     command = f"deimos report {where} --readme {readme.name}"
     return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "",
-                      *claim_lines(a, a.judgement, readme, where), END])
+                      *claim_lines(a, a.judgement, readme, where, before_tail=False), END])
 
 
 def update_readme(study: str | Path | Analysis, readme: str | Path) -> Path:
