@@ -23,8 +23,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scipy import stats
-
 from deimos.study.analysis.equal_tracking import combined_reading, reading
 from deimos.study.analysis.inference import Difference, holm, permutation_p, welch_interval
 from deimos.study.analysis.learning import learning_flag
@@ -38,6 +36,15 @@ from deimos.study.analysis.stats import (
     probability_of_improvement,
 )
 from deimos.study.analysis.sweep import thresholds
+from deimos.study.analysis.verdict_rules import (
+    ALPHA,
+    EQUIVALENCE_MARGIN,
+    OPPOSITE,
+    POWER_SEEDS,
+    equivalence_verdict,
+    fewer_verdict,
+    welch_p,
+)
 from deimos.study.definition import (
     BASELINE,
     METHOD,
@@ -52,59 +59,7 @@ from deimos.study.definition import (
 
 __all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "OPPOSITE", "POWER_SEEDS", "EqualReading", "Judgement",
            "Power", "SecondaryCell", "SweepPoint", "Verdict", "equivalence_verdict",
-           "fewer_verdict", "judge", "welch_p"]
-
-OPPOSITE = "opposite to the paper"
-"""An ordering claim whose test rejects equality in the direction opposite to the paper's."""
-
-ALPHA = 0.05
-"""Significance level of every verdict."""
-EQUIVALENCE_MARGIN = 0.10
-"""Goal rewards count as "nearly the same" within this fraction of the baseline's mean."""
-POWER_SEEDS = (5, 10)
-"""Seeds per method the power line is worked out for."""
-
-
-def welch_p(x: Sequence[float], y: Sequence[float]) -> float:
-    """Two-sided Welch p-value of mean(x) = mean(y); nan where a spread is undefined."""
-    if len(x) < 2 or len(y) < 2:
-        return math.nan
-    return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
-
-
-def fewer_verdict(x: Sequence[float], y: Sequence[float],
-                  p: float | None = None) -> tuple[str, float]:
-    """Verdict on "x has fewer than y", with the p-value it was read at.
-
-    ``p``: the p to read (e.g. Holm-adjusted); default the two-sided Welch p. It holds where
-    p < :data:`ALPHA` and x's mean is the lower, is :data:`OPPOSITE` where p < :data:`ALPHA`
-    and x's is the higher, and is inconclusive otherwise.
-    """
-    p = welch_p(x, y) if p is None else p
-    if p < ALPHA:
-        return ("holds" if sum(x) / len(x) < sum(y) / len(y) else OPPOSITE), p
-    return "inconclusive", p
-
-
-def equivalence_verdict(x: Sequence[float], y: Sequence[float],
-                        margin: float = EQUIVALENCE_MARGIN) -> str:
-    """Verdict on "mean(x) is nearly mean(y)".
-
-    With m = ``margin`` · |mean(y)|, it holds where the 90 % Welch interval of the difference
-    lies within ± m (two one-sided tests at :data:`ALPHA`), does not hold where it lies wholly
-    outside ± m (the difference exceeds the margin, one-sided at :data:`ALPHA`), and is
-    inconclusive otherwise: a significant difference smaller than m still counts as near.
-    """
-    if len(x) < 2 or len(y) < 2:
-        return "inconclusive"
-    m = margin * abs(statistics.fmean(y))
-    if statistics.stdev(x) == statistics.stdev(y) == 0:  # no interval: the means decide
-        return "holds" if abs(statistics.fmean(x) - statistics.fmean(y)) <= m else "does not hold"
-    low, high = stats.ttest_ind(x, y, equal_var=False).confidence_interval(1 - 2 * ALPHA)
-    if -m <= low and high <= m:
-        return "holds"
-    return "does not hold" if low > m or high < -m else "inconclusive"
-
+           "fewer_verdict", "judge", "welch_p"]  # the verdict rules re-exported for readers
 
 @dataclass(frozen=True)
 class Verdict:
