@@ -14,9 +14,10 @@ line says which targets every run given meets. Definitions:
   end; an unfinished run's latest ``eval_tail`` evaluated iterations stand in), medium
   T = 2 s crashes per evaluation at most 27, base reward at least 0.59 and arm at least 0.66
   (flat and easy T = 2 s crashes are printed beside them);
-- **converged**: the sparse evaluations (every ``eval_every``-th iteration) in the last 40 % of
-  the planned iterations, at least 3 of them, stay within ±20 % of their mean crashes, and
-  their least-squares line rises by no more than 20 % of that mean across the window;
+- **converged**: the study's tail-trend check
+  (:func:`deimos.study.analysis.learning.tail_trend`) on the medium T = 2 s evaluations: over
+  the last 40 % of iterations the rolled crashes stay within ±20 % of their mean and their
+  Theil-Sen slope's 95 % interval is not above 0;
 - **cl**: base tracking at least 0.5 at the end and both ranges at the full box (1.0).
 
 A run that has not reached its planned iterations is read as far as it goes and says so.
@@ -31,10 +32,11 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
+from deimos.study.analysis.learning import tail_trend
+
 WALK, WALK_BEFORE = 0.36, 60
 LEVEL_MIN = 4.0
 MEDIUM_CRASHES_MAX, BASE_MIN, ARM_MIN = 27.0, 0.59, 0.66
-BAND = 0.2
 CL_TRACKING_MIN = 0.5
 CELL = ("medium", 2.0)
 
@@ -79,22 +81,16 @@ def walk_iteration(rows: list[dict[str, float]]) -> int | None:
 
 
 def converged(points: list[tuple[int, float]]) -> tuple[bool, str]:
-    """Whether ``(iteration, crashes)`` stay within ±20 % of their mean and do not rise more."""
-    if len(points) < 3:
-        return False, f"{len(points)} sparse evaluation(s) in the window, 3 needed"
-    its, ys = [p[0] for p in points], [p[1] for p in points]
-    mean = _mean(ys)
-    mx = _mean(its)
-    slope = (sum((x - mx) * (y - mean) for x, y in points)
-             / sum((x - mx) ** 2 for x in its))
-    rise = slope * (its[-1] - its[0])
-    spread = max(abs(y - mean) for y in ys)
-    inside = spread <= BAND * mean if mean > 0 else spread == 0
-    flat = rise <= BAND * mean if mean > 0 else rise <= 0
-    text = (f"{', '.join(f'{y:.0f}' for y in ys)} at iterations "
-            f"{', '.join(map(str, its))}: mean {mean:.1f}, largest deviation {spread:.1f}, "
-            f"the line rises {rise:+.1f}")
-    return inside and flat, text
+    """The study's tail-trend check of ``(iteration, crashes)`` evaluations, as one line."""
+    check = tail_trend(points)
+    if check is None:
+        return False, "fewer than 3 evaluations in the last 40 % of iterations"
+    return bool(check["converged"]), (
+        f"{check['tail_points']} evaluations from iteration {check['tail_from']}: rolled mean "
+        f"{check['tail_rolled_mean']:.1f}, largest deviation {100 * check['max_deviation']:.0f} %"
+        f", Theil-Sen slope {check['slope_per_100']:+.1f} per 100 iterations "
+        f"[{check['slope_low_per_100']:+.1f}, {check['slope_high_per_100']:+.1f}]"
+        + (", rising" if check["rising"] else ""))
 
 
 def read_targets(run: Path) -> tuple[str, list[Target]]:
@@ -131,9 +127,7 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     beside = ", ".join(f"{t} {_mean(c):.1f}" if c else f"{t} not evaluated"
                        for t in ("flat", "easy")
                        for c in [[e["crashes"] for e in _cell(evals, t, 2.0, tail)]])
-    every = config["eval_every"]
-    window = [(e["iteration"], e["crashes"]) for e in _cell(evals, *CELL, set(evaluated))
-              if every and (e["iteration"] + 1) % every == 0 and e["iteration"] >= 0.6 * planned]
+    window = [(e["iteration"], e["crashes"]) for e in _cell(evals, *CELL, set(evaluated))]
     ok, trend = converged(sorted(window))
     has_arm = not math.isnan(arm)
     return head, [

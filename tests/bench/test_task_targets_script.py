@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
@@ -37,33 +36,35 @@ def _run(root: Path, sampler: str, tracking: list[float], levels: list[float],
 def test_a_good_run_meets_every_target_and_a_bad_one_none(
         tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
     # Walks at iteration 2 (0.37 > 0.36); the last 10 % is iteration 9 (level 4.0). The tail
-    # schedule is 9 and 7: (20 + 26) / 2 = 23 <= 27 crashes. The sparse iterations are 2, 5, 8
-    # ((it + 1) % 3 == 0) and only 8 is in the last 40 % (>= 6): one point, so not converged.
+    # schedule is 9 and 7: 20 crashes each, <= 27. The study's tail-trend check reads the
+    # evaluations at iterations >= 0.6 x 9 (7, 8, 9); the rolled means (window 5) there are
+    # 52 / 3, 72 / 4 and 92 / 5 (17.33, 18.0, 18.4), mean 17.91, largest deviation
+    # 0.58 / 17.91 = 3 %; the raw crashes 20, 20, 20 have slope 0: converged.
     good = _run(tmp_path / "a", "uniform", [0.3, 0.3, 0.37] + [0.5] * 7, [4.0] * 10,
-                {2: 10.0, 5: 22.0, 7: 20.0, 8: 24.0, 9: 26.0})
+                {2: 10.0, 5: 22.0, 7: 20.0, 8: 20.0, 9: 20.0})
     out = run_bench("task_targets", good)
     assert out[1:4] == [
         "  walks early: iteration 2: met",
         "  trains on the band: mean level 4.00 over the last 1 iterations: met",
-        "  competent on medium: 2 tail evaluations: 23.0 crashes, base 0.600, arm 0.700 "
+        "  competent on medium: 2 tail evaluations: 20.0 crashes, base 0.600, arm 0.700 "
         "(T = 2 s crashes: flat 1.0, easy 1.0): met"]
-    assert out[4] == ("  converged: 1 sparse evaluation(s) in the window, 3 needed: not met")
-    bad = _run(tmp_path / "b", "uniform", [0.3] * 10, [3.9] * 10, {7: 28.0, 9: 28.0})
+    assert out[4].startswith("  converged: 3 evaluations from iteration 7: rolled mean 17.9, "
+                             "largest deviation 3 %, Theil-Sen slope +0.0 per 100 iterations")
+    assert out[4].endswith(": met")
+    assert out[-1].startswith("every run: walks early met (1 of 1)")
+    # Never walks, level 3.9, 28 crashes at the tail: none of the first three is met.
+    bad = _run(tmp_path / "b", "uniform", [0.3] * 10, [3.9] * 10,
+               {2: 0.0, 5: 0.0, 7: 28.0, 8: 20.0, 9: 28.0})
     out = run_bench("task_targets", bad)
-    assert [line.rsplit(": ", 1)[1] for line in out[1:4]] == ["not met"] * 3
+    assert [line.rsplit(": ", 1)[1] for line in out[1:5]] == ["not met"] * 4
     assert out[1] == "  walks early: never passes 0.36: not met"
-
-
-def test_convergence_needs_a_band_and_no_rise(load_bench: Callable[[str], ModuleType]) -> None:
-    converged = load_bench("task_targets").converged
-    # Mean 30, deviations within 6 (20 %), the line rises 0 across the window.
-    assert converged([(10, 30.0), (20, 24.0), (30, 36.0), (40, 30.0)])[0] is True
-    # Mean 30 but 37 is 7 above it: out of the band.
-    assert converged([(10, 30.0), (20, 23.0), (30, 37.0), (40, 30.0)])[0] is False
-    # Within the band (26, 30, 34 around 30) but rising: 0.4 per iteration x 20 = +8 > 6.
-    ok, text = converged([(0, 26.0), (10, 30.0), (20, 34.0)])
-    assert ok is False and "rises +8.0" in text
-    assert converged([(0, 30.0), (10, 30.0)])[0] is False
+    # Crashes 0, 0, 10, 20, 30: the rolled means at 7, 8, 9 are 3.33, 7.5 and 12 (mean 7.61,
+    # 4.39 / 7.61 = 58 % off) and the slope is 10 per iteration: not converged, rising.
+    rising = _run(tmp_path / "c", "uniform", [0.5] * 10, [5.0] * 10,
+                  {2: 0.0, 5: 0.0, 7: 10.0, 8: 20.0, 9: 30.0})
+    line = run_bench("task_targets", rising)[4]
+    assert "rolled mean 7.6, largest deviation 58 %, Theil-Sen slope +1000.0" in line
+    assert line.endswith(", rising: not met")
 
 
 def test_a_cl_run_is_judged_on_walking_and_its_ranges(
