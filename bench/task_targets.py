@@ -11,7 +11,7 @@ line says which targets every run given meets. Definitions:
 - **trains on the band**: the mean ``train/terrain_level`` over the last 10 % of iterations,
   at least 4.0;
 - **competent on medium**: over the tail evaluations (the ``eval_tail`` scheduled at the
-  end; an unfinished run's latest ``eval_tail`` evaluated iterations stand in), medium
+  end; an unfinished run's latest evaluation stands in), medium
   T = 2 s crashes per evaluation at most 27, base reward at least 0.59 and arm at least 0.66
   (flat and easy T = 2 s crashes are printed beside them);
 - **converged**: the study's tail-trend check
@@ -117,9 +117,8 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     schedule = {planned - 1 - k * config["eval_tail_every"] for k in range(config["eval_tail"])}
     tail = schedule & set(evaluated)
     tail_name = "tail evaluations"
-    if not tail:  # the tail is not reached yet: the latest evaluations stand in for it
-        tail = set(evaluated[-config["eval_tail"]:]) if config["eval_tail"] else set()
-        tail_name = "latest evaluations (no tail yet)"
+    if not tail and evaluated:  # the tail is not reached yet: the latest evaluation stands in
+        tail, tail_name = {evaluated[-1]}, f"evaluation at iteration {evaluated[-1]} (no tail yet)"
     medium = _cell(evals, *CELL, tail)
     crashes = _mean([e["crashes"] for e in medium])
     base = _mean([e["goal_reward/base"] for e in medium])

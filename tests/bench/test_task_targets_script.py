@@ -82,3 +82,15 @@ def test_a_run_without_rows_is_refused_by_name(
     (run / "progress.csv").write_text("iteration,train/base_tracking\n")
     with pytest.raises(SystemExit, match=r"progress\.csv has no rows"):
         run_bench("task_targets", run)
+
+
+def test_an_unfinished_run_is_read_as_far_as_it_goes(
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
+    # Only the sparse evaluations at 2 and 5 exist: the latest (5) stands in for the tail.
+    run = _run(tmp_path, "uniform", [0.3] * 10, [1.0] * 10, {2: 4.0, 5: 30.0})
+    rows = (run / "progress.csv").read_text().splitlines()
+    (run / "progress.csv").write_text("\n".join(rows[:7]) + "\n")  # iterations 0-5
+    out = run_bench("task_targets", run)
+    assert out[0].endswith("6 of 10 iterations (unfinished: read as far as it goes)")
+    assert out[3].startswith("  competent on medium: 1 evaluation at iteration 5 (no tail yet): "
+                             "30.0 crashes")
