@@ -7,7 +7,8 @@ Each RUN is a run directory (``config.json``, ``progress.csv``, ``eval.jsonl``),
 whether it is met; a ``cl`` run gets the ``cl`` target instead of the uniform ones. The last
 line says which targets every run given meets. Definitions:
 
-- **walks early**: the first iteration whose ``train/base_tracking`` passes 0.36, before 60;
+- **walks early**: the study's walk start (:func:`deimos.study.analysis.training.walk_start`:
+  the first iteration whose ``train/base_tracking`` passes 0.36) before iteration 60;
 - **trains on the band**: the mean ``train/terrain_level`` over the last 10 % of iterations,
   at least 4.0;
 - **competent on medium**: over the tail evaluations (the ``eval_tail`` scheduled at the
@@ -33,8 +34,11 @@ from pathlib import Path
 from typing import NamedTuple
 
 from deimos.study.analysis.learning import tail_trend
+from deimos.study.analysis.load import run_columns
+from deimos.study.analysis.training import BASE_TRACKING, walk_start
+from deimos.study.definition import WALK_TRACKING
 
-WALK, WALK_BEFORE = 0.36, 60
+WALK_BEFORE = 60
 LEVEL_MIN = 4.0
 MEDIUM_CRASHES_MAX, BASE_MIN, ARM_MIN = 27.0, 0.59, 0.66
 CL_TRACKING_MIN = 0.5
@@ -74,12 +78,6 @@ def _mean(xs: list[float]) -> float:
     return sum(xs) / len(xs) if xs else math.nan
 
 
-def walk_iteration(rows: list[dict[str, float]]) -> int | None:
-    """The first iteration whose training base-tracking fraction passes :data:`WALK`."""
-    return next((int(r["iteration"]) for r in rows
-                 if r.get("train/base_tracking", 0.0) > WALK), None)
-
-
 def converged(points: list[tuple[int, float]]) -> tuple[bool, str]:
     """The study's tail-trend check of ``(iteration, crashes)`` evaluations, as one line."""
     check = tail_trend(points)
@@ -110,7 +108,8 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
         return head, [Target("cl walks and widens",
                              f"base tracking {bt:.3f}, ranges base {ranges[0]:.2f} / arm "
                              f"{ranges[1]:.2f}", bt >= CL_TRACKING_MIN and min(ranges) >= 1.0)]
-    walk = walk_iteration(rows)
+    columns = run_columns(run / "progress.csv")
+    walk = walk_start(columns) if BASE_TRACKING in columns else None
     tail_rows = rows[-max(1, math.ceil(0.1 * done)):]
     level = _mean([r["train/terrain_level"] for r in tail_rows])
     evaluated = sorted({e["iteration"] for e in evals})
@@ -131,7 +130,7 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     has_arm = not math.isnan(arm)
     return head, [
         Target("walks early", f"iteration {walk}" if walk is not None else (
-            "never passes 0.36" if "train/base_tracking" in rows[0]
+            f"never passes {WALK_TRACKING}" if BASE_TRACKING in columns
             else "progress.csv has no train/base_tracking (runs before task v2 lack it)"),
                walk is not None and walk < WALK_BEFORE),
         Target("trains on the band", f"mean level {level:.2f} over the last {len(tail_rows)} "

@@ -17,7 +17,7 @@ from deimos.goals.samplers.registry import FEAR_SAMPLERS, THRESHOLD_SAMPLERS
 
 __all__ = ["BASELINE", "CANONICAL", "EASY_CELL", "FEAR_SAMPLERS", "METHOD", "PAPER_CLAIMS",
            "PAPER_TABLES", "PRIMARY_CELL", "SECONDARY_CELLS", "SWEPT_SAMPLER", "TASK",
-           "THRESHOLD_SAMPLERS", "WALK_GROUP", "Cell",
+           "THRESHOLD_SAMPLERS", "WALK_GROUP", "WALK_TRACKING", "Cell",
            "Claim", "PaperTable", "paper_cell", "primary_first"]
 
 Cell = tuple[str, float]
@@ -37,6 +37,9 @@ PRIMARY_CELL: Cell = ("medium", 2.0)
 """The cell of the paper's main claim (Table 2, T = 2 s)."""
 WALK_GROUP = "base"
 """The goal group whose reward says that a policy has begun to walk (the base's velocity)."""
+WALK_TRACKING = 0.36
+"""The training base-tracking fraction (``train/base_tracking``) above which a policy walks:
+standing still earns about 0.28 of the base's goal reward (docs/measurements.md)."""
 
 
 @dataclass(frozen=True)

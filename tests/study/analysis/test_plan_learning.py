@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from deimos.study.analysis.learning import (
@@ -14,7 +15,8 @@ from deimos.study.analysis.learning import (
     walk_correlations,
 )
 from deimos.study.analysis.plan import departures, parse_plan, provisional
-from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS
+from deimos.study.analysis.training import walk_start
+from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS, WALK_TRACKING
 
 TEMPLATE = Path(__file__).parents[3] / "docs" / "study_plan_template.md"
 
@@ -105,3 +107,16 @@ def test_tail_trend_flat_and_rising_by_hand() -> None:
     # Slope 1 crash per iteration: 100 per 100 iterations.
     assert check["slope_per_100"] == pytest.approx(100)
     assert tail_trend([(0, 1.0), (10, 2.0)]) is None  # too few points in the tail
+
+
+def test_walk_start_is_the_first_iteration_above_the_walking_base_tracking() -> None:
+    nan = float("nan")
+    tracking = np.array([0.28, 0.30, nan, 0.36, 0.37, 0.34, 0.50])  # 0.36 itself does not pass
+    level = np.array([3.0, 2.0, 1.0, 1.0, 2.0, 3.0, 4.0])
+    assert WALK_TRACKING == 0.36
+    assert walk_start({"train/base_tracking": tracking, "train/terrain_level": level}) == 4
+    assert walk_start({"train/base_tracking": np.full(4, 0.3)}) is None  # stands throughout
+    # v1's runs logged no base tracking: their curriculum turn (lowest level, then rising) stands in
+    assert walk_start({"train/terrain_level": level}) == 2
+    assert walk_start({"train/base_tracking": np.full(7, nan), "train/terrain_level": level}) == 2
+    assert walk_start({"train/terrain_level": np.array([3.0, 2.0, 1.0])}) is None  # not turned

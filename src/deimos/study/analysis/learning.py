@@ -2,11 +2,11 @@
 
 Two checks on the primary cell, beside the paper aggregate:
 
-- **Walk start and crashes.** A run's walk start is the iteration of its curriculum turn
-  (:func:`~deimos.study.analysis.training.lowest_level_iteration`: the training terrain level
-  falls while the robots stand and rises once they walk their goals; the training base reward
-  is logged too, but the project defines no walk threshold on it, and v1's ρ = −0.51 was
-  found with this iteration). Spearman's ρ between
+- **Walk start and crashes.** A run's walk start
+  (:func:`~deimos.study.analysis.training.walk_start`) is the first iteration whose training
+  base tracking passes :data:`~deimos.study.definition.WALK_TRACKING`; v1's runs did not log
+  it and use their curriculum turn, where the level that fell while the robots stood begins to
+  rise (v1's ρ = −0.51 was found with it). Spearman's ρ between
   it and the run's paper aggregate of crashes, per method and pooled over the baseline's and the
   proposed method's runs (:func:`walk_correlations`). A significantly negative pooled ρ says a
   later walker crashed less, so a difference of crashes may measure learning speed.
@@ -30,7 +30,7 @@ from scipy import stats
 from deimos.study.analysis.inference import trend
 from deimos.study.analysis.load import Cell, Observations, Run
 from deimos.study.analysis.paper import Aggregates
-from deimos.study.analysis.training import lowest_level_iteration
+from deimos.study.analysis.training import walk_start
 from deimos.study.definition import BASELINE, METHOD
 
 __all__ = ["EXACT_SPEARMAN", "POOLED", "TAIL_BAND", "TAIL_SHARE", "learning_flag", "spearman",
@@ -108,7 +108,7 @@ def trend_table(evals: Observations, agg: Aggregates,
     for run in sorted(agg.crashes.get(cell, {})):
         check = tail_trend(series.get(cell, {}).get(run, []))
         rows.append({"method": run[0], "seed": run[1],
-                     "walk_start": lowest_level_iteration(dict(progress.get(run, {}))),
+                     "walk_start": walk_start(progress.get(run, {})),
                      "crashes": agg.crashes[cell][run],
                      **(check or {"tail_from": None, "tail_points": 0,
                                   "tail_rolled_mean": math.nan, "max_deviation": math.nan,

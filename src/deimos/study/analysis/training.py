@@ -16,16 +16,19 @@ from collections.abc import Mapping
 import numpy as np
 
 from deimos.study.analysis.stats import mean_se
-from deimos.study.definition import BASELINE, FEAR_SAMPLERS
+from deimos.study.definition import BASELINE, FEAR_SAMPLERS, WALK_TRACKING
 
 __all__ = ["FEAR_QUANTITIES", "LEVEL", "Runs", "fear_methods", "fear_table",
-           "lowest_level_iteration", "stack", "tail_mean", "tail_mean_se", "terrain_table"]
+           "lowest_level_iteration", "stack", "tail_mean", "tail_mean_se", "terrain_table",
+           "walk_start"]
 
 Runs = list[dict[str, np.ndarray]]
 """One ``{column: values by iteration}`` per run of a method (``StudyData.curves``)."""
 
 LEVEL = "train/terrain_level"
 """The progress column of the training curriculum's mean terrain level."""
+BASE_TRACKING = "train/base_tracking"
+"""The progress column of the training base goal reward over its maximum (task v2 on)."""
 
 FEAR_QUANTITIES: tuple[tuple[str, str], ...] = (
     ("sampler/buffer_auc", "buffer AUC"),
@@ -72,6 +75,21 @@ def tail_mean_se(runs: Runs, key: str) -> tuple[float, float, int] | None:
         return None
     m, se = mean_se(per_run)
     return m, se, len(per_run)
+
+
+def walk_start(run: Mapping[str, np.ndarray]) -> int | None:
+    """The iteration a run begins to walk (None: not yet).
+
+    The first iteration whose ``train/base_tracking`` passes
+    :data:`~deimos.study.definition.WALK_TRACKING`. A run that did not log base tracking
+    (task v1's) falls back on its curriculum turn (:func:`lowest_level_iteration`), the
+    definition v1's study was read with.
+    """
+    tracking = run.get(BASE_TRACKING)
+    if tracking is None or np.isnan(tracking).all():
+        return lowest_level_iteration(dict(run))
+    above = np.flatnonzero(np.nan_to_num(tracking, nan=-1.0) > WALK_TRACKING)
+    return int(above[0]) if above.size else None
 
 
 def lowest_level_iteration(run: dict[str, np.ndarray]) -> int | None:

@@ -25,6 +25,7 @@ from deimos.study.definition import (
     PRIMARY_CELL,
     SECONDARY_CELLS,
     WALK_GROUP,
+    WALK_TRACKING,
     Cell,
     primary_first,
 )
@@ -283,6 +284,7 @@ def _learning_lines(j: Judgement) -> list[str]:
                 method=method, runs=len(rows), converged=sum(r["converged"] for r in rows),
                 rising=sum(r["rising"] for r in rows)))
     return [t.LEARNING.format(cell_text=cell_text(PRIMARY_CELL), walk=walk,
+                              walk_tracking=WALK_TRACKING,
                               share=100 * TAIL_SHARE, band=100 * TAIL_BAND,
                               trends="; ".join(trends) or "-"), ""]
 

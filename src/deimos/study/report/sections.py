@@ -17,7 +17,7 @@ from deimos.study.analysis.fear_thresholds import TAIL
 from deimos.study.analysis.learning import EXACT_SPEARMAN, TAIL_BAND, TAIL_SHARE
 from deimos.study.analysis.stats import PAPER_POINTS
 from deimos.study.analysis.training import FEAR_QUANTITIES
-from deimos.study.definition import BASELINE, PRIMARY_CELL
+from deimos.study.definition import BASELINE, PRIMARY_CELL, WALK_TRACKING
 from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import figures
 from deimos.study.report import templates as t
@@ -190,7 +190,7 @@ def learning(a: Analysis) -> Section:
 
     lines = [t.LEARNING_SECTION.format(terrain=PRIMARY_CELL[0], period=PRIMARY_CELL[1]), "",
              t.LEARNING_TEXT.format(share=100 * TAIL_SHARE, band=100 * TAIL_BAND,
-                                    exact=EXACT_SPEARMAN), "",
+                                    exact=EXACT_SPEARMAN, walk_tracking=WALK_TRACKING), "",
              "| method | seed | walk start | crashes | tail from (points) | largest departure | "
              "slope per 100 iterations [95 %] | within | rising | converged |",
              "|---|---|---|---|---|---|---|---|---|---|"]

@@ -235,7 +235,8 @@ BEFORE_TAIL = ("Before the tail (report, \"Before the tail\"; {cell_text}): the 
                "(0 to 1) and crashes at each earlier evaluation, median (lowest–highest); a "
                "policy that still stands has a low reward and few crashes:")
 LEARNING = ("Learning stage (report, \"Learning stage\"; {cell_text}): Spearman ρ of a run's "
-            "walk start (its curriculum turn) with its crashes: {walk}. Tail trend over the "
+            "walk start (training base tracking first above {walk_tracking}; runs that did not "
+            "log it, as v1's, their curriculum turn) with its crashes: {walk}. Tail trend over the "
             "last {share:.0f} % of each run's iterations (converged: the rolled crashes within "
             "± {band:.0f} % of their mean and no rising Theil–Sen trend): {trends}.")
 LEARNING_WALK = "{method} {rho:+.2f} (p = {p:.2f}, {runs} runs)"
@@ -247,8 +248,10 @@ ANCOVA_TEXT = ("ANCOVA over runs (`table_ancova.csv`): per cell and method, ordi
                "`{baseline}`'s at the same rewards) with its SE and 95 % t-interval, beside the "
                "raw difference of means.")
 LEARNING_SECTION = "## Learning stage (terrain {terrain}, T = {period} s)"
-LEARNING_TEXT = ("Per run (`table_learning.csv`): its walk start (the iteration of its curriculum "
-                 "turn, as in the terrain section; - where it has not turned), its paper "
+LEARNING_TEXT = ("Per run (`table_learning.csv`): its walk start (the first iteration whose "
+                 "training base tracking, `train/base_tracking`, passes {walk_tracking}; a run "
+                 "that did not log it, as v1's, gives its curriculum turn, as in the terrain "
+                 "section; - where it has not walked or turned), its paper "
                  "aggregate of crashes, and the tail-trend check over the last {share:.0f} % of "
                  "its iterations: the rolled crashes' (window 5) largest departure from their "
                  "mean there, as a share of it (*within* at most {band:.0f} %), and the Theil–Sen "
