@@ -33,8 +33,9 @@ def closed(next_goals: Tensor, base: float, arm: float) -> Interactions:
 
 
 def cl(**kw) -> object:  # type: ignore[no-untyped-def]
+    kw = {"reward_threshold": 0.8, **kw}
     return make_sampler("cl", SPACE, S, seed=0, initial_fraction=0.2, step=0.1,
-                        reward_threshold=0.8, max_goal_reward=MAXIMA, min_interactions=16, **kw)
+                        max_goal_reward=MAXIMA, min_interactions=16, **kw)
 
 
 def test_a_group_widens_only_above_80_percent_of_its_real_maximum() -> None:
@@ -86,3 +87,27 @@ def test_fresh_goals_survive_a_checkpoint() -> None:
     restored.load_state_dict(smp.state_dict())
     restored.observe(closed(fresh, base=0.04, arm=0.0))
     assert restored.update()["range/base"] == pytest.approx(0.4)
+
+
+def test_each_group_is_judged_against_its_own_threshold() -> None:
+    # base 0.7 · 0.045 = 0.0315 per step, arm 0.6 · 0.01 = 0.006 per step.
+    smp = cl(reward_threshold={"base": 0.7, "arm": 0.6})
+    smp.observe(closed(draw(smp, 64), base=0.0320, arm=0.0059))
+    st = smp.update()
+    assert st["range/base"] == pytest.approx(0.3) and st["range/arm"] == pytest.approx(0.2)
+    smp.observe(closed(draw(smp, 64, seed=1), base=0.0310, arm=0.0061))
+    st = smp.update()
+    assert st["range/base"] == pytest.approx(0.3) and st["range/arm"] == pytest.approx(0.3)
+    # The same thresholds as a list in the groups' order.
+    assert cl(reward_threshold=[0.7, 0.6]).reward_threshold.tolist() == pytest.approx([0.7, 0.6])
+
+
+@pytest.mark.parametrize(("threshold", "named"), [
+    ({"base": 0.7}, "missing: ['arm']"), ({"base": 0.7, "arm": 0.6, "leg": 0.5}, "unknown"),
+    ([0.7], "one per group"), ({"base": 0.7, "arm": 1.5}, "in [0, 1]"),
+    ("0.8", "in [0, 1]")])
+def test_a_threshold_that_does_not_fit_the_groups_is_refused(threshold: object,
+                                                             named: str) -> None:
+    with pytest.raises(ValueError, match="reward_threshold") as exc:
+        cl(reward_threshold=threshold)
+    assert named in str(exc.value)

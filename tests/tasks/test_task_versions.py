@@ -100,3 +100,20 @@ def test_a_version_sets_its_samplers_defaults_and_a_runs_own_setting_wins() -> N
     assert fresh("v1", fresh_only=True) is True
     # A sampler without the hyper-parameter is made without it (no unknown-name error).
     assert make_env("quad", 2, terrain="flat", sampler="uniform", version="v1").director
+
+
+def test_v2s_cl_starts_at_half_the_box_with_per_group_thresholds_and_v1_keeps_its_own() -> None:
+    def cl(task: str, version: str, **kwargs: object) -> object:
+        return make_env(task, 2, terrain="flat", sampler="cl", version=version,
+                        sampler_kwargs=kwargs or None).director.sampler
+
+    arm = cl("quad-arm", "v2")
+    assert arm.fractions.tolist() == pytest.approx([0.5, 0.5])
+    assert arm.reward_threshold.tolist() == pytest.approx([0.7, 0.6])  # base, arm
+    assert cl("quad", "v2").reward_threshold.tolist() == pytest.approx([0.7])  # no arm group
+    old = cl("quad-arm", "v1")
+    assert old.fractions.tolist() == pytest.approx([0.2, 0.2])
+    assert old.reward_threshold.tolist() == pytest.approx([0.8, 0.8])
+    # A run's own threshold, one for every group, wins over the version's per-group default.
+    assert cl("quad-arm", "v2", reward_threshold=0.8).reward_threshold.tolist() == \
+        pytest.approx([0.8, 0.8])

@@ -11,9 +11,10 @@ from deimos.tasks.names import TASKS
 from deimos.tasks.terrain import LEGGED_GYM_HEIGHTS, TerrainConfig
 from deimos.tasks.terrain_presets import PRESETS
 
-__all__ = ["BASE_TRACKING_GAIN", "CPU_REWARD_SCALES", "GOAL_TERMS", "PAPER_REWARD_SCALES",
-           "TASK_REWARD_SCALES", "TASK_VERSION", "TASK_VERSIONS", "EnvConfig", "NoiseConfig",
-           "PhysicsConfig", "RandomizationConfig", "env_config_problems", "task_settings"]
+__all__ = ["BASE_TRACKING_GAIN", "CL_DEFAULTS", "CPU_REWARD_SCALES", "GOAL_TERMS",
+           "PAPER_REWARD_SCALES", "TASK_REWARD_SCALES", "TASK_VERSION", "TASK_VERSIONS",
+           "EnvConfig", "NoiseConfig", "PhysicsConfig", "RandomizationConfig",
+           "env_config_problems", "task_settings"]
 
 PAPER_REWARD_SCALES: dict[str, float] = {
     "action_rate": -0.01,
@@ -56,6 +57,15 @@ the gait terms. ``feet_air_time`` pays only swings longer than 0.5 s, so at the 
 a short first step costs more than it earns; Isaac Lab weighs it 0.01 (mjlab: 0). The per-body
 ``collision`` penalty, absent from both, made a stumbling leg cost as much as a step's full
 tracking reward. The goal-matching terms are the paper's definitions at v1's weights."""
+
+
+CL_DEFAULTS: dict[str, Any] = {"initial_fraction": 0.5,
+                               "reward_threshold": {"base": 0.7, "arm": 0.6}}
+"""Task v2's ``cl``: goals start at half the box, where a standing robot earns 0.62 of the
+base's goal-reward maximum, so that only walking widens them; a group widens above 0.7 (base)
+or 0.6 (arm) of its maximum, which a competent policy earns up to the full box (0.86 and 0.65
+there; the arm's sharp kernel never reaches legged_gym's 0.8). v1: 0.2 and 0.8 for both
+(docs/measurements.md)."""
 
 
 @dataclass(frozen=True)
@@ -198,9 +208,10 @@ class EnvConfig:
     reset, as in legged_gym's random mode, so that hard tiles are seen from the start."""
     terrain_heights: TerrainConfig = field(default_factory=TerrainConfig)
     """The terrain map's geometry and its noise and obstacle heights."""
-    sampler_defaults: dict[str, Any] = field(default_factory=dict)
+    sampler_defaults: dict[str, Any] = field(default_factory=lambda: dict(CL_DEFAULTS))
     """Hyper-parameter defaults for the director's sampler, applied to a sampler that takes
-    them unless the run sets them (task v1: ``fresh_only=False``, v1's ``cl`` rule)."""
+    them unless the run sets them; a ``{group: value}`` default names every task's groups and
+    each task takes its own (task v1: ``fresh_only=False``, v1's ``cl`` rule)."""
     height_scan_x: tuple[float, ...] = tuple(round(-0.8 + 0.1 * i, 1) for i in range(17))
     height_scan_y: tuple[float, ...] = tuple(round(-0.5 + 0.1 * i, 1) for i in range(11))
     noise: NoiseConfig = field(default_factory=NoiseConfig)
@@ -272,7 +283,8 @@ TASK_VERSIONS: dict[str, dict[str, Any]] = {
            "randomization": RandomizationConfig(max_push_vel_xy=1.0),
            "demote_on_timeout": True, "random_level_share": 0.0,
            "terrain_heights": TerrainConfig(**LEGGED_GYM_HEIGHTS),
-           "sampler_defaults": {"fresh_only": False}},
+           "sampler_defaults": {"fresh_only": False, "initial_fraction": 0.2,
+                                "reward_threshold": 0.8}},
 }
 """Each task version's :class:`EnvConfig` fields that differ from the defaults (v2's). v1 is
 the task of the committed study ``results/v1``: legged_gym's gains, rewards, pushes, terrain

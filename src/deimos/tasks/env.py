@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -117,9 +118,11 @@ class GoalTrackingEnv(VecEnv):
         kwargs = dict(sampler_kwargs or {})
         takes = hyperparameters(sampler)
         defaults = {**cfg.sampler_defaults, "max_goal_reward": self.max_goal_reward.tolist()}
+        groups = self.goal_space.group_names
         for name, value in defaults.items():
-            if name in takes:
-                kwargs.setdefault(name, value)
+            if name in takes:  # a per-group default names every task's groups: keep this one's
+                kwargs.setdefault(name, {g: value[g] for g in groups}
+                                  if isinstance(value, Mapping) else value)
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=dev,
                                    seed=cfg.seed, **kwargs)
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=dev)

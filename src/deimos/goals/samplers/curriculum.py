@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import torch
@@ -21,10 +21,12 @@ class CurriculumSampler(GoalSampler):
     Each group ``k`` (e.g. ``"base"``, ``"arm"``) has a range fraction ``f_k`` in ``(0, 1]``: its
     dimensions are drawn uniformly from ``centre ± f_k · half_width`` of the box. At every
     :meth:`update`, a group whose mean goal reward over the interactions observed since the last
-    update exceeds ``reward_threshold · max_goal_reward[k]`` widens by ``step`` (capped at 1).
-    legged_gym does the same for its velocity command ranges with a threshold of 0.8 of the
+    update exceeds ``reward_threshold[k] · max_goal_reward[k]`` widens by ``step`` (capped at
+    1). legged_gym does the same for its velocity command ranges with a threshold of 0.8 of the
     tracking reward's maximum, judged at episode ends; here it is judged per group, over closed
-    interactions (crashed and censored ones included, with the reward they collected).
+    interactions (crashed and censored ones included, with the reward they collected). The
+    paper widens the base's and the arm's goals independently "above some threshold"; a group
+    whose competent policy earns less of its maximum (a sharp reward kernel) gets its own.
 
     Only goals drawn from the current ranges are judged: after a widening, an interaction whose
     goal was drawn before it (a window of T = 10 s spans about 20 PPO iterations) says how the
@@ -39,7 +41,8 @@ class CurriculumSampler(GoalSampler):
         seed: Seed of the sampler's generator.
         initial_fraction: Starting range fraction of every group, in ``(0, 1]``.
         step: Fraction added to a group's range when it passes the threshold, in ``(0, 1]``.
-        reward_threshold: Fraction of the maximum goal reward a group must exceed, in ``[0, 1]``.
+        reward_threshold: Fraction of the maximum goal reward a group must exceed, in ``[0, 1]``:
+            one for all groups, one per group in order, or ``{group: fraction}`` naming each.
         max_goal_reward: Maximum of the mean per-step goal reward per group (the task's tracking
             reward scale; one float for all groups or one per group).
         min_interactions: Fewest interactions since the last update needed to judge a group.
@@ -58,7 +61,7 @@ class CurriculumSampler(GoalSampler):
         seed: int = 0,
         initial_fraction: float = 0.2,
         step: float = 0.1,
-        reward_threshold: float = 0.8,
+        reward_threshold: float | Sequence[float] | Mapping[str, float] = 0.8,
         max_goal_reward: float | Sequence[float] = 1.0,
         min_interactions: int = 16,
         fresh_only: bool = True,
@@ -67,8 +70,6 @@ class CurriculumSampler(GoalSampler):
         require(is_real(initial_fraction) and 0.0 < initial_fraction <= 1.0,
                 f"initial_fraction={initial_fraction!r} must be in (0, 1]")
         require(is_real(step) and 0.0 < step <= 1.0, f"step={step!r} must be in (0, 1]")
-        require(is_real(reward_threshold) and 0.0 <= reward_threshold <= 1.0,
-                f"reward_threshold={reward_threshold!r} must be in [0, 1]")
         require(is_int(min_interactions) and min_interactions >= 1,
                 f"min_interactions={min_interactions!r} must be an int >= 1")
         try:
@@ -80,7 +81,7 @@ class CurriculumSampler(GoalSampler):
                 f"max_goal_reward={max_goal_reward!r} must be positive, one value or one per "
                 f"group {list(space.group_names)}")
         self.step = float(step)
-        self.reward_threshold = float(reward_threshold)
+        self.reward_threshold = self._per_group(reward_threshold, space)
         self.min_interactions = int(min_interactions)
         self.max_goal_reward = torch.tensor(maxima, device=self.device)
         self.fractions = torch.full((space.n_groups,), float(initial_fraction),
@@ -95,6 +96,27 @@ class CurriculumSampler(GoalSampler):
         self.fresh_only = fresh_only
         self._drawn: Tensor | None = None
         """Goals drawn since the last widening (None: no widening yet, every goal is fresh)."""
+
+    def _per_group(self, threshold: Any, space: GoalSpace) -> Tensor:
+        """``reward_threshold`` as a ``(n_groups,)`` tensor, refusing what does not fit."""
+        names = list(space.group_names)
+        if isinstance(threshold, Mapping):
+            unknown = sorted(set(threshold) - set(names))
+            missing = [g for g in names if g not in threshold]
+            require(not unknown and not missing,
+                    f"reward_threshold={dict(threshold)!r} must name each group {names} once"
+                    + (f" (unknown: {unknown})" if unknown else "")
+                    + (f" (missing: {missing})" if missing else ""))
+            values = [threshold[g] for g in names]
+        elif isinstance(threshold, Sequence) and not isinstance(threshold, str):
+            values = list(threshold)
+        else:
+            values = [threshold] * len(names)
+        require(len(values) == len(names)
+                and all(is_real(v) and 0.0 <= v <= 1.0 for v in values),
+                f"reward_threshold={threshold!r} must be in [0, 1], one value or one per group "
+                f"{names}")
+        return torch.tensor([float(v) for v in values], device=self.device)
 
     MAX_DRAWN = 1 << 16
     """Most goals kept to recognise fresh ones (the oldest are dropped beyond it)."""
