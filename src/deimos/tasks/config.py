@@ -14,7 +14,7 @@ from deimos.tasks.terrain_presets import PRESETS
 __all__ = ["BASE_TRACKING_GAIN", "CL_DEFAULTS", "CPU_REWARD_SCALES", "GOAL_TERMS",
            "PAPER_REWARD_SCALES", "TASK_REWARD_SCALES", "TASK_VERSION", "TASK_VERSIONS",
            "EnvConfig", "NoiseConfig", "PhysicsConfig", "RandomizationConfig",
-           "env_config_problems", "task_settings"]
+           "env_config_problems", "goal_period_problem", "task_settings"]
 
 PAPER_REWARD_SCALES: dict[str, float] = {
     "action_rate": -0.01,
@@ -270,6 +270,20 @@ def env_config_problems(cfg: EnvConfig) -> list[str]:
     problems += reward_scale_problems(cfg.reward_scales)
     problems += physics_problems(cfg.physics)
     return problems
+
+
+def goal_period_problem(cfg: EnvConfig) -> str | None:
+    """Why ``cfg``'s goal period cannot give the director a whole interaction (None: it can).
+
+    A period longer than the episode is cut by every time-out. The env warns (a short
+    evaluation episode may be meant); the trainer refuses it, since the director would learn
+    nothing.
+    """
+    if cfg.goal_period <= cfg.episode_length_s:
+        return None
+    return (f"goal_period={cfg.goal_period:g} s is longer than an episode "
+            f"({cfg.episode_length_s:g} s): every interaction window is cut by the time-out, "
+            "so the director sees no complete interaction")
 
 
 TASK_VERSION = "v2"

@@ -28,7 +28,7 @@ from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
 from deimos.goals.samplers.registry import hyperparameters, make_sampler
 from deimos.tasks.commands import TaskCommands
-from deimos.tasks.config import EnvConfig, env_config_problems
+from deimos.tasks.config import EnvConfig, env_config_problems, goal_period_problem
 from deimos.tasks.curriculum import TerrainCurriculum
 from deimos.tasks.events import Pushes, draw_friction, spawn_states
 from deimos.tasks.models import build_model
@@ -66,11 +66,8 @@ class GoalTrackingEnv(VecEnv):
         problems = env_config_problems(cfg)
         if problems:
             raise ValueError("invalid EnvConfig: " + "; ".join(problems))
-        if cfg.goal_period > cfg.episode_length_s:
-            warnings.warn(f"goal_period={cfg.goal_period:g} s is longer than an episode "
-                          f"({cfg.episode_length_s:g} s): every interaction window is cut by "
-                          "the time-out, so the director sees no complete interaction",
-                          RuntimeWarning, stacklevel=2)
+        if (problem := goal_period_problem(cfg)) is not None:
+            warnings.warn(problem, RuntimeWarning, stacklevel=2)
         self.cfg = cfg
         self.device = dev = torch.device(device)
         self.num_envs = e = cfg.num_envs

@@ -24,7 +24,7 @@ from deimos.atomic import write_text_atomic
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import EnvConfig, GoalTrackingEnv, make_env, run_settings
-from deimos.tasks.config import env_config_problems
+from deimos.tasks.config import env_config_problems, goal_period_problem
 from deimos.train.checkpoints import (
     as_policy,
     checkpoint_config,
@@ -99,10 +99,8 @@ def _check_settings(cfg: TrainConfig) -> None:
     settings = run_settings(asdict(cfg))  # an unknown task version or setting
     env_cfg = replace(EnvConfig(), **settings, task=cfg.task, goal_period=cfg.goal_period)
     problems = env_config_problems(env_cfg)
-    if cfg.goal_period > env_cfg.episode_length_s:
-        problems.append(f"goal_period={cfg.goal_period:g} s is longer than an episode "
-                        f"({env_cfg.episode_length_s:g} s): every window would be cut by the "
-                        "time-out and the director would see no complete interaction")
+    if (problem := goal_period_problem(env_cfg)) is not None:
+        problems.append(problem)
     if cfg.eval_iterations or cfg.final_eval_factor:
         problem = evaluation_problem(cfg.eval, control_dt=env_cfg.control_dt)
         if problem:
