@@ -130,7 +130,9 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     has_arm = not math.isnan(arm)
     return head, [
         Target("walks early", f"iteration {walk}" if walk is not None else (
-            f"never passes {WALK_TRACKING}" if BASE_TRACKING in columns
+            (f"never passes {WALK_TRACKING}" if done >= planned else
+             f"has not passed {WALK_TRACKING} by iteration {done - 1}")
+            if BASE_TRACKING in columns
             else "progress.csv has no train/base_tracking (runs before task v2 lack it)"),
                walk is not None and walk < WALK_BEFORE),
         Target("trains on the band", f"mean level {level:.2f} over the last {len(tail_rows)} "

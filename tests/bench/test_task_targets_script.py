@@ -94,3 +94,4 @@ def test_an_unfinished_run_is_read_as_far_as_it_goes(
     assert out[0].endswith("6 of 10 iterations (unfinished: read as far as it goes)")
     assert out[3].startswith("  competent on medium: 1 evaluation at iteration 5 (no tail yet): "
                              "30.0 crashes")
+    assert out[1] == "  walks early: has not passed 0.36 by iteration 5: not met"
