@@ -19,7 +19,9 @@ line says which targets every run given meets. Definitions:
   (:func:`deimos.study.analysis.learning.tail_trend`) on the medium T = 2 s evaluations: over
   the last 40 % of iterations the rolled crashes stay within ±20 % of their mean and their
   Theil-Sen slope's 95 % interval is not above 0;
-- **cl**: base tracking at least 0.5 at the end and both ranges at the full box (1.0).
+- **cl**: base tracking at least 0.5 at the end and both ranges at the full box (1.0); cl's
+  tracking is on its own goals, so the base reward of its medium T = 2 s evaluations, on
+  uniform goals from the whole box, is printed beside.
 
 A run that has not reached its planned iterations is read as far as it goes and says so.
 """
@@ -101,17 +103,6 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     head = (f"{run} ({config['sampler']}, seed {config['seed']}, task "
             f"{config.get('task_version', 'v1')}): {done} of {planned} iterations"
             + ("" if done >= planned else " (unfinished: read as far as it goes)"))
-    if config["sampler"] == "cl":
-        last = rows[-1]
-        ranges = (last.get("sampler/range/base", math.nan), last.get("sampler/range/arm", math.nan))
-        bt = last.get("train/base_tracking", math.nan)
-        return head, [Target("cl walks and widens",
-                             f"base tracking {bt:.3f}, ranges base {ranges[0]:.2f} / arm "
-                             f"{ranges[1]:.2f}", bt >= CL_TRACKING_MIN and min(ranges) >= 1.0)]
-    columns = run_columns(run / "progress.csv")
-    walk = walk_start(columns) if BASE_TRACKING in columns else None
-    tail_rows = rows[-max(1, math.ceil(0.1 * done)):]
-    level = _mean([r["train/terrain_level"] for r in tail_rows])
     evaluated = sorted({e["iteration"] for e in evals})
     schedule = {planned - 1 - k * config["eval_tail_every"] for k in range(config["eval_tail"])}
     tail = schedule & set(evaluated)
@@ -119,6 +110,20 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     if not tail and evaluated:  # the tail is not reached yet: the latest evaluation stands in
         tail, tail_name = {evaluated[-1]}, f"evaluation at iteration {evaluated[-1]} (no tail yet)"
     medium = _cell(evals, *CELL, tail)
+    if config["sampler"] == "cl":
+        last = rows[-1]
+        ranges = (last.get("sampler/range/base", math.nan), last.get("sampler/range/arm", math.nan))
+        bt = last.get("train/base_tracking", math.nan)
+        judged = (f"; the whole box at medium T = 2 s, {len(medium)} {tail_name}: base "
+                  f"{_mean([e['goal_reward/base'] for e in medium]):.3f}" if medium else "")
+        return head, [Target("cl walks and widens",
+                             f"base tracking {bt:.3f}, ranges base {ranges[0]:.2f} / arm "
+                             f"{ranges[1]:.2f}{judged}",
+                             bt >= CL_TRACKING_MIN and min(ranges) >= 1.0)]
+    columns = run_columns(run / "progress.csv")
+    walk = walk_start(columns) if BASE_TRACKING in columns else None
+    tail_rows = rows[-max(1, math.ceil(0.1 * done)):]
+    level = _mean([r["train/terrain_level"] for r in tail_rows])
     crashes = _mean([e["crashes"] for e in medium])
     base = _mean([e["goal_reward/base"] for e in medium])
     arm = _mean([e.get("goal_reward/arm", math.nan) for e in medium])

@@ -72,7 +72,8 @@ def test_a_cl_run_is_judged_on_walking_and_its_ranges(
     run = _run(tmp_path, "cl", [0.6] * 10, [2.0] * 10, {9: 5.0},
                extra={"sampler/range/base": [1.0] * 10, "sampler/range/arm": [0.9] * 9 + [1.0]})
     out = run_bench("task_targets", run)
-    assert out[1] == "  cl walks and widens: base tracking 0.600, ranges base 1.00 / arm 1.00: met"
+    assert out[1] == ("  cl walks and widens: base tracking 0.600, ranges base 1.00 / arm 1.00; "
+                      "the whole box at medium T = 2 s, 1 tail evaluations: base 0.600: met")
     assert out[-1] == "every run: cl walks and widens met (1 of 1)"
 
 
