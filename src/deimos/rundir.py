@@ -40,6 +40,11 @@ ABSENT_MEANS = {"task_version": "v1", "task_settings": {}}
 """What a config.json written before a TrainConfig field existed meant by its absence: runs
 made before task versions trained on task v1, with no task settings."""
 
+DERIVED_FIELDS = frozenset({"sampler_settings"})
+"""Fields the trainer derives and records beside the settings (the sampler's effective
+hyper-parameters, task defaults included): compared only where both configs hold them, since
+older ``config.json`` files and a study's requested settings lack them."""
+
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
 
@@ -122,11 +127,13 @@ def differing_fields(saved: dict[str, Any], requested: dict[str, Any],
     """The fields, other than ``may_differ`` and ``code``, where two run configs differ.
 
     Values compare as JSON, so a tuple equals the list that ``config.json`` holds; a field
-    that one of them lacks has its :data:`ABSENT_MEANS` value.
+    that one of them lacks has its :data:`ABSENT_MEANS` value, and a :data:`DERIVED_FIELDS`
+    field counts only where both hold it.
     """
     def norm(config: dict[str, Any], key: str) -> Any:
         return json.loads(json.dumps(config.get(key, ABSENT_MEANS.get(key)), default=str))
-    return sorted(k for k in set(saved) | set(requested)
+    keys = (set(saved) | set(requested)) - (DERIVED_FIELDS - (set(saved) & set(requested)))
+    return sorted(k for k in keys
                   if k not in may_differ and k != "code" and norm(saved, k) != norm(requested, k))
 
 

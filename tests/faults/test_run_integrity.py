@@ -353,3 +353,15 @@ trainer.train(tiny({str(out)!r}, 12))
     progress, evals = iterations(out)
     assert progress == list(range(12)) and evals == list(range(12))
     assert latest_checkpoint(out) == out / "checkpoints" / "model_11.pt"
+
+
+def test_a_derived_field_counts_only_where_both_configs_hold_it() -> None:
+    # sampler_settings is recorded by the trainer: an older config.json, or a study's requested
+    # settings, lack it, and that alone is no difference; a changed value is one.
+    from deimos.rundir import differing_fields
+
+    new = {"steps": 1, "sampler_settings": {"reward_threshold": {"base": 0.7}}}
+    assert differing_fields({"steps": 1}, new, ()) == []
+    assert differing_fields(new, {"steps": 1}, ()) == []
+    old_rule = {"steps": 1, "sampler_settings": {"reward_threshold": {"base": 0.8}}}
+    assert differing_fields(old_rule, new, ()) == ["sampler_settings"]

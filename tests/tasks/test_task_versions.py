@@ -117,3 +117,38 @@ def test_v2s_cl_starts_at_half_the_box_with_per_group_thresholds_and_v1_keeps_it
     # A run's own threshold, one for every group, wins over the version's per-group default.
     assert cl("quad-arm", "v2", reward_threshold=0.8).reward_threshold.tolist() == \
         pytest.approx([0.8, 0.8])
+
+
+def test_sampler_settings_are_the_runs_over_the_versions_defaults_for_the_tasks_groups() -> None:
+    from deimos.tasks.config import sampler_settings
+
+    arm, quad = EnvConfig(task="quad-arm"), EnvConfig(task="quad")
+    assert sampler_settings(arm, "cl") == {"initial_fraction": 0.5,
+                                           "reward_threshold": {"base": 0.7, "arm": 0.6}}
+    assert sampler_settings(quad, "cl", {"step": 0.2}) == {
+        "initial_fraction": 0.5, "reward_threshold": {"base": 0.7}, "step": 0.2}
+    assert sampler_settings(arm, "uniform") == {}  # it takes none of cl's hyper-parameters
+    # Each EnvConfig has its own copy of the nested default: changing one changes no other.
+    arm.sampler_defaults["reward_threshold"]["base"] = 0.1
+    assert EnvConfig().sampler_defaults["reward_threshold"]["base"] == 0.7
+
+
+@pytest.mark.parametrize(("task", "threshold", "phrase"), [
+    ("quad-arm", {"base": 0.7}, "has no value for quad-arm's group 'arm'"),
+    ("quad", {"base": 0.7, "amr": 0.6}, "names unknown goal groups 'amr'"),
+])
+def test_a_per_group_default_that_does_not_fit_the_task_is_refused_by_name(
+        task: str, threshold: dict[str, float], phrase: str) -> None:
+    with pytest.raises(ValueError, match=rf"sampler_defaults\['reward_threshold'\] {phrase}"):
+        make_env(task, 2, terrain="flat", sampler="cl",
+                 sampler_defaults={"initial_fraction": 0.5, "reward_threshold": threshold})
+
+
+def test_a_nan_goal_period_is_named_once_not_called_longer_than_an_episode() -> None:
+    from deimos.tasks.config import env_config_problems, goal_period_problem
+
+    cfg = EnvConfig(goal_period=float("nan"))
+    assert goal_period_problem(cfg) is None
+    assert [p for p in env_config_problems(cfg) if "goal_period" in p] == \
+        ["goal_period=nan (> 0)"]
+    assert goal_period_problem(EnvConfig(goal_period=30.0)).startswith("goal_period=30 s is longer")

@@ -1,4 +1,5 @@
 import csv
+import dataclasses
 import json
 import re
 from collections.abc import Callable
@@ -259,3 +260,22 @@ def test_training_stays_in_train_mode_after_a_periodic_evaluation(tmp_path: Path
     monkeypatch.setattr(PPO, "update", spy)
     train(tiny(tmp_path / "run", 3, eval_every=1))
     assert modes == [True, True, True]
+
+
+def test_a_resume_refuses_a_cl_rule_changed_since_the_run_began(tmp_path: Path) -> None:
+    # config.json records the sampler's effective settings, the task version's defaults
+    # included; a run begun under another cl rule (here the first rule's 0.8) is not resumed
+    # under the new one unless asked.
+    out = tmp_path / "run"
+    cfg = tiny(out, 1, sampler="cl", sampler_kwargs={}, eval_every=0, eval_tail=0,
+               final_eval_factor=0)
+    train(cfg)
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["sampler_settings"] == {"initial_fraction": 0.5,
+                                         "reward_threshold": {"base": 0.7}}
+    saved["sampler_settings"]["reward_threshold"] = {"base": 0.8}
+    (out / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match=r"sampler_settings: .*0\.8.* in config\.json"):
+        train(dataclasses.replace(cfg, steps=16 * 8 * 2, resume=True))
+    train(dataclasses.replace(cfg, steps=16 * 8 * 2, resume=True, override=True))
+    assert len(rows(out / "progress.csv")) == 2

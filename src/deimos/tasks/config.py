@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
@@ -62,10 +64,11 @@ tracking reward. The goal-matching terms are the paper's definitions at v1's wei
 CL_DEFAULTS: dict[str, Any] = {"initial_fraction": 0.5,
                                "reward_threshold": {"base": 0.7, "arm": 0.6}}
 """Task v2's ``cl``: goals start at half the box, where a standing robot earns 0.62 of the
-base's goal-reward maximum, so that only walking widens them; a group widens above 0.7 (base)
-or 0.6 (arm) of its maximum, which a competent policy earns up to the full box (0.86 and 0.65
-there; the arm's sharp kernel never reaches legged_gym's 0.8). v1: 0.2 and 0.8 for both
-(docs/measurements.md)."""
+base's goal-reward maximum, so that only walking widens the base's goals; a group widens above
+0.7 (base) or 0.6 (arm) of its maximum, which a competent policy earns up to the full box (0.86
+and 0.65 there; the arm's sharp kernel never reaches legged_gym's 0.8). A standing robot's arm
+earns 0.64 at half the box, so its range widens to about 0.7 before walking. v1: 0.2 and 0.8
+for both (docs/measurements.md)."""
 
 
 @dataclass(frozen=True)
@@ -208,7 +211,7 @@ class EnvConfig:
     reset, as in legged_gym's random mode, so that hard tiles are seen from the start."""
     terrain_heights: TerrainConfig = field(default_factory=TerrainConfig)
     """The terrain map's geometry and its noise and obstacle heights."""
-    sampler_defaults: dict[str, Any] = field(default_factory=lambda: dict(CL_DEFAULTS))
+    sampler_defaults: dict[str, Any] = field(default_factory=lambda: copy.deepcopy(CL_DEFAULTS))
     """Hyper-parameter defaults for the director's sampler, applied to a sampler that takes
     them unless the run sets them; a ``{group: value}`` default names every task's groups and
     each task takes its own (task v1: ``fresh_only=False``, v1's ``cl`` rule)."""
@@ -269,6 +272,52 @@ def env_config_problems(cfg: EnvConfig) -> list[str]:
         problems.append(f"episode_length_s={cfg.episode_length_s!r} (>= one control step)")
     problems += reward_scale_problems(cfg.reward_scales)
     problems += physics_problems(cfg.physics)
+    problems += sampler_default_problems(cfg)
+    return problems
+
+
+def task_groups(task: str) -> tuple[str, ...]:
+    """The goal groups of ``task``: the base's, and the arm's on ``quad-arm``."""
+    return ("base", "arm") if task == "quad-arm" else ("base",)
+
+
+def sampler_settings(cfg: EnvConfig, sampler: str,
+                     sampler_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The hyper-parameters ``sampler`` gets on this task.
+
+    ``sampler_kwargs`` over the task version's :attr:`~EnvConfig.sampler_defaults` that the
+    sampler takes, a per-group default narrowed to ``cfg.task``'s groups. ``config.json``
+    records it, so that a resume notices a changed default (the env adds the task's
+    ``max_goal_reward`` unless given).
+    """
+    from deimos.goals.samplers.registry import hyperparameters  # here: the registry loads torch
+
+    takes = hyperparameters(sampler)
+    settings = {name: ({g: value[g] for g in task_groups(cfg.task)}
+                       if isinstance(value, Mapping) else value)
+                for name, value in cfg.sampler_defaults.items() if name in takes}
+    return {**settings, **dict(sampler_kwargs or {})}
+
+
+def sampler_default_problems(cfg: EnvConfig) -> list[str]:
+    """What is wrong with ``cfg.sampler_defaults``'s per-group (mapping) values.
+
+    Each names only known goal groups (:data:`GOAL_TERMS`) and every group of ``cfg.task``.
+    """
+    problems = []
+    for name, value in cfg.sampler_defaults.items():
+        if not isinstance(value, Mapping):
+            continue
+        unknown = sorted(set(value) - set(GOAL_TERMS))
+        missing = [g for g in task_groups(cfg.task) if g not in value]
+        if unknown:
+            problems.append(f"sampler_defaults[{name!r}] names unknown goal groups "
+                            f"{', '.join(map(repr, unknown))} (known: "
+                            f"{', '.join(map(repr, GOAL_TERMS))})")
+        if missing:
+            problems.append(f"sampler_defaults[{name!r}] has no value for {cfg.task}'s "
+                            f"group{'s' if len(missing) > 1 else ''} "
+                            f"{', '.join(map(repr, missing))}")
     return problems
 
 
@@ -279,7 +328,7 @@ def goal_period_problem(cfg: EnvConfig) -> str | None:
     evaluation episode may be meant); the trainer refuses it, since the director would learn
     nothing.
     """
-    if cfg.goal_period <= cfg.episode_length_s:
+    if not cfg.goal_period > cfg.episode_length_s:  # NaN too: env_config_problems names it
         return None
     return (f"goal_period={cfg.goal_period:g} s is longer than an episode "
             f"({cfg.episode_length_s:g} s): every interaction window is cut by the time-out, "

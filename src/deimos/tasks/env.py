@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -28,7 +27,12 @@ from deimos.goals.checks import nonfinite_rows
 from deimos.goals.director import Director
 from deimos.goals.samplers.registry import hyperparameters, make_sampler
 from deimos.tasks.commands import TaskCommands
-from deimos.tasks.config import EnvConfig, env_config_problems, goal_period_problem
+from deimos.tasks.config import (
+    EnvConfig,
+    env_config_problems,
+    goal_period_problem,
+    sampler_settings,
+)
 from deimos.tasks.curriculum import TerrainCurriculum
 from deimos.tasks.events import Pushes, draw_friction, spawn_states
 from deimos.tasks.models import build_model
@@ -112,14 +116,9 @@ class GoalTrackingEnv(VecEnv):
 
         # --- the director; a sampler that judges goal rewards (cl) gets the task's true
         # per-step maximum unless it was given one: its default of 1.0 is never reached.
-        kwargs = dict(sampler_kwargs or {})
-        takes = hyperparameters(sampler)
-        defaults = {**cfg.sampler_defaults, "max_goal_reward": self.max_goal_reward.tolist()}
-        groups = self.goal_space.group_names
-        for name, value in defaults.items():
-            if name in takes:  # a per-group default names every task's groups: keep this one's
-                kwargs.setdefault(name, {g: value[g] for g in groups}
-                                  if isinstance(value, Mapping) else value)
+        kwargs = sampler_settings(cfg, sampler, sampler_kwargs)
+        if "max_goal_reward" in hyperparameters(sampler):
+            kwargs.setdefault("max_goal_reward", self.max_goal_reward.tolist())
         sampler_obj = make_sampler(sampler, self.goal_space, self.num_obs, device=dev,
                                    seed=cfg.seed, **kwargs)
         self.director = Director(sampler_obj, e, cfg.goal_period_steps, device=dev)

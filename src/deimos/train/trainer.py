@@ -24,7 +24,7 @@ from deimos.atomic import write_text_atomic
 from deimos.provenance import code_version
 from deimos.rundir import RunLock, check_resume, truncate_logs
 from deimos.tasks import EnvConfig, GoalTrackingEnv, make_env, run_settings
-from deimos.tasks.config import env_config_problems, goal_period_problem
+from deimos.tasks.config import env_config_problems, goal_period_problem, sampler_settings
 from deimos.train.checkpoints import (
     as_policy,
     checkpoint_config,
@@ -112,7 +112,10 @@ def _check_settings(cfg: TrainConfig) -> None:
 def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     from deimos.train.runner import DeimosRunner  # imported here: the CLI's help stays fast
 
-    config = {**asdict(cfg), "code": code_version()}
+    env_cfg = replace(EnvConfig(), **run_settings(asdict(cfg)), task=cfg.task)
+    config = {**asdict(cfg),
+              "sampler_settings": sampler_settings(env_cfg, cfg.sampler, cfg.sampler_kwargs),
+              "code": code_version()}
     _check_directory(cfg, out, config)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
