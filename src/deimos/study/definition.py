@@ -39,7 +39,8 @@ WALK_GROUP = "base"
 """The goal group whose reward says that a policy has begun to walk (the base's velocity)."""
 WALK_TRACKING = 0.36
 """The training base-tracking fraction (``train/base_tracking``) above which a policy walks:
-standing still earns about 0.28 of the base's goal reward (docs/measurements.md)."""
+standing still earns about 0.28 of the base's goal reward on goals drawn from the whole box
+(docs/measurements.md); on a narrowed box (``cl``'s) it earns more, up to 0.9."""
 
 
 @dataclass(frozen=True)

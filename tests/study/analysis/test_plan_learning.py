@@ -14,6 +14,7 @@ from deimos.study.analysis.learning import (
     tail_trend,
     walk_correlations,
 )
+from deimos.study.analysis.load import run_columns
 from deimos.study.analysis.plan import departures, parse_plan, provisional
 from deimos.study.analysis.training import walk_start
 from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS, WALK_TRACKING
@@ -120,3 +121,17 @@ def test_walk_start_is_the_first_iteration_above_the_walking_base_tracking() -> 
     assert walk_start({"train/terrain_level": level}) == 2
     assert walk_start({"train/base_tracking": np.full(7, nan), "train/terrain_level": level}) == 2
     assert walk_start({"train/terrain_level": np.array([3.0, 2.0, 1.0])}) is None  # not turned
+
+
+def test_a_narrowing_samplers_walk_start_counts_only_its_whole_box_iterations() -> None:
+    # cl's tracking is on its own goals: at half the box standing earns 0.6. Only from
+    # iteration 3, where its base range is the whole box, does 0.36 mean walking.
+    tracking = np.array([0.60, 0.62, 0.65, 0.33, 0.40, 0.45])
+    box = np.array([0.5, 0.5, 0.9, 1.0, 1.0, 1.0])
+    assert walk_start({"train/base_tracking": tracking, "sampler/range/base": box}) == 4
+    assert walk_start({"train/base_tracking": tracking,
+                       "sampler/range/base": np.full(6, 0.5)}) is None  # never the whole box
+    # Against the committed cl run of the first rule, whose range stopped at 0.4 of the box.
+    run = run_columns(Path(__file__).parents[3] / "results/task-v2/quad-arm/cl-rule1/seed0"
+                      / "progress.csv")
+    assert run["train/base_tracking"][0] > WALK_TRACKING and walk_start(run) is None

@@ -121,8 +121,8 @@ def trend_table(evals: Observations, agg: Aggregates,
 def walk_correlations(rows: Sequence[dict]) -> list[dict]:
     """Spearman ρ (and p) of walk start with crashes, per method and pooled (:data:`POOLED`).
 
-    Over the runs of :func:`trend_table` that turned; a method with fewer than 3 such runs, or
-    a constant side, gives no row.
+    Over the runs of :func:`trend_table` that began to walk; a method with fewer than 3 such
+    runs, or a constant side, gives no row.
     """
     turned = [r for r in rows if r["walk_start"] is not None]
     groups = {m: [r for r in turned if r["method"] == m]

@@ -28,6 +28,8 @@ Runs = list[dict[str, np.ndarray]]
 LEVEL = "train/terrain_level"
 """The progress column of the training curriculum's mean terrain level."""
 BASE_TRACKING = "train/base_tracking"
+BASE_RANGE = "sampler/range/base"
+"""The share of the box a narrowing sampler (``cl``) draws base goals from, per iteration."""
 """The progress column of the training base goal reward over its maximum (task v2 on)."""
 
 FEAR_QUANTITIES: tuple[tuple[str, str], ...] = (
@@ -81,14 +83,20 @@ def walk_start(run: Mapping[str, np.ndarray]) -> int | None:
     """The iteration a run begins to walk (None: not yet).
 
     The first iteration whose ``train/base_tracking`` passes
-    :data:`~deimos.study.definition.WALK_TRACKING`. A run that did not log base tracking
-    (task v1's) falls back on its curriculum turn (:func:`lowest_level_iteration`), the
-    definition v1's study was read with.
+    :data:`~deimos.study.definition.WALK_TRACKING`. The threshold is calibrated on goals from
+    the whole box, so a run that logs a base range (``cl``) counts only iterations whose range
+    is the whole box: on its narrowed goals standing already earns more than 0.36. (A fear
+    sampler's goals are drawn from the whole box and then chosen, so its tracking is on the
+    goals it chose.) A run that did not log base tracking (task v1's) falls back on its
+    curriculum turn (:func:`lowest_level_iteration`), the definition v1's study was read with.
     """
     tracking = run.get(BASE_TRACKING)
     if tracking is None or np.isnan(tracking).all():
         return lowest_level_iteration(dict(run))
-    above = np.flatnonzero(np.nan_to_num(tracking, nan=-1.0) > WALK_TRACKING)
+    tracking = np.nan_to_num(tracking, nan=-1.0)
+    if (box := run.get(BASE_RANGE)) is not None:
+        tracking = np.where(np.nan_to_num(box, nan=0.0) >= 1.0 - 1e-9, tracking, -1.0)
+    above = np.flatnonzero(tracking > WALK_TRACKING)
     return int(above[0]) if above.size else None
 
 
