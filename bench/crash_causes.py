@@ -1,10 +1,11 @@
 """How a policy's evaluation crashes end: which body touched, or the tilt, and on what terrain.
 
 Run:  python bench/crash_causes.py CKPT [--cell medium:2] [--env-steps 64000]
-      python bench/crash_causes.py --quick        (an untrained policy, a few steps: a smoke run)
+      python bench/crash_causes.py --quick        (random actions, 150 steps: a smoke run)
 
 It runs the evaluation protocol's cell (``deimos.train.evaluate``: uniform goals, no
-randomisation, noise or pushes, 64 envs) with the checkpoint's task and counts each crash by
+randomisation, noise or pushes, the run's evaluation envs and seed) with the checkpoint's task,
+so that it counts the crashes that evaluation counts, and it counts each crash by
 its cause: the crash bodies that touched the terrain in that control step, ``tilt`` where the
 trunk passed the task's ``max_tilt_deg``, and the tile type under the base (the six types of
 ``deimos.tasks.terrain``), split into roll and pitch by the larger tilt component. A seed fixes
@@ -22,7 +23,7 @@ import numpy as np
 import torch
 
 from deimos.tasks import evaluation_overrides, make_env, run_settings
-from deimos.train.checkpoints import checkpoint_config, initial_policy, load_policy
+from deimos.train.checkpoints import checkpoint_config, load_policy
 
 
 def tile_type(env, y: float) -> str:  # type: ignore[no-untyped-def]
@@ -34,10 +35,16 @@ def tile_type(env, y: float) -> str:  # type: ignore[no-untyped-def]
     return terrain.types[column] if 0 <= column < len(terrain.types) else "border"
 
 
+def random_policy(num_actions: int, std: float = 2.0, seed: int = 0):  # type: ignore[no-untyped-def]
+    """Gaussian actions from a private seeded generator, whatever the observation."""
+    gen = torch.Generator().manual_seed(seed)
+    return lambda obs: std * torch.randn(obs.shape[0], num_actions, generator=gen)
+
+
 def crash_causes(policy, task: str, settings: dict, terrain: str, period: float,  # type: ignore[no-untyped-def]
-                 env_steps: int, envs: int = 64) -> dict:
+                 env_steps: int, envs: int = 64, seed: int = 0) -> dict:
     """Crashes of one evaluation cell, counted by cause and by tile type and tilt axis."""
-    env = make_env(task, envs, sampler="uniform", terrain=terrain, goal_period=period, seed=0,
+    env = make_env(task, envs, sampler="uniform", terrain=terrain, goal_period=period, seed=seed,
                    nthread=1, **{**settings, **evaluation_overrides()})
     sim, judge = env.sim, env.terminations
     causes: Counter[str] = Counter()
@@ -73,19 +80,23 @@ def main() -> None:
     ap.add_argument("checkpoint", nargs="?", help="a training run's model_<it>.pt")
     ap.add_argument("--cell", default="medium:2", help="TERRAIN:T, an evaluation cell")
     ap.add_argument("--env-steps", type=int, default=64_000, help="the protocol's 64 000")
-    ap.add_argument("--quick", action="store_true", help="an untrained quad-arm policy")
+    ap.add_argument("--quick", action="store_true", help="random quad-arm actions, 150 steps")
     args = ap.parse_args()
     if not args.checkpoint and not args.quick:
         ap.error("give a checkpoint, or --quick")
     terrain, _, period = args.cell.partition(":")
     torch.set_num_threads(1)
+    envs, seed = 64, 0
     if args.quick:
-        policy, task, settings, args.env_steps = initial_policy("quad-arm", stochastic=True), \
-            "quad-arm", {}, 64 * 20
+        num_actions = make_env("quad-arm", 1, terrain="flat").num_actions
+        policy, task, settings, args.env_steps = random_policy(num_actions), "quad-arm", {}, \
+            64 * 150
     else:
         config = checkpoint_config(args.checkpoint)
         policy, task, settings = load_policy(args.checkpoint), config["task"], run_settings(config)
-    counts = crash_causes(policy, task, settings, terrain, float(period or 2.0), args.env_steps)
+        envs, seed = config["eval"]["num_envs"], config["eval"]["seed"]
+    counts = crash_causes(policy, task, settings, terrain, float(period or 2.0), args.env_steps,
+                          envs, seed)
     print(json.dumps({"checkpoint": args.checkpoint or "untrained", "cell": args.cell,
                       **counts}))
 

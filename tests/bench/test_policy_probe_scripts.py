@@ -24,8 +24,25 @@ def test_tile_type_names_the_column_under_each_tile_centre(
 
 def test_crash_causes_quick_counts_every_crash_once(run_bench: Callable[..., list[str]]) -> None:
     out = json.loads(run_bench("crash_causes", "--quick")[-1])
-    assert out["cell"] == "medium:2"
+    assert out["cell"] == "medium:2" and out["crashes"] > 0  # random actions do crash
     assert out["crashes"] == sum(out["causes"].values()) == sum(out["where"].values())
+
+
+def test_crash_causes_counts_the_crashes_the_evaluation_counts(
+        load_bench: Callable[[str], ModuleType]) -> None:
+    # The same cell, envs, seed and (seeded, observation-blind) actions: the protocol's count
+    # and the script's agree, and random actions crash often enough for that to mean something.
+    from deimos.train import EvalConfig
+    from deimos.train.evaluate import evaluate
+
+    bench = load_bench("crash_causes")
+    n = deimos.make_env("quad-arm", 1, terrain="flat").num_actions
+    counted = bench.crash_causes(bench.random_policy(n), "quad-arm", {}, "medium", 2.0,
+                                 16 * 150, envs=16, seed=3)
+    [record] = evaluate(bench.random_policy(n), "quad-arm",
+                        EvalConfig(env_steps=16 * 150, num_envs=16, seed=3),
+                        cells=[("medium", 2.0)], nthread=1)
+    assert counted["crashes"] == record["crashes"] > 5
 
 
 def test_cl_ranges_quick_gives_each_group_a_fraction_of_its_maximum(
