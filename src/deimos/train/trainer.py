@@ -96,8 +96,7 @@ def _check_settings(cfg: TrainConfig) -> None:
     The task's settings, the goal period against the episode, and the evaluation's cells: each
     would otherwise be found only mid-run, after the run directory was written.
     """
-    settings = run_settings(asdict(cfg))  # an unknown task version or setting
-    env_cfg = replace(EnvConfig(), **settings, task=cfg.task, goal_period=cfg.goal_period)
+    env_cfg = _env_config(cfg)  # an unknown task version or setting
     problems = env_config_problems(env_cfg)
     if (problem := goal_period_problem(env_cfg)) is not None:
         problems.append(problem)
@@ -109,12 +108,18 @@ def _check_settings(cfg: TrainConfig) -> None:
         raise ValueError("; ".join(problems))
 
 
+def _env_config(cfg: TrainConfig) -> EnvConfig:
+    """The task instance ``cfg`` trains on: its version's settings, task and goal period."""
+    return replace(EnvConfig(), **run_settings(asdict(cfg)), task=cfg.task,
+                   goal_period=cfg.goal_period)
+
+
 def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     from deimos.train.runner import DeimosRunner  # imported here: the CLI's help stays fast
 
-    env_cfg = replace(EnvConfig(), **run_settings(asdict(cfg)), task=cfg.task)
     config = {**asdict(cfg),
-              "sampler_settings": sampler_settings(env_cfg, cfg.sampler, cfg.sampler_kwargs),
+              "sampler_settings": sampler_settings(_env_config(cfg), cfg.sampler,
+                                                   cfg.sampler_kwargs),
               "code": code_version()}
     _check_directory(cfg, out, config)
     if cfg.threads:

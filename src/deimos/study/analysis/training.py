@@ -28,9 +28,9 @@ Runs = list[dict[str, np.ndarray]]
 LEVEL = "train/terrain_level"
 """The progress column of the training curriculum's mean terrain level."""
 BASE_TRACKING = "train/base_tracking"
+"""The progress column of the training base goal reward over its maximum (task v2 on)."""
 BASE_RANGE = "sampler/range/base"
 """The share of the box a narrowing sampler (``cl``) draws base goals from, per iteration."""
-"""The progress column of the training base goal reward over its maximum (task v2 on)."""
 
 FEAR_QUANTITIES: tuple[tuple[str, str], ...] = (
     ("sampler/buffer_auc", "buffer AUC"),
