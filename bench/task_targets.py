@@ -19,6 +19,8 @@ line says which targets every run given meets. Definitions:
   (:func:`deimos.study.analysis.learning.tail_trend`) on the medium T = 2 s evaluations: over
   the last 40 % of iterations the rolled crashes stay within ±20 % of their mean and their
   Theil-Sen slope's 95 % interval is not above 0;
+- **quad** (a run of ``--task quad``, in place of "competent on medium"): base reward at
+  least 0.8 on flat and on easy terrain at T = 2 s over the tail evaluations;
 - **cl**: base tracking at least 0.5 at the end and both ranges at the full box (1.0); cl's
   tracking is on its own goals, so the base reward of its medium T = 2 s evaluations, on
   uniform goals from the whole box, is printed beside.
@@ -44,6 +46,7 @@ WALK_BEFORE = 60
 LEVEL_MIN = 4.0
 MEDIUM_CRASHES_MAX, BASE_MIN, ARM_MIN = 27.0, 0.59, 0.66
 CL_TRACKING_MIN = 0.5
+QUAD_BASE_MIN = 0.8
 CELL = ("medium", 2.0)
 
 
@@ -100,8 +103,9 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     steps_per_it = config["num_envs"] * config["ppo"]["num_steps_per_env"]
     planned = max(1, math.ceil(config["steps"] / steps_per_it))
     done = len(rows)
-    head = (f"{run} ({config['sampler']}, seed {config['seed']}, task "
-            f"{config.get('task_version', 'v1')}): {done} of {planned} iterations"
+    head = (f"{run} ({config.get('task', 'quad-arm')}, {config['sampler']}, seed "
+            f"{config['seed']}, task {config.get('task_version', 'v1')}): {done} of {planned} "
+            "iterations"
             + ("" if done >= planned else " (unfinished: read as far as it goes)"))
     evaluated = sorted({e["iteration"] for e in evals})
     schedule = {planned - 1 - k * config["eval_tail_every"] for k in range(config["eval_tail"])}
@@ -133,6 +137,21 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     window = [(e["iteration"], e["crashes"]) for e in _cell(evals, *CELL, set(evaluated))]
     ok, trend = converged(sorted(window))
     has_arm = not math.isnan(arm)
+    if config.get("task") == "quad":
+        bases = {t: _mean([e["goal_reward/base"] for e in _cell(evals, t, 2.0, tail)])
+                 for t in ("flat", "easy")}
+        competent = Target(
+            "quad on flat and easy",
+            f"{len(medium)} {tail_name}: T = 2 s base flat {bases['flat']:.3f}, easy "
+            f"{bases['easy']:.3f} (medium: {crashes:.1f} crashes, base {base:.3f})",
+            all(b >= QUAD_BASE_MIN for b in bases.values()))
+    else:
+        competent = Target(
+            "competent on medium",
+            f"{len(medium)} {tail_name}: {crashes:.1f} crashes, base {base:.3f}"
+            + (f", arm {arm:.3f}" if has_arm else "") + f" (T = 2 s crashes: {beside})",
+            bool(medium) and crashes <= MEDIUM_CRASHES_MAX and base >= BASE_MIN
+            and (not has_arm or arm >= ARM_MIN))
     return head, [
         Target("walks early", f"iteration {walk}" if walk is not None else (
             (f"never passes {WALK_TRACKING}" if done >= planned else
@@ -142,11 +161,7 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
                walk is not None and walk < WALK_BEFORE),
         Target("trains on the band", f"mean level {level:.2f} over the last {len(tail_rows)} "
                "iterations", level >= LEVEL_MIN),
-        Target("competent on medium",
-               f"{len(medium)} {tail_name}: {crashes:.1f} crashes, base {base:.3f}"
-               + (f", arm {arm:.3f}" if has_arm else "") + f" (T = 2 s crashes: {beside})",
-               bool(medium) and crashes <= MEDIUM_CRASHES_MAX and base >= BASE_MIN
-               and (not has_arm or arm >= ARM_MIN)),
+        competent,
         Target("converged", trend, ok),
     ]
 

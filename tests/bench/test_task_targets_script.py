@@ -10,12 +10,14 @@ import pytest
 
 
 def _run(root: Path, sampler: str, tracking: list[float], levels: list[float],
-         medium: dict[int, float], extra: dict[str, list[float]] | None = None) -> Path:
+         medium: dict[int, float], extra: dict[str, list[float]] | None = None,
+         task: str = "quad-arm", base: dict[str, float] | None = None) -> Path:
     """A finished 10-iteration run: 100 envs x 24 steps, sparse evaluations every 3, 2 tail ones
-    every 2 (iterations 9 and 7), medium / easy / flat at T = 2 s with 0.6 base, 0.7 arm."""
+    every 2 (iterations 9 and 7), medium / easy / flat at T = 2 s with 0.6 base (or ``base``'s
+    per terrain), 0.7 arm (none on the quad)."""
     run = root / sampler / "seed0"
     run.mkdir(parents=True)
-    config = {"sampler": sampler, "seed": 0, "task_version": "v2", "steps": 24_000,
+    config = {"task": task, "sampler": sampler, "seed": 0, "task_version": "v2", "steps": 24_000,
               "num_envs": 100, "ppo": {"num_steps_per_env": 24}, "eval_every": 3,
               "eval_tail": 2, "eval_tail_every": 2}
     (run / "config.json").write_text(json.dumps(config))
@@ -27,7 +29,8 @@ def _run(root: Path, sampler: str, tracking: list[float], levels: list[float],
     (run / "progress.csv").write_text("\n".join(lines) + "\n")
     records = [{"iteration": it, "terrain": t, "goal_period": 2.0,
                 "crashes": crashes if t == "medium" else 1.0,
-                "goal_reward/base": 0.6, "goal_reward/arm": 0.7}
+                "goal_reward/base": (base or {}).get(t, 0.6),
+                **({} if task == "quad" else {"goal_reward/arm": 0.7})}
                for it, crashes in medium.items() for t in ("medium", "easy", "flat")]
     (run / "eval.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     return run
@@ -65,6 +68,21 @@ def test_a_good_run_meets_every_target_and_a_bad_one_none(
     line = run_bench("task_targets", rising)[4]
     assert "rolled mean 7.6, largest deviation 58 %, Theil-Sen slope +1000.0" in line
     assert line.endswith(", rising: not met")
+
+
+def test_a_quad_run_is_judged_on_flat_and_easy_base_tracking(
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
+    # Tail evaluations at 9 and 7; flat 0.85 and easy 0.8 pass 0.8, medium is only printed.
+    good = _run(tmp_path / "a", "uniform", [0.5] * 10, [4.0] * 10, {7: 30.0, 9: 30.0},
+                task="quad", base={"flat": 0.85, "easy": 0.8, "medium": 0.5})
+    out = run_bench("task_targets", good)
+    assert "(quad, uniform, seed 0, task v2)" in out[0]
+    assert out[3] == ("  quad on flat and easy: 2 tail evaluations: T = 2 s base flat 0.850, "
+                      "easy 0.800 (medium: 30.0 crashes, base 0.500): met")
+    low = _run(tmp_path / "b", "uniform", [0.5] * 10, [4.0] * 10, {7: 0.0, 9: 0.0},
+               task="quad", base={"flat": 0.9, "easy": 0.79})
+    assert run_bench("task_targets", low)[3].endswith("easy 0.790 (medium: 0.0 crashes, "
+                                                      "base 0.600): not met")
 
 
 def test_a_cl_run_is_judged_on_walking_and_its_ranges(
