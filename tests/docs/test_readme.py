@@ -35,5 +35,5 @@ def test_ci_runs_the_readmes_test_command_with_its_pins() -> None:
     assert any('"torch==2.13.0"' in line for line in ci)
     assert any("-c constraints.txt" in line and ".[dev," in line for line in ci)
     assert '"deimos demo"' not in README  # what the demo promises is in prose, not quoted
-    for promise in ("≈ 10 min on 2 cores", "≈ 4 min on 2 cores"):
+    for promise in ("11–22 min on 2 cores", "4–10 min on 2 cores"):  # docs/measurements.md
         assert promise in README

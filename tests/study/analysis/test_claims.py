@@ -277,6 +277,24 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
         "over the 6, 2 uncorrected" in text
 
 
+def test_a_study_whose_robots_never_crash_is_reported(tmp_path: Path) -> None:
+    # The quick start's demo (500 k env-steps on task v2): robots that stand never crash, so
+    # every aggregate is 0 and neither spread nor mean scales a power figure.
+    still = {(cell, method): [0, 0] for cell in ("medium:2", "easy:2")
+             for method in ("uniform", "deimos")}
+    study = _synthetic(tmp_path, still)
+    text = results_block(study, tmp_path / "README.md")
+    assert "Power at medium, T = 2 s: uniform's 2 runs did not crash there, so a " \
+        "relative difference (the paper's −42 %) is no number of crashes and no power is " \
+        "computed." in text
+    assert write_report(study).exists()
+
+
+def test_power_without_spread_is_certain_for_a_difference_only() -> None:
+    assert power_for(1.0, 0.0, 0.0, 5) == 1.0
+    assert power_for(0.0, 0.0, 0.0, 5) == 0.025
+
+
 def test_the_tau_sweep_judges_each_threshold_read_from_the_configs(tmp_path: Path) -> None:
     assert "τ sweep" not in results_block(_synthetic(tmp_path / "a", GRID), tmp_path / "R.md")
     # A second method at deimos's own τ is no sweep: it stays among the other methods.

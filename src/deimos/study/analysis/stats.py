@@ -109,6 +109,13 @@ def detectable_difference(sd_a: float, sd_b: float, n: int, alpha: float = 0.05,
 
 
 def power_for(difference: float, sd_a: float, sd_b: float, n: int, alpha: float = 0.05) -> float:
-    """The power of that test for a true ``difference`` (the far tail left out)."""
+    """The power of that test for a true ``difference`` (the far tail left out).
+
+    Runs that do not spread at all (a short study whose robots never crash) find any nonzero
+    difference for sure, and a zero one at the test's own rate in the near tail.
+    """
     z = statistics.NormalDist()
-    return z.cdf(abs(difference) / math.sqrt((sd_a**2 + sd_b**2) / n) - z.inv_cdf(1 - alpha / 2))
+    spread = math.sqrt((sd_a**2 + sd_b**2) / n)
+    if spread == 0:
+        return 1.0 if difference else alpha / 2
+    return z.cdf(abs(difference) / spread - z.inv_cdf(1 - alpha / 2))

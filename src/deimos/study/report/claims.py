@@ -203,6 +203,9 @@ def _sweep_line(j: Judgement) -> str:
 def _power_line(j: Judgement, study: str) -> str:
     p = j.power
     n0, n1 = POWER_SEEDS
+    if p.mean_baseline == 0:
+        return t.POWER_NO_CRASHES.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
+                                         n_b=p.runs_baseline, paper=100 * p.paper_relative)
     return t.POWER.format(
         cell_text=cell_text(PRIMARY_CELL), alpha=ALPHA, sd_b=p.sd_baseline, baseline=BASELINE,
         n_b=p.runs_baseline, sd_m=p.sd_method, method=METHOD, n_m=p.runs_method, n0=n0, n1=n1,

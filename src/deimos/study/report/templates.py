@@ -208,6 +208,9 @@ POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, wi
          "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
          "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
          "{n1} (`python bench/study_power.py {study}` for other counts).")
+POWER_NO_CRASHES = ("Power at {cell_text}: {baseline}'s {n_b} runs did not crash there, so a "
+                    "relative difference (the paper's −{paper:.0f} %) is no number of crashes "
+                    "and no power is computed.")
 EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"), two forms: the line fit "
          "(crashes per evaluation against Uniform's line at the same goal rewards, bootstrap "
          "95 % over runs) and an ANCOVA over runs (each run's paper aggregate of crashes ~ "
