@@ -36,7 +36,7 @@ def selector_demo(args: SelectorDemoArgs, console: Console | None = None) -> Non
 
 @dataclass(frozen=True)
 class DemoArgs:
-    """The first thing to run: a small study and its report (about 10 minutes on 2 cores).
+    """The first thing to run: a small study and its report (11-22 minutes on 2 cores).
 
     uniform vs deimos, 2 seeds, quad-arm.
     """
