@@ -76,8 +76,9 @@ def main() -> None:
     for n in seeds:
         detectable = detectable_difference(sd_base, sd_other, n, ALPHA, POWER)
         power = power_for(effect, sd_base, sd_other, n, ALPHA)
-        print(f"{n:16d} | {detectable:6.0f} ({detectable / mean_base:4.0%} of "
-              f"{args.baseline}'s mean) | {power:.0%}")
+        share = (f"{detectable / mean_base:4.0%} of {args.baseline}'s mean" if mean_base
+                 else f"{args.baseline} never crashed")
+        print(f"{n:16d} | {detectable:6.0f} ({share}) | {power:.0%}")
 
 
 if __name__ == "__main__":

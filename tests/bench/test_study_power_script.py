@@ -52,3 +52,13 @@ def test_a_method_with_one_run_no_table_or_a_bad_cell_is_refused(
         run_bench("study_power", tmp_path, "--cell", "medium")
     with pytest.raises(SystemExit, match=r"seed counts >= 1 \(got '0,5'\)"):
         run_bench("study_power", tmp_path, "--seeds", "0,5")
+
+
+def test_a_baseline_that_never_crashed_has_no_relative_figure(
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
+    # The demo's short runs never crash: no spread, no mean, so no share of it and a 0 %
+    # relative difference found at the test's near-tail rate (2.5 %, printed as 2 %).
+    study = tmp_path / "study"
+    _table(study, [("medium", m, 2.0, 0.0) for m in ("uniform", "uniform", "deimos", "deimos")])
+    out = run_bench("study_power", study, "--seeds", "5")
+    assert out[-1] == "               5 |      0 (uniform never crashed) | 2%"
