@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 
 import pytest
+
+from deimos.train import TrainConfig
 
 ROOT = Path(__file__).parents[2] / "results" / "task-v2"
 CELLS = {("medium", 0.5), ("medium", 2.0), ("medium", 10.0), ("easy", 2.0), ("hard", 2.0),
          ("flat", 2.0)}
 RUNS = [("quad-arm", 0), ("quad-arm", 1), ("quad-arm", 2), ("quad", 0)]
+STUDY = TrainConfig(steps=20_000_000)
+"""The study's run: 20 M env-steps, the default envs and evaluation schedule."""
 
 
 @pytest.mark.parametrize(("task", "seed"), RUNS, ids=[f"{t}-s{s}" for t, s in RUNS])
@@ -27,14 +30,15 @@ def test_a_uniform_run_is_finished_with_the_study_schedule(task: str, seed: int)
     config = json.loads((run / "config.json").read_text())
     assert (config["task"], config["task_version"], config["sampler"], config["seed"]) == (
         task, "v2", "uniform", seed)
-    assert config["steps"] == 20e6 and not config["code"]["git_dirty"]
-    planned = math.ceil(config["steps"] / (config["num_envs"] * config["ppo"]["num_steps_per_env"]))
+    assert not config["code"]["git_dirty"]
+    for field in ("steps", "num_envs", "eval_every", "eval_tail", "eval_tail_every"):
+        assert config[field] == getattr(STUDY, field), field
+    assert config["ppo"]["num_steps_per_env"] == STUDY.ppo.num_steps_per_env
     with (run / "progress.csv").open(newline="") as f:
         iterations = [int(float(r["iteration"])) for r in csv.DictReader(f)]
-    assert iterations == list(range(planned))
+    assert iterations == list(range(STUDY.iterations))
     evals = [json.loads(line) for line in (run / "eval.jsonl").read_text().splitlines()]
-    tail = {planned - 1 - 2 * k for k in range(14)}
     for cell in CELLS:
         at = {e["iteration"] for e in evals if (e["terrain"], e["goal_period"]) == cell}
-        assert tail <= at, f"{run.name} {cell}: tail evaluations missing: {sorted(tail - at)}"
-        assert set(range(47, planned, 48)) <= at, f"{run.name} {cell}: a sparse one is missing"
+        missing = sorted(set(STUDY.eval_iterations) - at)
+        assert not missing, f"{run.name} {cell}: evaluations missing at {missing}"

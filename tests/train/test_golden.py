@@ -72,16 +72,17 @@ def test_train_reproduces_the_golden_logs(version: str, task: str, tmp_path: Pat
         assert _records(out / name) == _records(want_dir / name), name
 
 
-@pytest.mark.parametrize("folder", ["golden", "golden-v2"])
-def test_golden_fixture_has_signal(folder: str) -> None:
+@pytest.mark.parametrize("version", ["v1", "v2"])
+def test_golden_fixture_has_signal(version: str) -> None:
     # Guards the comparison above: the fixture must hold values that a changed env, PPO or
     # fear network would move (a trained fear network, crashes, goal rewards, evaluations).
+    folder = _make_golden().FIXTURE_DIRS[version]
     for task in ("quad", "quad-arm"):
-        _, rows = _rows(FIXTURES / folder / task / "progress.csv")
+        _, rows = _rows(folder / task / "progress.csv")
         assert rows[-1]["sampler/trained"] == "1.0"
         assert float(rows[-1]["sampler/loss"]) > 0
         assert sum(float(r["director/crash_fraction"]) for r in rows) > 0
         assert all(float(r["director/goal_changes"]) > 0 for r in rows)
-        records = _records(FIXTURES / folder / task / "eval.jsonl")
+        records = _records(folder / task / "eval.jsonl")
         assert {r["iteration"] for r in records} == {1, 3, 4, 5}
         assert all(r["goal_reward/base"] > 0 for r in records)
