@@ -164,6 +164,9 @@ class ReportArgs:
     readme: str | None = None
     """Also rewrite this file's Results block, the lines from `<!-- results: begin` to
     `<!-- results: end -->`, with the paper's quad-arm claims judged on the new tables."""
+    beside: str | None = None
+    """With --readme: an earlier version of the study (e.g. results/v1/quad-arm), whose main
+    cell the README block shows beside this study's."""
 
 
 def run_report(args: ReportArgs) -> None:
@@ -173,7 +176,8 @@ def run_report(args: ReportArgs) -> None:
     console = Console()
     try:
         path = write_report(args.study_dir, reference=args.reference,
-                            min_points=args.min_points, readme=args.readme)
+                            min_points=args.min_points, readme=args.readme,
+                            beside=args.beside)
         console.print(f"report written to [bold]{path}[/]")
         if args.readme is not None:
             console.print(f"Results block rewritten in [bold]{args.readme}[/]")

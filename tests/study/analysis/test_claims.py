@@ -178,10 +178,15 @@ def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path
     for config in (configs[0], *configs[2:]):  # configs[1] is deimos seed 1's, now gone
         config.write_text(config.read_text().replace('"quad"', '"quad-arm"'))
     write_report(study)
+    # Too few runs to judge: the block and the report say what has run, and judge nothing.
     with pytest.raises(ValueError, match=">= 2 runs of 'deimos' at medium:2"):
-        results_block(study, readme)
-    # The report leaves out the claims it cannot judge, and says nothing false instead.
-    assert "## The paper's claims" not in (study / "report.md").read_text()
+        analyse(study).judgement  # noqa: B018 - the property judges
+    for text in (results_block(study, readme), (study / "report.md").read_text()):
+        assert "Under way: the runs evaluated at medium, T = 2 s so far are `uniform` 2, " \
+            "`deimos` 1 (" in text
+        assert "No claim is judged until `deimos` has 2 runs there;" in text
+        assert "| uniform | 40.0 ± 10.0 (2) | 209.60 ± 33.72 |" in text  # 30, 50
+        assert "- DEIMOS has fewer crashes" not in text
 
 
 def test_equivalence_agrees_with_scipys_one_sided_welch_tests() -> None:

@@ -204,7 +204,8 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
     study = _copy_fixture(tmp_path)
     text = write_report(study).read_text()
     headings = [line for line in text.splitlines() if line.startswith("## ")]
-    assert headings == ["## terrain hard, T = 10.0 s", "## terrain medium, T = 2.0 s",
+    assert headings == ["## Runs and code", "## terrain hard, T = 10.0 s",
+                        "## terrain medium, T = 2.0 s",
                         "## Robust statistics (crashes)",
                         "## Per run: crashes against goal reward",
                         "## Crashes at equal tracking",
@@ -214,6 +215,13 @@ def test_tiny_study_report_has_every_section_with_hand_computed_tables(tmp_path:
                         "## Final policy (5x env-steps per cell)", "## Training curves",
                         "## Training terrain level", "## Fear-network diagnostics",
                         "## The paper's claims"]
+
+    # Runs and code: two runs per method, both with done.json, no PLAN.md, every config.json
+    # recording commit 0000000 and a clean tree.
+    runs = _section(text, "Runs and code")
+    assert "| uniform | 2 (2) | - | 0 1 | 0000000 |" in runs
+    assert "| deimos | 2 (2) | - | 0 1 | 0000000 |" in runs
+    assert "Code: every run here was trained by commit 0000000." in text
 
     # Paper table: the 14-point tail is constant per run, so the aggregate is 10 x it
     # (the early points, 50 crashes, fall outside the last 10 rolled values).

@@ -2,14 +2,16 @@
 
 ``fixtures/tiny_study_tables`` holds the tiny study's tables as the report wrote them before
 ``study/`` became grid, analysis and report (commit d08e218); ``results/v1/quad-arm``'s
-committed tables were written then too, and its ``report.md`` and the README's Results block
-are what ``deimos report results/v1/quad-arm --readme README.md`` writes now.
+committed tables were written then too, and its ``report.md`` is what ``deimos report
+results/v1/quad-arm`` writes now; the README's Results block is what the command in its first
+line writes now.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -63,20 +65,41 @@ def _copy_runs(src: Path, dest: Path) -> Path:
 def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> None:
     study = _copy_runs(FIXTURES / "tiny_study", tmp_path / "tiny_study")
     write_report(study)
-    # Issue 31 added the ANCOVA, per-run learning-stage and walk-start tables.
+    # Issue 31 added the ANCOVA, commits, per-run learning-stage and walk-start tables.
     _assert_same_tables(FIXTURES / "tiny_study_tables", study,
-                        new=("table_ancova.csv", "table_learning.csv", "table_walk.csv"))
+                        new=("table_ancova.csv", "table_commits.csv", "table_learning.csv",
+                             "table_walk.csv"))
+
+
+def _block_studies(readme: str) -> tuple[Path, Path | None]:
+    """The study (and the ``--beside`` one) that the README's block line says wrote it."""
+    line = next(x for x in readme.splitlines() if x.startswith(BEGIN))
+    found = re.search(r"`deimos report (\S+) --readme README\.md(?: --beside (\S+))?`", line)
+    assert found is not None, line
+    return Path(found[1]), None if found[2] is None else Path(found[2])
 
 
 @pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")
 def test_the_committed_results_report_readme_block_and_tables_are_regenerated(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # As `deimos report results/v1/quad-arm --readme README.md` runs in the repository's root.
+    # As `deimos report results/v1/quad-arm` runs in the repository's root.
     monkeypatch.chdir(tmp_path)
     study = _copy_runs(RESULTS, Path("results") / "v1" / "quad-arm")
     report = write_report(study).read_text()
     _assert_same_tables(RESULTS, study)
     assert report == (RESULTS / "report.md").read_text()
+
+
+def test_the_readme_block_is_the_one_its_command_writes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # As the command in the block's first line runs in the repository's root.
     readme = (ROOT / "README.md").read_text()
+    study, beside = _block_studies(readme)
+    monkeypatch.chdir(tmp_path)
+    for path in (study, beside):
+        if path is not None:
+            _copy_runs(ROOT / path, path)
+            if (ROOT / path / "PLAN.md").is_file():
+                shutil.copyfile(ROOT / path / "PLAN.md", path / "PLAN.md")
     start, end = readme.index(BEGIN), readme.index(END) + len(END)
-    assert results_block(study, Path("README.md")) == readme[start:end]
+    assert results_block(study, Path("README.md"), beside) == readme[start:end]

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from deimos.study.analysis.commits import method_commits
 from deimos.study.analysis.equal_tracking import combined_reading, reading
 from deimos.study.analysis.inference import Difference, holm, permutation_p, welch_interval
 from deimos.study.analysis.learning import learning_flag
@@ -58,7 +59,7 @@ from deimos.study.definition import (
 )
 
 __all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "OPPOSITE", "POWER_SEEDS", "EqualReading", "Judgement",
-           "Power", "SecondaryCell", "SweepPoint", "Verdict", "equivalence_verdict",
+           "Power", "SecondaryCell", "SweepPoint", "Verdict", "check_task", "equivalence_verdict",
            "fewer_verdict", "judge", "welch_p"]  # the verdict rules re-exported for readers
 
 @dataclass(frozen=True)
@@ -166,6 +167,8 @@ class Judgement:
     plan: Plan | None = None
     departures: list[str] = field(default_factory=list)
     """Where the analysis departs from ``plan`` (empty without one)."""
+    commits: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Method -> the commits of its runs in the primary cell (:mod:`.commits`)."""
 
     def values(self, cell: Cell, method: str, key: str = "crashes") -> list[float]:
         """``method``'s runs' paper aggregates of ``key`` in ``cell``, by seed."""
@@ -181,7 +184,8 @@ class Judgement:
                                           self.values(PRIMARY_CELL, method))
 
 
-def _check_task(root: Path, configs: Mapping[Run, Any]) -> None:
+def check_task(root: Path, configs: Mapping[Run, Any]) -> None:
+    """ValueError, naming the file, unless every run's ``config.json`` ran :data:`TASK`."""
     if not configs:
         raise ValueError(f"{root} holds no run's config.json (<method>/seed<k>/config.json)")
     for (method, seed), config in sorted(configs.items(), key=lambda kv: (kv[0][0],
@@ -348,7 +352,7 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
     than two runs of the baseline or the proposed method in the primary cell, or an aggregate
     that is not finite.
     """
-    _check_task(root, configs)
+    check_task(root, configs)
     counts = agg.counts(PRIMARY_CELL)
     for method in (BASELINE, METHOD):
         if counts.get(method, 0) < 2:
@@ -375,4 +379,5 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
         secondary=secondary, equal=_equal(equal_tracking or [], ancova or []),
         walk=list(walk or []), learning_flag=learning_flag(walk or [], ALPHA),
         trends=list(trends or []), plan=plan,
-        departures=[] if plan is None else departures(plan, counts, ALPHA))
+        departures=[] if plan is None else departures(plan, counts, ALPHA),
+        commits=method_commits(configs, agg.crashes[PRIMARY_CELL]))

@@ -31,9 +31,10 @@ from deimos.study.definition import (
 )
 from deimos.study.grid.machine_time import MAX_GAP_MIN
 from deimos.study.report import templates as t
+from deimos.study.report.commits import commits_line, compares
 from deimos.study.report.tables import pm, preset_levels
 
-__all__ = ["LISTED_RUNS", "cell_text", "claim_lines"]
+__all__ = ["LISTED_RUNS", "cell_text", "claim_lines", "machine_time_lines"]
 
 LISTED_RUNS = 5
 """A point of the sweep with at most this many runs lists them (more: the mean ± SE alone)."""
@@ -52,14 +53,17 @@ def _capital(text: str) -> str:
 
 
 def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
-                boxplot: bool = True, before_tail: bool = True) -> list[str]:
+                boxplot: bool = True, before_tail: bool = True,
+                beside: Analysis | None = None) -> list[str]:
     """The claims' lines for the file ``target`` (links relative to its folder).
 
     ``study``: how a command run in ``target``'s folder names the study (default: as the
     analysis was given it); ``boxplot``: show the crashes' box plot (``report.md`` has it);
     ``before_tail``: the table of evaluations before the tail (the README leaves it to
-    ``report.md``, for its length).
+    ``report.md``, for its length); ``beside``: an earlier version of the study, whose main
+    cell replaces the paper's table with a table of both (:mod:`.main_cell`).
     """
+    from deimos.study.report.main_cell import main_cell_lines
     from deimos.study.report.tables import readme_path
 
     def link(path: Path) -> str:
@@ -72,20 +76,25 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
 
     others = (", and " + ", ".join(t.FINISHED_OTHER.format(n=j.counts[m], method=m)
                                    for m in j.others)) if j.others else ""
-    lines = [t.FINISHED.format(
-        n_baseline=j.counts[BASELINE], baseline=BASELINE, n_method=j.counts[METHOD],
-        method=METHOD, others=others, report=link(a.root / "report.md"),
-        terrain_title=_capital(PRIMARY_CELL[0]), table=j.table.name), "",
-        t.PAPER_HEADER.format(baseline=BASELINE, method=METHOD, seeds=j.table.seeds),
-        "|---|---|---|---|---|"]
-    for period, paper in j.table.crashes.items():
-        cell = (j.table.terrain, period)
-        here = [f"{mse(cell, m)} ({len(j.values(cell, m))})" if j.values(cell, m) else "-"
-                for m in (BASELINE, METHOD)]
-        lines.append(f"| {period:g} s | {here[0]} | {here[1]} | {pm(*paper[BASELINE], 2)} | "
-                     f"{pm(*paper[METHOD], 2)} |")
-    lines += ["", *([t.BOXPLOT_LINK.format(path=link(a.root / "crashes_boxplot.png")), ""]
-                    if boxplot else [])]
+    finished = dict(n_baseline=j.counts[BASELINE], baseline=BASELINE,
+                    n_method=j.counts[METHOD], method=METHOD, others=others,
+                    report=link(a.root / "report.md"))
+    if beside is not None:
+        lines = [t.FINISHED_ONLY.format(**finished), "", *main_cell_lines(a, beside, target)]
+    else:
+        lines = [t.FINISHED.format(**finished, terrain_title=_capital(PRIMARY_CELL[0]),
+                                   table=j.table.name), "",
+                 t.PAPER_HEADER.format(baseline=BASELINE, method=METHOD, seeds=j.table.seeds),
+                 "|---|---|---|---|---|"]
+        for period, paper in j.table.crashes.items():
+            cell = (j.table.terrain, period)
+            here = [f"{mse(cell, m)} ({len(j.values(cell, m))})" if j.values(cell, m) else "-"
+                    for m in (BASELINE, METHOD)]
+            lines.append(f"| {period:g} s | {here[0]} | {here[1]} | {pm(*paper[BASELINE], 2)} "
+                         f"| {pm(*paper[METHOD], 2)} |")
+        lines.append("")
+    lines += [t.BOXPLOT_LINK.format(path=link(a.root / "crashes_boxplot.png")), ""] if boxplot \
+        else []
 
     def iqm(method: str) -> str:
         value, low, high = j.iqm[method]
@@ -98,8 +107,8 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
         lines += [t.OTHERS.format(methods="; ".join(t.OTHER.format(
             name=m, mse=mse(PRIMARY_CELL, m), n=j.counts[m],
             runs=", ".join(f"{v:.1f}" for v in j.values(PRIMARY_CELL, m)), method=METHOD,
-            p=f"{j.p_fewer(m):.2f}") for m in j.listed))]
-    lines += ["", _plan_line(j), "",
+            p=f"{j.p_fewer(m):.2f}") for m in j.listed), commits=compares(j, [METHOD, *j.listed]))]
+    lines += ["", f"{_plan_line(j)} {commits_line(j.commits)}", "",
               t.CLAIMS_HEAD.format(alpha=ALPHA, margin=EQUIVALENCE_MARGIN,
                                    secondary=len(SECONDARY_CELLS))]
     lines += [_verdict_line(v, j, mse) for v in j.verdicts]
@@ -113,7 +122,7 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     lines += _early_lines(a) if before_tail else []
     lines += _learning_lines(j)
     lines += _correlation_lines(a)
-    lines += _machine_time_lines(a, study)
+    lines += machine_time_lines(a, study)
     return lines
 
 
@@ -124,7 +133,8 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     if c.kind == "most":
         seeds = f"{n['seeds']} seeds"
         return t.CLAIM[c.key].format(subject=c.subject, verdict=t.VERDICT.format(
-            outcome=v.outcome, seeds=seeds), higher=n["higher"], total=n["total"],
+            outcome=v.outcome, seeds=seeds) + compares(j, j.commits), higher=n["higher"],
+            total=n["total"],
             higher_holm=n["higher_holm"], lower=n["lower"], lower_raw=n["lower_raw"],
             worst=n["worst"])
     assert c.cell is not None and c.other is not None
@@ -133,7 +143,7 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     first, second = (c.subject, c.other) if c.subject == METHOD else (c.other, c.subject)
     seeds = t.SEEDS_TWO.format(n_subject=len(j.values(c.cell, first)), subject=first,
                                n_other=len(j.values(c.cell, second)), other=second)
-    verdict = t.VERDICT.format(outcome=v.outcome, seeds=seeds)
+    verdict = t.VERDICT.format(outcome=v.outcome, seeds=seeds) + compares(j, [first, second])
     common = {"subject": c.subject, "other": c.other, "verdict": verdict}
     paper = {}
     if c.cell != PRIMARY_CELL:
@@ -197,7 +207,8 @@ def _sweep_line(j: Judgement) -> str:
     return t.SWEEP.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
                           mse=pm(*j.summary(PRIMARY_CELL, BASELINE), 1), alpha=ALPHA,
                           points="; ".join(parts), fewer=fewer, tested=tested, more=more,
-                          fewer_holm=fewer_holm, more_holm=more_holm)
+                          fewer_holm=fewer_holm, more_holm=more_holm,
+                          commits=compares(j, [BASELINE, *(p.method for p in j.sweep)]))
 
 
 def _power_line(j: Judgement, study: str) -> str:
@@ -235,7 +246,8 @@ def _secondary_line(j: Judgement) -> str:
         method=METHOD, baseline=BASELINE, n=len(j.secondary), cells="; ".join(cells),
         raw=sum(s.welch.p < ALPHA for s in j.secondary),
         holm=sum(s.p_holm < ALPHA for s in j.secondary),
-        same=sum((s.welch.difference < 0) == (s.paper_difference < 0) for s in j.secondary))
+        same=sum((s.welch.difference < 0) == (s.paper_difference < 0) for s in j.secondary),
+        commits=compares(j, [METHOD, BASELINE]))
 
 
 def _equal_tracking_lines(j: Judgement, groups: list[str]) -> list[str]:
@@ -363,7 +375,8 @@ def _correlation_lines(a: Analysis) -> list[str]:
     return [t.CORRELATIONS.format(parts="; ".join(parts)), ""]
 
 
-def _machine_time_lines(a: Analysis, study: str) -> list[str]:
+def machine_time_lines(a: Analysis, study: str) -> list[str]:
+    """The finished runs' machine time, and the command that measures it (none: no lines)."""
     found = a.machine_time()
     if found is None:
         return []

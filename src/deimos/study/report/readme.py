@@ -12,8 +12,11 @@ from pathlib import Path
 
 from deimos.atomic import write_text_atomic
 from deimos.study.analysis.analyse import Analysis, analyse
+from deimos.study.analysis.claims import check_task
+from deimos.study.definition import PRIMARY_CELL
 from deimos.study.report import templates as t
 from deimos.study.report.claims import claim_lines
+from deimos.study.report.main_cell import progress_lines, shortfall
 from deimos.study.report.tables import readme_path
 
 __all__ = ["BEGIN", "END", "results_block", "update_readme"]
@@ -23,21 +26,33 @@ BEGIN = "<!-- results: begin"
 END = "<!-- results: end -->"
 
 
-def results_block(study: str | Path | Analysis, readme: str | Path) -> str:
+def results_block(study: str | Path | Analysis, readme: str | Path,
+                  beside: str | Path | Analysis | None = None) -> str:
     """The README's Results block for a quad-arm study (an analysis of it, or its directory).
 
-    ValueError where the claims cannot be judged (see
+    ``beside``: an earlier version of the study, its main cell shown beside this one's
+    (:mod:`~deimos.study.report.main_cell`). Until the baseline and the proposed method each
+    have two runs in the main cell, the block says what has finished instead of judging the
+    claims. ValueError where the claims cannot be judged for another reason (see
     :func:`~deimos.study.analysis.claims.judge`).
     """
     a = study if isinstance(study, Analysis) else analyse(study)
+    earlier = beside if beside is None or isinstance(beside, Analysis) else analyse(beside)
     readme = Path(readme)
     where = readme_path(a.root, readme)
     command = f"deimos report {where} --readme {readme.name}"
-    return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "",
-                      *claim_lines(a, a.judgement, readme, where, before_tail=False), END])
+    if earlier is not None:
+        command += f" --beside {readme_path(earlier.root, readme)}"
+    check_task(a.root, a.data.configs)
+    if shortfall(a.agg.counts(PRIMARY_CELL)):
+        body = progress_lines(a, earlier, readme, where)
+    else:
+        body = claim_lines(a, a.judgement, readme, where, before_tail=False, beside=earlier)
+    return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "", *body, END])
 
 
-def update_readme(study: str | Path | Analysis, readme: str | Path) -> Path:
+def update_readme(study: str | Path | Analysis, readme: str | Path,
+                  beside: str | Path | Analysis | None = None) -> Path:
     """Replace the README's Results block (between :data:`BEGIN` and :data:`END`)."""
     readme = Path(readme)
     if not readme.is_file():
@@ -58,7 +73,7 @@ def update_readme(study: str | Path | Analysis, readme: str | Path) -> Path:
                          f"between them (found {len(begins)} and {len(ends)})")
     (b,), (e,) = begins, ends
     newline = "\r\n" if lines[b].endswith("\r\n") else "\n"
-    block = results_block(study, readme).replace("\n", newline)
+    block = results_block(study, readme, beside).replace("\n", newline)
     tail = lines[e][len(END):]  # the end line's own line ending, if any
     write_text_atomic(readme, "".join(lines[:b]) + block + tail + "".join(lines[e + 1:]))
     return readme

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 from deimos.study.analysis.analyse import Analysis
+from deimos.study.analysis.commits import commit_table
 from deimos.study.analysis.equal_tracking import MIN_BOOTSTRAP_BASELINE
 from deimos.study.analysis.fear_thresholds import TAIL
 from deimos.study.analysis.learning import EXACT_SPEARMAN, TAIL_BAND, TAIL_SHARE
@@ -50,6 +51,15 @@ def head(a: Analysis) -> Section:
                   *([f"- {t.LEFT_OUT.format(min_points=a.data.min_points)}"]
                     if a.data.min_points else []), ""]
     return Section(lines, {})
+
+
+def runs(a: Analysis) -> Section:
+    """Per method: its runs, how many finished, how many the plan asks for, and their commits."""
+    rows = commit_table(a.data.configs, a.data.finished, a.plan.seeds if a.plan else None)
+    lines = [t.RUNS, "", t.RUNS_TEXT, "", t.RUNS_HEADER, "|---|---|---|---|---|"]
+    lines += [f"| {r['method']} | {r['runs']} ({r['finished']}) | {r['planned'] or '-'} | "
+              f"{r['seeds'] or '-'} | {r['commits'] or '-'} |" for r in rows]
+    return Section([*lines, ""], {"table_commits": rows})
 
 
 def paper(a: Analysis) -> Section:
@@ -346,11 +356,15 @@ def fear_maps(a: Analysis) -> Section:
 def claims(a: Analysis) -> Section:
     """The paper's claims judged on the study, as in the README block.
 
-    None where they cannot be judged (another task, or fewer than two runs of a method in the
-    main cell).
+    Where the baseline or the proposed method has fewer than two runs in the main cell, what
+    has finished instead; none where the claims cannot be judged for another reason.
     """
     from deimos.study.report.claims import claim_lines
+    from deimos.study.report.main_cell import progress_lines, shortfall
 
+    if shortfall(a.agg.counts(PRIMARY_CELL)):
+        return Section([t.CLAIMS, "", *progress_lines(a, None, a.root / "report.md",
+                                                      str(a.root))], {})
     try:
         judgement = a.judgement
     except ValueError:
@@ -360,7 +374,7 @@ def claims(a: Analysis) -> Section:
 
 
 SECTIONS: tuple[Callable[[Analysis], Section], ...] = (
-    head, paper, robust, per_run, equal_tracking, early, learning, final, training, terrain,
+    head, runs, paper, robust, per_run, equal_tracking, early, learning, final, training, terrain,
     fear,
     thresholds, fear_maps, claims)
 """The sections of ``report.md``, in order."""

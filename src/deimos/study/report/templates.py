@@ -16,6 +16,11 @@ INTRO = ("Per run and cell, the evaluation series got a rolling average (window 
          "its maximum (0 to 1), so a reward column runs from 0 to 10.")
 WARNINGS = "## Warnings"
 LEFT_OUT = "runs with fewer than {min_points} points in a cell are left out of it"
+RUNS = "## Runs and code"
+RUNS_TEXT = ("Per method, its runs (those with `done.json` finished), the runs its PLAN.md "
+             "plans, their seeds and the commits that trained them (from each `config.json`; "
+             "`(dirty)`: the tree had edits).")
+RUNS_HEADER = "| method | runs (finished) | planned | seeds | commits |"
 CELL = "## terrain {terrain}, T = {period} s"
 ROBUST = "## Robust statistics (crashes)"
 ROBUST_TEXT = ("IQM over seeds with a 95 % bootstrap CI; P(improvement) = P(reference has fewer "
@@ -126,6 +131,8 @@ FINISHED = ("So far **{n_baseline} seeds of `{baseline}` and {n_method} of `{met
             "finished{others} ([{report}]({report}) has every number). {terrain_title} terrain, "
             "crashes as the paper aggregates them, mean ± SE over seeds, beside the paper's "
             "{table}:")
+FINISHED_ONLY = ("So far **{n_baseline} seeds of `{baseline}` and {n_method} of `{method}`** "
+                 "have finished{others} ([{report}]({report}) has every number).")
 FINISHED_OTHER = "{n} of `{method}`"
 PAPER_HEADER = ("| T | {baseline} here (n) | {method} here (n) | {baseline}, paper (n = {seeds}) "
                 "| {method}, paper (n = {seeds}) |")
@@ -133,7 +140,7 @@ BOXPLOT_LINK = "![Per cell, the paper aggregate of crashes per seed, one box per
 IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline}; "
             "P({method} has fewer crashes than {baseline}) = {p}.")
 IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
-OTHERS = "The other methods there: {methods}."
+OTHERS = "The other methods there: {methods}{commits}."
 OTHER = "`{name}` {mse} (n = {n}; runs {runs}; P({method} fewer) = {p})"
 CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}, the "
                "complete permutation test of the difference of means beside it; a claim about a "
@@ -146,6 +153,36 @@ PLAN = ("Pre-registration: the study's PLAN.md (primary cell {primary}, Holm ove
         "secondary cells, verdicts read at the planned counts: {seeds}). Departures from it: "
         "{departures}.")
 NO_DEPARTURE = "none"
+MAIN_CELL = ("Main cell, {cell_text}: crashes as the paper aggregates them, mean ± SE over "
+             "seeds (n), {earlier} beside {label} and the paper's {table} ({earlier}'s verdicts: "
+             "[{report}]({report})):")
+MAIN_CELL_ALONE = ("Main cell, {cell_text}: crashes as the paper aggregates them, mean ± SE "
+                   "over seeds (n), beside the paper's {table}:")
+MAIN_CELL_COLUMN = "{label}: {setting}"
+MAIN_CELL_HEADER = "| method | {columns} | paper (n = {seeds}) |"
+HERE = "here"
+PROGRESS = ("Under way: the runs evaluated at {cell_text} so far are {runs}{waiting} "
+            "([{report}]({report}) has every number so far).")
+PROGRESS_OF = "`{method}` {n} of the planned {of}"
+PROGRESS_RUNS = "`{method}` {n} (not in the plan)"
+PROGRESS_COUNT = "`{method}` {n}"
+PROGRESS_PLANNED = "`{method}` ({of})"
+PROGRESS_WAITING = "; none yet of {methods}"
+NO_RUNS = "none"
+SHORT_ONE = "{methods} has {n} runs there"
+SHORT_EACH = "{methods} each have {n} runs there"
+PROGRESS_NO_PLAN = ("No claim is judged until {short}; no plan was "
+                    "pre-registered (the study's folder has no PLAN.md).")
+PROGRESS_PLAN = ("Pre-registered in [PLAN.md]({plan}) (primary cell {primary}; departures "
+                 "from it: {departures}): its verdicts are read at the planned counts, and none "
+                 "is computed until {short}.")
+COMMITS_NONE = "Code: no run here records the commit that trained it."
+COMMITS_ONE = "Code: every run here was trained by commit {commit}."
+COMMITS_MANY = ("Code: the runs come from {n} commits, {groups}; a comparison across them "
+                "compares code as well as methods, and its line says so.")
+COMMITS_GROUP = "{commit} ({methods})"
+COMMITS_AND = " and "
+COMPARES_COMMITS = "; it compares commits {groups}"
 PROVISIONAL = "; {text}"
 DIFFERENCE = ("{first} − {second}: {difference:+.1f}, Welch 95 % CI [{low:+.1f}, {high:+.1f}], "
               "p = {p:.2f}")
@@ -189,11 +226,11 @@ SWEEP = ("The τ sweep (DEIMOS's rule at each threshold tried; {cell_text}, agai
          "{mse}, two-sided Welch at α = {alpha} each, uncorrected): {points}. Significantly "
          "fewer crashes than {baseline} at {fewer} of the {tested} tested, more at {more} "
          "(uncorrected); with Holm over the {tested}, fewer at {fewer_holm}, more at "
-         "{more_holm}.")
+         "{more_holm}{commits}.")
 SECONDARY = ("The paper's other cells (secondary; {method} − {baseline} crashes, Welch 95 % CI "
              "unadjusted, p, then Holm's p over the {n}): {cells}. Significantly different in "
              "{raw} of {n} uncorrected, {holm} of {n} with Holm; the point estimate's sign is "
-             "the paper's in {same} of {n}.")
+             "the paper's in {same} of {n}{commits}.")
 SECONDARY_CELL = ("{cell_text} {difference:+.1f} [{low:+.1f}, {high:+.1f}], p = {p:.2f}, Holm "
                   "{p_holm:.2f} (paper {paper:+.1f})")
 SWEEP_POINT = "τ = {tau:g} (`{method}`) {mse} (n = {n}{runs}; {judged})"

@@ -27,14 +27,20 @@ this time are an earlier report's and are removed."""
 
 
 def write_report(study: str | Path, reference: str = METHOD, min_points: int = 0,
-                 readme: str | Path | None = None) -> Path:
+                 readme: str | Path | None = None, beside: str | Path | None = None) -> Path:
     """Write ``report.md``, CSV tables and PNG figures into the study directory.
 
     Runs whose evaluation series in a cell has fewer than ``min_points`` points are left out of
     that cell. Skipped lines and unequal or short series are listed under "Warnings" and
-    printed to standard error. ``readme``: also rewrite that file's Results block.
+    printed to standard error. ``readme``: also rewrite that file's Results block, with the
+    main cell of the study ``beside`` (an earlier version of it) next to this one's. ValueError
+    where ``beside`` is given without ``readme`` or is not a study's folder.
     """
     study = Path(study)
+    if beside is not None and readme is None:
+        raise ValueError("--beside only changes the README block: give --readme too")
+    if beside is not None and not Path(beside).is_dir():
+        raise ValueError(f"--beside {beside} is not a folder")
     # Tables and figures from an earlier report that this one does not rewrite (a section
     # without data now) are removed at the end, so that no reader (the README block, someone
     # browsing the folder) takes them for new.
@@ -52,7 +58,7 @@ def write_report(study: str | Path, reference: str = METHOD, min_points: int = 0
     if readme is not None:
         from deimos.study.report.readme import update_readme
 
-        update_readme(a, readme)
+        update_readme(a, readme, beside)
     return study / "report.md"
 
 

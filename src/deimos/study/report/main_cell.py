@@ -1,0 +1,135 @@
+"""The README block's main-cell table across study versions, and the block of a study under way.
+
+``deimos report STUDY --readme README.md --beside EARLIER`` shows the crashes of every method in
+the paper's main cell for both studies side by side (:func:`main_cell_table`), each column
+naming its study, task version and env-steps, beside the paper's. Until the baseline and the
+proposed method each have two runs there, no claim is judged: the block then says what has
+finished and what has not (:func:`progress_lines`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from deimos.study.analysis.analyse import Analysis
+from deimos.study.analysis.claims import ALPHA
+from deimos.study.analysis.commits import method_commits
+from deimos.study.analysis.plan import departures
+from deimos.study.analysis.stats import mean_se
+from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, paper_cell, primary_first
+from deimos.study.report import templates as t
+from deimos.study.report.claims import cell_text, machine_time_lines
+from deimos.study.report.commits import commits_line
+from deimos.study.report.tables import pm, readme_path
+
+__all__ = ["MIN_RUNS", "labels", "main_cell_table", "progress_lines", "shortfall"]
+
+MIN_RUNS = 2
+"""Runs the baseline and the proposed method each need in the main cell to be judged."""
+LEGACY_TASK_VERSION = "v1"
+"""The task version of a run whose ``config.json`` names none: it predates task v2."""
+
+
+def shortfall(counts: Mapping[str, int]) -> list[str]:
+    """The baseline and proposed method with fewer than :data:`MIN_RUNS` runs in ``counts``."""
+    return [m for m in (BASELINE, METHOD) if counts.get(m, 0) < MIN_RUNS]
+
+
+def labels(*roots: Path) -> list[str]:
+    """Each study folder's name where its path first differs from the others'.
+
+    ``results/v1/quad-arm`` and ``results/v2/quad-arm`` are ``v1`` and ``v2``. ValueError where
+    two are the same folder.
+    """
+    parts = [r.resolve().parts for r in roots]
+    if len(set(parts)) < len(parts):
+        raise ValueError(f"--beside names the study itself ({roots[0]})")
+    at = next(i for i in itertools.count()
+              if len({p[i] if i < len(p) else None for p in parts}) > 1)
+    return [p[at] if at < len(p) else p[-1] for p in parts]
+
+
+def _setting(configs: Mapping[Any, Any]) -> str:
+    """``"task v2, 20 M env-steps"`` from a study's runs (a range where they differ)."""
+    found = [c for c in configs.values() if isinstance(c, dict)]
+    versions = sorted({str(c.get("task_version", LEGACY_TASK_VERSION)) for c in found})
+    steps = sorted({float(c["steps"]) for c in found if isinstance(c.get("steps"), int | float)})
+    task = "task " + " and ".join(versions) if versions else "task ?"
+    if not steps:
+        return task
+    span = f"{steps[0] / 1e6:g}" + (f"–{steps[-1] / 1e6:g}" if len(steps) > 1 else "")
+    return f"{task}, {span} M env-steps"
+
+
+def _cell(values: Sequence[float]) -> str:
+    if not values:
+        return "-"
+    return f"{pm(*mean_se(values), 1)} ({len(values)})"
+
+
+def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
+    """Crashes in the main cell per method, one column per ``(label, study)``, and the paper's."""
+    table, paper = paper_cell(PRIMARY_CELL)
+    methods = primary_first({m for _, a in studies for m in a.agg.counts(PRIMARY_CELL)})
+    head = [t.MAIN_CELL_COLUMN.format(label=label, setting=_setting(a.data.configs))
+            for label, a in studies]
+    lines = [t.MAIN_CELL_HEADER.format(columns=" | ".join(head), seeds=table.seeds),
+             "|---|" + "---|" * (len(studies) + 1)]
+    for method in methods:
+        cells = [_cell(a.agg.values(PRIMARY_CELL, method)) for _, a in studies]
+        ours = paper.get(method)
+        lines.append(f"| {method} | " + " | ".join(cells) + " | "
+                     + (pm(*ours, 2) if ours else "-") + " |")
+    return lines
+
+
+def main_cell_lines(a: Analysis, earlier: Analysis | None, target: Path) -> list[str]:
+    """The sentence and table the block opens with where a study is shown beside ``earlier``."""
+    assert earlier is not None
+    first, second = labels(earlier.root, a.root)
+    return [t.MAIN_CELL.format(cell_text=cell_text(PRIMARY_CELL), earlier=first, label=second,
+                               report=readme_path(earlier.root / "report.md", target),
+                               table=paper_cell(PRIMARY_CELL)[0].name), "",
+            *main_cell_table([(first, earlier), (second, a)]), ""]
+
+
+def progress_lines(a: Analysis, earlier: Analysis | None, target: Path, study: str,
+                   ) -> list[str]:
+    """The block of a study whose main comparison has too few runs to be judged yet."""
+    counts = a.agg.counts(PRIMARY_CELL)
+    plan = a.plan
+    planned = dict(plan.seeds) if plan else {}
+    order = list(planned) + primary_first([m for m in counts if m not in planned])
+    have = [t.PROGRESS_OF.format(n=counts[m], of=planned[m], method=m) if m in planned
+            else (t.PROGRESS_RUNS if plan else t.PROGRESS_COUNT).format(n=counts[m], method=m)
+            for m in order if counts.get(m)]
+    waiting = [t.PROGRESS_PLANNED.format(of=planned[m], method=m) for m in order
+               if not counts.get(m)]
+    lines = [t.PROGRESS.format(
+        runs=", ".join(have) or t.NO_RUNS, cell_text=cell_text(PRIMARY_CELL),
+        waiting=t.PROGRESS_WAITING.format(methods=", ".join(waiting)) if waiting else "",
+        report=readme_path(a.root / "report.md", target)), ""]
+    if earlier is not None:
+        lines += main_cell_lines(a, earlier, target)
+    else:
+        lines += [t.MAIN_CELL_ALONE.format(cell_text=cell_text(PRIMARY_CELL),
+                                           table=paper_cell(PRIMARY_CELL)[0].name), "",
+                  *main_cell_table([(t.HERE, a)]), ""]
+    missing = shortfall(counts)
+    short = (t.SHORT_ONE if len(missing) == 1 else t.SHORT_EACH).format(
+        methods=" and ".join(f"`{m}`" for m in missing), n=MIN_RUNS)
+    if plan is None:
+        lines.append(t.PROGRESS_NO_PLAN.format(short=short))
+    else:
+        off = departures(plan, planned, ALPHA)  # the analysis' departures, not the counts'
+        lines.append(t.PROGRESS_PLAN.format(
+            plan=readme_path(a.root / "PLAN.md", target), primary=cell_text(plan.primary_cell),
+            short=short, departures="; ".join(off) or t.NO_DEPARTURE))
+    commits = method_commits(a.data.configs, a.agg.crashes.get(PRIMARY_CELL, {}))
+    if commits:
+        lines[-1] += " " + commits_line(commits)
+    lines.append("")
+    return lines + machine_time_lines(a, study)
