@@ -3,8 +3,8 @@
 ``results/v2/quad-arm/PLAN.md`` was committed before the first run of study v2 (issue 31). Every
 run committed beside it must be a method and seed of the plan, a finished 20 M env-step run of
 task v2 trained by the plan's commit from a clean tree, with every evaluation of the study's
-schedule on its six cells (the paper aggregate reads the last 14), and its report must be the
-one ``deimos report`` writes from those runs now.
+schedule on its six cells (the paper aggregate reads the last 14), and the committed
+``report.md`` must be the one ``deimos report`` writes from those runs now.
 """
 
 from __future__ import annotations
@@ -20,6 +20,9 @@ import pytest
 from deimos.study.analysis.plan import parse_plan
 from deimos.study.analysis.stats import PAPER_POINTS
 from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS
+from deimos.study.grid.collect import RESULT_FILES
+from deimos.study.grid.rescore import CSV_NAME
+from deimos.study.report import write_report
 from deimos.train import TrainConfig
 
 REPO = Path(__file__).parents[2]
@@ -31,6 +34,8 @@ CELLS = {("medium", 0.5), ("medium", 2.0), ("medium", 10.0), ("easy", 2.0), ("ha
 STUDY = TrainConfig(steps=20_000_000)
 """The study's run: 20 M env-steps, the default envs and evaluation schedule."""
 RUNS = sorted(STUDY_DIR.glob("*/seed*"))
+RUN_FILES = (*RESULT_FILES, "done.json", CSV_NAME)
+"""The files of a collected run that its report reads."""
 
 
 def run_problems(run: Path) -> list[str]:
@@ -114,3 +119,18 @@ def test_the_check_refuses_runs_that_are_not_the_plans(tmp_path: Path) -> None:
 @pytest.mark.parametrize("run", RUNS, ids=[f"{r.parent.name}-{r.name}" for r in RUNS])
 def test_a_committed_run_is_a_planned_finished_run(run: Path) -> None:
     assert run_problems(run) == []
+
+
+@pytest.mark.skipif(not RUNS, reason="no run of study v2 is committed yet")
+def test_the_committed_report_is_the_one_deimos_report_writes(tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch,
+                                                              ) -> None:
+    # As `deimos report results/v2/quad-arm` runs in the repository's root.
+    monkeypatch.chdir(tmp_path)
+    study = Path("results") / "v2" / "quad-arm"
+    for path in [STUDY_DIR / "PLAN.md", *STUDY_DIR.glob("*/seed*/*")]:
+        if path.name in RUN_FILES or path.name == "PLAN.md":
+            target = study / path.relative_to(STUDY_DIR)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+    assert write_report(study).read_text() == (STUDY_DIR / "report.md").read_text()

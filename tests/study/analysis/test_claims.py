@@ -183,7 +183,7 @@ def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path
         analyse(study).judgement  # noqa: B018 - the property judges
     for text in (results_block(study, readme), (study / "report.md").read_text()):
         assert "Under way: the runs evaluated at medium, T = 2 s so far are `uniform` 2, " \
-            "`deimos` 1 (" in text
+            "`deimos` 1" in text
         assert "No claim is judged until `deimos` has 2 runs there;" in text
         assert "| uniform | 40.0 ± 10.0 (2) | 209.60 ± 33.72 |" in text  # 30, 50
         assert "- DEIMOS has fewer crashes" not in text

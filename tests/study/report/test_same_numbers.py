@@ -17,14 +17,15 @@ from pathlib import Path
 
 import pytest
 
+from deimos.study.grid.collect import RESULT_FILES
+from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import write_report
 from deimos.study.report.readme import BEGIN, END, results_block
 
 ROOT = Path(__file__).parents[3]
 FIXTURES = Path(__file__).parents[1] / "fixtures"
 RESULTS = ROOT / "results" / "v1" / "quad-arm"
-RUN_FILES = ("config.json", "done.json", "eval.jsonl", "final_eval.jsonl", "progress.csv",
-             "fear_thresholds.csv")
+RUN_FILES = (*RESULT_FILES, "done.json", CSV_NAME)
 
 
 def _same(a: str, b: str) -> bool:
@@ -80,7 +81,7 @@ def _block_studies(readme: str) -> tuple[Path, Path | None]:
 
 
 @pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")
-def test_the_committed_results_report_readme_block_and_tables_are_regenerated(
+def test_the_committed_v1_report_and_tables_are_regenerated(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # As `deimos report results/v1/quad-arm` runs in the repository's root.
     monkeypatch.chdir(tmp_path)
@@ -95,6 +96,8 @@ def test_the_readme_block_is_the_one_its_command_writes(
     # As the command in the block's first line runs in the repository's root.
     readme = (ROOT / "README.md").read_text()
     study, beside = _block_studies(readme)
+    if not all((ROOT / p).is_dir() for p in (study, beside) if p is not None):
+        pytest.skip(f"{study} or {beside} is not checked out")
     monkeypatch.chdir(tmp_path)
     for path in (study, beside):
         if path is not None:

@@ -58,9 +58,10 @@ from deimos.study.definition import (
     paper_cell,
 )
 
-__all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "OPPOSITE", "POWER_SEEDS", "EqualReading", "Judgement",
-           "Power", "SecondaryCell", "SweepPoint", "Verdict", "check_task", "equivalence_verdict",
-           "fewer_verdict", "judge", "welch_p"]  # the verdict rules re-exported for readers
+# The verdict rules are re-exported for readers.
+__all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "MIN_RUNS", "OPPOSITE", "POWER_SEEDS", "EqualReading",
+           "Judgement", "Power", "SecondaryCell", "SweepPoint", "Verdict", "check_task",
+           "equivalence_verdict", "fewer_verdict", "judge", "shortfall", "welch_p"]
 
 @dataclass(frozen=True)
 class Verdict:
@@ -182,6 +183,15 @@ class Judgement:
         """P(the proposed method has fewer crashes than ``method``) in the primary cell."""
         return probability_of_improvement(self.values(PRIMARY_CELL, METHOD),
                                           self.values(PRIMARY_CELL, method))
+
+
+MIN_RUNS = 2
+"""Runs the baseline and the proposed method each need in the main cell to be judged."""
+
+
+def shortfall(counts: Mapping[str, int]) -> list[str]:
+    """The baseline and proposed method with fewer than :data:`MIN_RUNS` runs in ``counts``."""
+    return [m for m in (BASELINE, METHOD) if counts.get(m, 0) < MIN_RUNS]
 
 
 def check_task(root: Path, configs: Mapping[Run, Any]) -> None:
@@ -354,10 +364,9 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
     """
     check_task(root, configs)
     counts = agg.counts(PRIMARY_CELL)
-    for method in (BASELINE, METHOD):
-        if counts.get(method, 0) < 2:
-            raise ValueError(f"{root}: the README block needs >= 2 runs of '{method}' at "
-                             f"{PRIMARY_CELL[0]}:{PRIMARY_CELL[1]:g} (the paper's main cell)")
+    for method in shortfall(counts):
+        raise ValueError(f"{root}: the README block needs >= {MIN_RUNS} runs of '{method}' at "
+                         f"{PRIMARY_CELL[0]}:{PRIMARY_CELL[1]:g} (the paper's main cell)")
     _check_values(agg)
     others = sorted(m for m in counts if m not in (BASELINE, METHOD))
     iqm = {r["method"]: (r["iqm"], r["ci_low"], r["ci_high"]) for r in robust

@@ -14,22 +14,34 @@ from typing import Any
 from deimos.study.analysis.load import Run
 from deimos.study.definition import primary_first
 
-__all__ = ["SHORT", "UNKNOWN", "by_commit", "commit_table", "compared_commits", "method_commits",
-           "run_commit"]
+__all__ = ["DIRTY", "SHORT", "UNKNOWN", "by_commit", "commit_table", "compared_commits",
+           "method_commits", "run_commit", "short"]
 
 SHORT = 7
 """Hex digits of a commit shown (git's short form)."""
 UNKNOWN = "unknown"
 """A run whose ``config.json`` records no commit (or cannot be read)."""
+DIRTY = " (dirty)"
+"""Marks a commit whose tree had uncommitted edits when the run started: other code."""
 
 
 def run_commit(config: Any) -> str:
-    """``813c5b8``, ``813c5b8 (dirty)`` where the tree had edits, :data:`UNKNOWN` without one."""
+    """The run's full commit, with :data:`DIRTY` where the tree had edits.
+
+    :data:`UNKNOWN` where the config records none or could not be read.
+    """
     code = config.get("code") if isinstance(config, dict) else None
     commit = code.get("git_commit") if isinstance(code, dict) else None
     if not isinstance(commit, str) or not commit:
         return UNKNOWN
-    return commit[:SHORT] + (" (dirty)" if code.get("git_dirty") else "")
+    return commit + (DIRTY if code.get("git_dirty") else "")
+
+
+def short(commit: str) -> str:
+    """A :func:`run_commit` as shown: ``813c5b8``, ``813c5b8 (dirty)``, ``unknown``."""
+    if commit == UNKNOWN:
+        return commit
+    return commit.removesuffix(DIRTY)[:SHORT] + (DIRTY if commit.endswith(DIRTY) else "")
 
 
 def method_commits(configs: Mapping[Run, Any], runs: Iterable[Run] | None = None,
@@ -55,8 +67,10 @@ def by_commit(commits: Mapping[str, tuple[str, ...]], methods: Iterable[str],
 
 def compared_commits(commits: Mapping[str, tuple[str, ...]], methods: Iterable[str],
                      ) -> dict[str, list[str]] | None:
-    """:func:`by_commit` where ``methods``' runs come from several commits (an unknown one
-    counting as one); None where they share one.
+    """:func:`by_commit` where ``methods``' runs differ in code.
+
+    That is, where they come from several commits, or from one and from runs that record none;
+    None where they share one (or none records one).
     """
     found = by_commit(commits, methods)
     return None if len(found) <= 1 else found
@@ -66,6 +80,7 @@ def commit_table(configs: Mapping[Run, Any], finished: Iterable[Run],
                  planned: Mapping[str, int] | None = None) -> list[dict]:
     """``table_commits``: per method, its runs, finished runs, planned runs and commits."""
     done = set(finished)
+    commits = method_commits(configs)
     methods = primary_first({m for m, _ in configs} | set(planned or {}))
     rows = []
     for method in methods:
@@ -74,5 +89,5 @@ def commit_table(configs: Mapping[Run, Any], finished: Iterable[Run],
                      "finished": sum((method, s) in done for s in runs),
                      "planned": (planned or {}).get(method, ""),
                      "seeds": " ".join(str(s) for s in runs),
-                     "commits": "; ".join(method_commits(configs).get(method, ()))})
+                     "commits": "; ".join(short(c) for c in commits.get(method, ()))})
     return rows

@@ -34,7 +34,7 @@ from deimos.study.report import templates as t
 from deimos.study.report.commits import commits_line, compares
 from deimos.study.report.tables import pm, preset_levels
 
-__all__ = ["LISTED_RUNS", "cell_text", "claim_lines", "machine_time_lines"]
+__all__ = ["LISTED_RUNS", "cell_text", "claim_lines", "machine_time_lines", "unfinished_note"]
 
 LISTED_RUNS = 5
 """A point of the sweep with at most this many runs lists them (more: the mean ± SE alone)."""
@@ -78,6 +78,7 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
                                    for m in j.others)) if j.others else ""
     finished = dict(n_baseline=j.counts[BASELINE], baseline=BASELINE,
                     n_method=j.counts[METHOD], method=METHOD, others=others,
+                    unfinished=unfinished_note(a), done=t.DONE[not unfinished_note(a)],
                     report=link(a.root / "report.md"))
     if beside is not None:
         lines = [t.FINISHED_ONLY.format(**finished), "", *main_cell_lines(a, beside, target)]
@@ -124,6 +125,17 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     lines += _correlation_lines(a)
     lines += machine_time_lines(a, study)
     return lines
+
+
+def unfinished_note(a: Analysis) -> str:
+    """``"; `deimos` seed 1 has not finished ..."`` for counted runs without ``done.json``."""
+    done = set(a.data.finished)
+    late = sorted(r for r in a.agg.crashes.get(PRIMARY_CELL, {}) if r not in done)
+    if not late:
+        return ""
+    return t.UNFINISHED.format(runs=", ".join(f"`{m}` seed {s}" for m, s in late),
+                               verb="has" if len(late) == 1 else "have",
+                               pronoun="its" if len(late) == 1 else "their")
 
 
 def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:

@@ -9,15 +9,22 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 from deimos.study.analysis.claims import Judgement
-from deimos.study.analysis.commits import UNKNOWN, by_commit, compared_commits
+from deimos.study.analysis.commits import DIRTY, UNKNOWN, by_commit, compared_commits, short
 from deimos.study.definition import primary_first
 from deimos.study.report import templates as t
 
 __all__ = ["commits_line", "compares"]
 
 
+def _name(commit: str) -> str:
+    if commit == UNKNOWN:
+        return t.NO_COMMIT
+    name = t.COMMIT.format(commit=short(commit).removesuffix(DIRTY))
+    return name + (t.DIRTY_COMMIT if commit.endswith(DIRTY) else "")
+
+
 def _groups(found: dict[str, list[str]]) -> str:
-    return t.COMMITS_AND.join(t.COMMITS_GROUP.format(commit=c, methods=", ".join(
+    return t.COMMITS_AND.join(t.COMMITS_GROUP.format(commit=_name(c), methods=", ".join(
         f"`{m}`" for m in ms)) for c, ms in found.items())
 
 
@@ -33,5 +40,5 @@ def commits_line(commits: Mapping[str, tuple[str, ...]]) -> str:
     if list(found) == [UNKNOWN]:
         return t.COMMITS_NONE
     if len(found) == 1:
-        return t.COMMITS_ONE.format(commit=next(iter(found)))
-    return t.COMMITS_MANY.format(n=len(found), groups=_groups(found))
+        return t.COMMITS_ONE.format(commit=_name(next(iter(found))))
+    return t.COMMITS_MANY.format(groups=_groups(found))

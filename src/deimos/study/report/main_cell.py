@@ -10,46 +10,41 @@ finished and what has not (:func:`progress_lines`).
 from __future__ import annotations
 
 import itertools
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from deimos.study.analysis.analyse import Analysis
-from deimos.study.analysis.claims import ALPHA
+from deimos.study.analysis.claims import ALPHA, MIN_RUNS, check_task, shortfall
 from deimos.study.analysis.commits import method_commits
 from deimos.study.analysis.plan import departures
 from deimos.study.analysis.stats import mean_se
 from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, paper_cell, primary_first
 from deimos.study.report import templates as t
-from deimos.study.report.claims import cell_text, machine_time_lines
+from deimos.study.report.claims import cell_text, machine_time_lines, unfinished_note
 from deimos.study.report.commits import commits_line
 from deimos.study.report.tables import pm, readme_path
 
-__all__ = ["MIN_RUNS", "labels", "main_cell_table", "progress_lines", "shortfall"]
+__all__ = ["labels", "main_cell_lines", "main_cell_table", "progress_lines", "under_way"]
 
-MIN_RUNS = 2
-"""Runs the baseline and the proposed method each need in the main cell to be judged."""
 LEGACY_TASK_VERSION = "v1"
 """The task version of a run whose ``config.json`` names none: it predates task v2."""
-
-
-def shortfall(counts: Mapping[str, int]) -> list[str]:
-    """The baseline and proposed method with fewer than :data:`MIN_RUNS` runs in ``counts``."""
-    return [m for m in (BASELINE, METHOD) if counts.get(m, 0) < MIN_RUNS]
 
 
 def labels(*roots: Path) -> list[str]:
     """Each study folder's name where its path first differs from the others'.
 
-    ``results/v1/quad-arm`` and ``results/v2/quad-arm`` are ``v1`` and ``v2``. ValueError where
-    two are the same folder.
+    ``results/v1/quad-arm`` and ``results/v2/quad-arm`` are ``v1`` and ``v2``; where those names
+    would repeat, the paths as given. ValueError where two are the same folder.
     """
-    parts = [r.resolve().parts for r in roots]
+    parts = [Path(os.path.abspath(r)).parts for r in roots]  # symbolic links as named
     if len(set(parts)) < len(parts):
         raise ValueError(f"--beside names the study itself ({roots[0]})")
     at = next(i for i in itertools.count()
               if len({p[i] if i < len(p) else None for p in parts}) > 1)
-    return [p[at] if at < len(p) else p[-1] for p in parts]
+    names = [p[at] if at < len(p) else p[-1] for p in parts]
+    return names if len(set(names)) == len(names) else [str(r) for r in roots]
 
 
 def _setting(configs: Mapping[Any, Any]) -> str:
@@ -108,10 +103,13 @@ def progress_lines(a: Analysis, earlier: Analysis | None, target: Path, study: s
             for m in order if counts.get(m)]
     waiting = [t.PROGRESS_PLANNED.format(of=planned[m], method=m) for m in order
                if not counts.get(m)]
+    report = a.root / "report.md"
     lines = [t.PROGRESS.format(
         runs=", ".join(have) or t.NO_RUNS, cell_text=cell_text(PRIMARY_CELL),
         waiting=t.PROGRESS_WAITING.format(methods=", ".join(waiting)) if waiting else "",
-        report=readme_path(a.root / "report.md", target)), ""]
+        unfinished=unfinished_note(a),
+        report="" if target == report else t.PROGRESS_REPORT.format(
+            report=readme_path(report, target))), ""]
     if earlier is not None:
         lines += main_cell_lines(a, earlier, target)
     else:
@@ -133,3 +131,21 @@ def progress_lines(a: Analysis, earlier: Analysis | None, target: Path, study: s
         lines[-1] += " " + commits_line(commits)
     lines.append("")
     return lines + machine_time_lines(a, study)
+
+
+def under_way(a: Analysis) -> list[str] | None:
+    """``report.md``'s claims section while the main comparison is too small to be judged.
+
+    None where it can be judged; ``[]`` (no section) where the study is not of the paper's
+    task, or has neither a plan nor a run of the baseline or the proposed method.
+    """
+    counts = a.agg.counts(PRIMARY_CELL)
+    if not shortfall(counts):
+        return None
+    try:
+        check_task(a.root, a.data.configs)
+    except ValueError:
+        return []
+    if a.plan is None and not set(counts) & {BASELINE, METHOD}:
+        return []
+    return progress_lines(a, None, a.root / "report.md", str(a.root))

@@ -12,11 +12,11 @@ from pathlib import Path
 
 from deimos.atomic import write_text_atomic
 from deimos.study.analysis.analyse import Analysis, analyse
-from deimos.study.analysis.claims import check_task
+from deimos.study.analysis.claims import check_task, shortfall
 from deimos.study.definition import PRIMARY_CELL
 from deimos.study.report import templates as t
 from deimos.study.report.claims import claim_lines
-from deimos.study.report.main_cell import progress_lines, shortfall
+from deimos.study.report.main_cell import progress_lines
 from deimos.study.report.tables import readme_path
 
 __all__ = ["BEGIN", "END", "results_block", "update_readme"]
@@ -37,7 +37,8 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
     :func:`~deimos.study.analysis.claims.judge`).
     """
     a = study if isinstance(study, Analysis) else analyse(study)
-    earlier = beside if beside is None or isinstance(beside, Analysis) else analyse(beside)
+    earlier = beside if beside is None or isinstance(beside, Analysis) else \
+        _earlier(a, Path(beside))
     readme = Path(readme)
     where = readme_path(a.root, readme)
     command = f"deimos report {where} --readme {readme.name}"
@@ -49,6 +50,18 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
     else:
         body = claim_lines(a, a.judgement, readme, where, before_tail=False, beside=earlier)
     return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "", *body, END])
+
+
+def _earlier(a: Analysis, beside: Path) -> Analysis:
+    """The ``--beside`` study, analysed as ``a`` is and checked to be of the paper's task."""
+    if beside.resolve() == a.root.resolve():
+        raise ValueError(f"--beside {beside} is the study itself")
+    try:
+        earlier = analyse(beside, min_points=a.data.min_points, reps=a.reps)
+        check_task(earlier.root, earlier.data.configs)
+    except ValueError as exc:
+        raise ValueError(f"--beside {beside}: {exc}") from None
+    return earlier
 
 
 def update_readme(study: str | Path | Analysis, readme: str | Path,

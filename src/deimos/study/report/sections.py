@@ -360,11 +360,11 @@ def claims(a: Analysis) -> Section:
     has finished instead; none where the claims cannot be judged for another reason.
     """
     from deimos.study.report.claims import claim_lines
-    from deimos.study.report.main_cell import progress_lines, shortfall
+    from deimos.study.report.main_cell import under_way
 
-    if shortfall(a.agg.counts(PRIMARY_CELL)):
-        return Section([t.CLAIMS, "", *progress_lines(a, None, a.root / "report.md",
-                                                      str(a.root))], {})
+    waiting = under_way(a)
+    if waiting is not None:
+        return Section([t.CLAIMS, "", *waiting], {}) if waiting else _EMPTY
     try:
         judgement = a.judgement
     except ValueError:
