@@ -81,9 +81,8 @@ def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
     return lines
 
 
-def main_cell_lines(a: Analysis, earlier: Analysis | None, target: Path) -> list[str]:
+def main_cell_lines(a: Analysis, earlier: Analysis, target: Path) -> list[str]:
     """The sentence and table the block opens with where a study is shown beside ``earlier``."""
-    assert earlier is not None
     first, second = labels(earlier.root, a.root)
     return [t.MAIN_CELL.format(cell_text=cell_text(PRIMARY_CELL), earlier=first, label=second,
                                report=readme_path(earlier.root / "report.md", target),
