@@ -65,14 +65,14 @@ def test_finished_runs_are_committed_with_their_commit_and_the_block_where_it_ca
         shutil.copytree(FIXTURE / name, runs / name, ignore=shutil.ignore_patterns("done.json"))
     for name in ("uniform/seed0", "uniform/seed1", "deimos/seed0"):  # deimos/seed1 still runs
         shutil.copy(FIXTURE / name / "done.json", runs / name / "done.json")
-    # One deimos run cannot fill the block (it needs 2 at medium:2): the runs are committed all
-    # the same, with the commit each ran from (the fixture's 000...), and README is left alone.
-    out = _watch(main, env)
-    assert "the report or README's block failed" in out
+    # One deimos run cannot be judged (it needs 2 at medium:2): the runs are committed with the
+    # commit each ran from (the fixture's 000...), and README's block says the study is under way.
+    _watch(main, env)
     assert _log(main)[0] == ("Study: deimos/seed0 (0000000) uniform/seed0 (0000000) "
                              "uniform/seed1 (0000000) finished (collected by tools/watch.sh); "
-                             "the report or README's block failed")
-    assert (main / "README.md").read_text() == README
+                             "report regenerated")
+    assert "Under way: the runs evaluated at medium, T = 2 s so far are `uniform` 2, " \
+        "`deimos` 1" in (main / "README.md").read_text()
     assert "results/v1/quad-arm/uniform/seed1/eval.jsonl" in _git(main, "ls-files")
     assert _git(main, "status", "--short") == ""
     # Once it finishes, the next pass commits it and README's block, and nothing else of README.

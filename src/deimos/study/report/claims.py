@@ -29,12 +29,13 @@ from deimos.study.definition import (
     Cell,
     primary_first,
 )
-from deimos.study.grid.machine_time import MAX_GAP_MIN
 from deimos.study.report import templates as t
 from deimos.study.report.commits import commits_line, compares
+from deimos.study.report.main_cell import main_cell_lines
+from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
 from deimos.study.report.tables import pm, preset_levels
 
-__all__ = ["LISTED_RUNS", "cell_text", "claim_lines", "machine_time_lines", "unfinished_note"]
+__all__ = ["LISTED_RUNS", "claim_lines"]
 
 LISTED_RUNS = 5
 """A point of the sweep with at most this many runs lists them (more: the mean ± SE alone)."""
@@ -42,10 +43,6 @@ FEAR_COLUMNS = (("sampler/heldout_auc", "held-out AUC"), ("sampler/pass_fraction
                 ("sampler/fallback_fraction", "fallback"))
 """The fear diagnostics the claims show beside the training table, and their headers."""
 
-
-def cell_text(cell: Cell) -> str:
-    """``"medium, T = 2 s"``."""
-    return f"{cell[0]}, T = {cell[1]:g} s"
 
 
 def _capital(text: str) -> str:
@@ -63,7 +60,6 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     ``report.md``, for its length); ``beside``: an earlier version of the study, whose main
     cell replaces the paper's table with a table of both (:mod:`.main_cell`).
     """
-    from deimos.study.report.main_cell import main_cell_lines
     from deimos.study.report.tables import readme_path
 
     def link(path: Path) -> str:
@@ -126,16 +122,6 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     lines += machine_time_lines(a, study)
     return lines
 
-
-def unfinished_note(a: Analysis) -> str:
-    """``"; `deimos` seed 1 has not finished ..."`` for counted runs without ``done.json``."""
-    done = set(a.data.finished)
-    late = sorted(r for r in a.agg.crashes.get(PRIMARY_CELL, {}) if r not in done)
-    if not late:
-        return ""
-    return t.UNFINISHED.format(runs=", ".join(f"`{m}` seed {s}" for m, s in late),
-                               verb="has" if len(late) == 1 else "have",
-                               pronoun="its" if len(late) == 1 else "their")
 
 
 def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
@@ -385,13 +371,3 @@ def _correlation_lines(a: Analysis) -> list[str]:
         f"{m} {min(v):+.2f} to {max(v):+.2f}" for m, v in sorted(ranges[g].items())))
         for g in sorted(ranges)]
     return [t.CORRELATIONS.format(parts="; ".join(parts)), ""]
-
-
-def machine_time_lines(a: Analysis, study: str) -> list[str]:
-    """The finished runs' machine time, and the command that measures it (none: no lines)."""
-    found = a.machine_time()
-    if found is None:
-        return []
-    return [t.MACHINE_TIME.format(
-        runs=len(found.spans), machine=found.machine_hours, run=found.run_hours,
-        command=f"python bench/study_machine_time.py {study}", gap=MAX_GAP_MIN), ""]

@@ -22,8 +22,8 @@ from deimos.study.analysis.plan import departures
 from deimos.study.analysis.stats import mean_se
 from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, paper_cell, primary_first
 from deimos.study.report import templates as t
-from deimos.study.report.claims import cell_text, machine_time_lines, unfinished_note
 from deimos.study.report.commits import commits_line
+from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
 from deimos.study.report.tables import pm, readme_path
 
 __all__ = ["labels", "main_cell_lines", "main_cell_table", "progress_lines", "under_way"]
