@@ -19,7 +19,7 @@ from deimos.study.report.claims import claim_lines
 from deimos.study.report.main_cell import progress_lines
 from deimos.study.report.tables import readme_path
 
-__all__ = ["BEGIN", "END", "results_block", "update_readme"]
+__all__ = ["BEGIN", "END", "check_beside", "results_block", "update_readme"]
 
 BEGIN = "<!-- results: begin"
 """Prefix of the block's first line; the line names the command that wrote it."""
@@ -32,7 +32,7 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
 
     ``beside``: an earlier version of the study, its main cell shown beside this one's
     (:mod:`~deimos.study.report.main_cell`). Until the baseline and the proposed method each
-    have two runs in the main cell, the block says what has finished instead of judging the
+    have two runs in the main cell, the block says what has run instead of judging the
     claims. ValueError where the claims cannot be judged for another reason (see
     :func:`~deimos.study.analysis.claims.judge`).
     """
@@ -44,18 +44,25 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
     command = f"deimos report {where} --readme {readme.name}"
     if earlier is not None:
         command += f" --beside {readme_path(earlier.root, readme)}"
-    check_task(a.root, a.data.configs)
     if shortfall(a.agg.counts(PRIMARY_CELL)):
+        check_task(a.root, a.data.configs)  # judge checks it otherwise
         body = progress_lines(a, earlier, readme, where)
     else:
         body = claim_lines(a, a.judgement, readme, where, before_tail=False, beside=earlier)
     return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "", *body, END])
 
 
+def check_beside(study: Path, beside: Path) -> None:
+    """ValueError where ``beside`` is not a folder, or is ``study`` itself."""
+    if not beside.is_dir():
+        raise ValueError(f"--beside {beside} is not a folder")
+    if beside.resolve() == study.resolve():
+        raise ValueError(f"--beside {beside} is the study itself")
+
+
 def _earlier(a: Analysis, beside: Path) -> Analysis:
     """The ``--beside`` study, analysed as ``a`` is and checked to be of the paper's task."""
-    if beside.resolve() == a.root.resolve():
-        raise ValueError(f"--beside {beside} is the study itself")
+    check_beside(a.root, beside)
     try:
         earlier = analyse(beside, min_points=a.data.min_points, reps=a.reps)
         check_task(earlier.root, earlier.data.configs)

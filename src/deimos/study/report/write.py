@@ -39,10 +39,10 @@ def write_report(study: str | Path, reference: str = METHOD, min_points: int = 0
     study = Path(study)
     if beside is not None and readme is None:
         raise ValueError("--beside only changes the README block: give --readme too")
-    if beside is not None and not Path(beside).is_dir():
-        raise ValueError(f"--beside {beside} is not a folder")
-    if beside is not None and Path(beside).resolve() == study.resolve():
-        raise ValueError(f"--beside {beside} is the study itself")
+    if beside is not None:
+        from deimos.study.report.readme import check_beside
+
+        check_beside(study, Path(beside))  # before anything is written
     # Tables and figures from an earlier report that this one does not rewrite (a section
     # without data now) are removed at the end, so that no reader (the README block, someone
     # browsing the folder) takes them for new.
