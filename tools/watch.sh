@@ -1,54 +1,79 @@
 #!/usr/bin/env bash
 # Keeps a session's finished study runs safe: every 2 minutes, collects the runs that finished
-# in $LAB_DIR/study-runs/quad-arm into results/v1/quad-arm, regenerates the report and commits results/
-# only, naming each run and the commit it ran from (its config.json, "code"). Where README.md
-# has no uncommitted edits, it also rewrites and commits README's generated Results block
-# (`deimos report --readme`); otherwise it leaves README alone, so no hand edit is committed.
-# Where the report fails, the collected runs are committed all the same.
+# in RUNS (the study's --out folder) into RESULTS (a results folder of this checkout),
+# regenerates RESULTS's report and commits RESULTS only, naming each run and the commit it ran
+# from (its config.json, "code"). Where README.md's generated Results block is RESULTS's (the
+# command in its first line names it) and README has no uncommitted edits, it also regenerates
+# the block with that command (its --beside included) and commits it; otherwise it leaves
+# README alone, so that no hand edit and no other study's block is touched. Where the report
+# fails, the collected runs are committed all the same.
 #
-#   LAB_DIR=DIR nohup bash tools/watch.sh > DIR/study-runs/watch.out 2>&1 &   # from the checkout
-#   LAB_DIR=DIR WATCH_ONCE=1 bash tools/watch.sh                     # one pass, then stop
+#   nohup bash tools/watch.sh RUNS RESULTS > watch.out 2>&1 &   # from the checkout
+#   WATCH_ONCE=1 bash tools/watch.sh RUNS RESULTS               # one pass, then stop
 #
-# It runs at normal priority: beside two study processes a `nice`d report takes ten times longer.
+# e.g. RUNS=DIR/quad-arm RESULTS=results/v2/quad-arm. It runs at normal priority: beside two
+# study processes a `nice`d report takes ten times longer.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-if [[ -z "${LAB_DIR:-}" ]]; then
-    echo "error: set LAB_DIR to the folder whose study-runs/quad-arm holds the runs," \
-         "e.g. LAB_DIR=.. for the checkout's parent" >&2
+if [[ $# -ne 2 ]]; then
+    echo "usage: bash tools/watch.sh RUNS RESULTS: the study's --out folder and the results" \
+         "folder of this checkout to collect it into, e.g. DIR/quad-arm results/v2/quad-arm" >&2
     exit 1
 fi
-lab="$LAB_DIR"
-[[ -d "$lab" ]] || { echo "error: LAB_DIR=$LAB_DIR is not a folder" >&2; exit 1; }
-runs="$lab/study-runs/quad-arm"
+runs="$(cd "$1" 2> /dev/null && pwd)" || { echo "error: RUNS=$1 is not a folder" >&2; exit 1; }
+cd "$(dirname "$0")/.."
+results="$2"
+[[ "$results" != /* && "$results" != ..* ]] ||
+    { echo "error: RESULTS=$results must be a folder inside this checkout" >&2; exit 1; }
 command -v deimos > /dev/null || { echo "error: no deimos on PATH (activate the venv)" >&2; exit 1; }
 
 say() { echo "$(date -u '+%F %T') $*"; }
 
+# The README block's own command where its study is RESULTS; nothing otherwise.
+block_command() {
+    python - "$results" <<'PY'
+import os, sys
+from deimos.study.report.readme import block_study
+try:
+    study, beside = block_study("README.md")
+except ValueError:
+    sys.exit(0)
+if os.path.normpath(study) == os.path.normpath(sys.argv[1]):
+    print(" ".join(["report", study, "--readme", "README.md"] +
+                   ([] if beside is None else ["--beside", beside])))
+PY
+}
+
 once() {
-    local out collected names readme=() report="report regenerated"
-    out=$(deimos collect "$runs" --out results/v1/quad-arm 2>&1) || { say "collect failed: $out"; return; }
+    local out collected names readme=() report="report regenerated" cmd
+    out=$(deimos collect "$runs" --out "$results" 2>&1) || { say "collect failed: $out"; return; }
     collected=$(awk '/^collected/ {sub(":", "", $2); print $2}' <<< "$out")
     [[ -n "$collected" ]] || return 0
     names=$(while read -r run; do
         sha=$(python -c "import json, sys; print(json.load(open(sys.argv[1]))['code']['git_commit'][:7])" \
-            "results/v1/quad-arm/$run/config.json")
+            "$results/$run/config.json")
         printf '%s (%s) ' "$run" "$sha"
     done <<< "$collected")
-    # A report that fails (a block the runs cannot fill yet, a damaged file) must not keep the
-    # collected runs from their commit, nor stop the watcher: it says so and commits them.
-    if ! git diff --quiet -- README.md; then
-        say "README.md has uncommitted edits: its Results block is left for you"
-        deimos report results/v1/quad-arm ||
+    cmd=$(block_command)
+    # A report that fails (a damaged file) must not keep the collected runs from their commit,
+    # nor stop the watcher: it says so and commits them.
+    if [[ -z "$cmd" ]] || ! git diff --quiet -- README.md; then
+        if [[ -z "$cmd" ]]; then
+            say "README.md's Results block is not $results's: it is left alone"
+        else
+            say "README.md has uncommitted edits: its Results block is left for you"
+        fi
+        deimos report "$results" ||
             { report="the report failed"; say "the report failed (above): committing the runs only"; }
-    elif deimos report results/v1/quad-arm --readme README.md; then
+    # shellcheck disable=SC2086  # the block's command, split into its words
+    elif deimos $cmd; then
         readme=(README.md)
     else
         report="the report or README's block failed"
         say "the report or README's block failed (above): committing the runs without the block"
     fi
-    git add -- results/v1/quad-arm
+    git add -- "$results"
     git commit -q -m "Study: ${names% } finished (collected by tools/watch.sh); $report" \
-        -- results/v1/quad-arm "${readme[@]}"
+        -- "$results" "${readme[@]}"
     say "committed ${names% }"
 }
 

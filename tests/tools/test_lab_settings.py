@@ -20,4 +20,4 @@ def test_no_commit_hash_or_sibling_folder_is_written_in(script: Path) -> None:
 
 
 def test_the_scripts_are_found() -> None:
-    assert {"queue.sh", "queue_plan.py", "watch.sh"} <= {p.name for p in SCRIPTS}
+    assert {"plan_next.py", "queue.sh", "queue_plan.py", "watch.sh"} <= {p.name for p in SCRIPTS}

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 import shutil
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import pytest
 from deimos.study.grid.collect import RESULT_FILES
 from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import write_report
-from deimos.study.report.readme import BEGIN, END, results_block
+from deimos.study.report.readme import BEGIN, END, block_study, results_block
 
 ROOT = Path(__file__).parents[3]
 FIXTURES = Path(__file__).parents[1] / "fixtures"
@@ -72,14 +71,6 @@ def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> Non
                              "table_walk.csv"))
 
 
-def _block_studies(readme: str) -> tuple[Path, Path | None]:
-    """The study (and the ``--beside`` one) that the README's block line says wrote it."""
-    line = next(x for x in readme.splitlines() if x.startswith(BEGIN))
-    found = re.search(r"`deimos report (\S+) --readme README\.md(?: --beside (\S+))?`", line)
-    assert found is not None, line
-    return Path(found[1]), None if found[2] is None else Path(found[2])
-
-
 @pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")
 def test_the_committed_v1_report_and_tables_are_regenerated(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -95,7 +86,8 @@ def test_the_readme_block_is_the_one_its_command_writes(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # As the command in the block's first line runs in the repository's root.
     readme = (ROOT / "README.md").read_text()
-    study, beside = _block_studies(readme)
+    named, named_beside = block_study(ROOT / "README.md")
+    study, beside = Path(named), None if named_beside is None else Path(named_beside)
     if not all((ROOT / p).is_dir() for p in (study, beside) if p is not None):
         pytest.skip(f"{study} or {beside} is not checked out")
     monkeypatch.chdir(tmp_path)

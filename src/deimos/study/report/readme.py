@@ -8,6 +8,7 @@ them.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from deimos.atomic import write_text_atomic
@@ -19,7 +20,7 @@ from deimos.study.report.claims import claim_lines
 from deimos.study.report.main_cell import progress_lines
 from deimos.study.report.tables import readme_path
 
-__all__ = ["BEGIN", "END", "check_beside", "results_block", "update_readme"]
+__all__ = ["BEGIN", "END", "block_study", "check_beside", "results_block", "update_readme"]
 
 BEGIN = "<!-- results: begin"
 """Prefix of the block's first line; the line names the command that wrote it."""
@@ -69,6 +70,24 @@ def _earlier(a: Analysis, beside: Path) -> Analysis:
     except ValueError as exc:
         raise ValueError(f"--beside {beside}: {exc}") from None
     return earlier
+
+
+def block_study(readme: str | Path) -> tuple[str, str | None]:
+    """The study folder, and the ``--beside`` one or None, that the README's block names.
+
+    Read from the command in the block's first line, as the README's folder sees them, so that
+    a tool can regenerate the block as it was generated. ValueError where the README has no
+    such line.
+    """
+    readme = Path(readme)
+    text = readme.read_text(encoding="utf-8") if readme.is_file() else ""
+    line = next((x for x in text.splitlines() if x.startswith(BEGIN)), "")
+    found = re.search(rf"`deimos report (\S+) --readme {re.escape(readme.name)}"
+                      r"(?: --beside (\S+))?`", line)
+    if found is None:
+        raise ValueError(f"{readme} has no line starting '{BEGIN}' that names the "
+                         f"`deimos report STUDY --readme {readme.name}` command that wrote it")
+    return found[1], found[2]
 
 
 def update_readme(study: str | Path | Analysis, readme: str | Path,

@@ -1,0 +1,136 @@
+"""tools/plan_next.py gives a pre-registered study's next runs and the plan's command for them."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+SCRIPT = ROOT / "tools" / "plan_next.py"
+PLAN = (ROOT / "results" / "v2" / "quad-arm" / "PLAN.md").read_text()
+GIT = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+       "GIT_COMMITTER_EMAIL": "t@t"}
+
+
+@pytest.fixture(scope="module")
+def pn() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("plan_next", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["plan_next"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_units_pair_equal_counts_seed_by_seed_and_leave_an_odd_run_alone(
+        pn: ModuleType) -> None:
+    units = [[str(r) for r in u] for u in pn.units({"uniform": 2, "deimos": 2, "m": 3, "cl": 1,
+                                                   "rnd": 1, "x": 1})]
+    assert units == [["uniform/seed0", "deimos/seed0"], ["uniform/seed1", "deimos/seed1"],
+                     ["m/seed0", "m/seed1"], ["m/seed2"], ["cl/seed0", "rnd/seed0"],
+                     ["x/seed0"]]
+    # The committed v2 plan: 37 runs, each once, the pairs first.
+    v2 = pn.units(dict(pn.parse_plan(PLAN).seeds))
+    runs = [str(r) for u in v2 for r in u]
+    assert len(runs) == len(set(runs)) == 37
+    assert runs[:4] == ["uniform/seed0", "deimos/seed0", "uniform/seed1", "deimos/seed1"]
+    assert [str(r) for r in v2[12]] == ["deimos-minmax-threshold/seed4"]
+
+
+def test_the_command_is_the_plans_restricted_to_the_unit(pn: ModuleType, tmp_path: Path) -> None:
+    words = pn.plan_command(PLAN)
+    assert words[:2] == ["deimos", "study"] and "--train.steps" in words
+    run = pn.Run
+    pair = pn.command(words, [run("uniform", 3), run("deimos", 3)], tmp_path)
+    assert pair[pair.index("--samplers") + 1] == "uniform,deimos"
+    assert pair[pair.index("--seeds") + 1] == "3" and pair[pair.index("--out") + 1] == str(tmp_path)
+    assert pair[pair.index("--train.steps") + 1] == "20e6"
+    assert pair[pair.index("--workers") + 1] == "2" and len(pair) == len(words)
+    seeds = pn.command(words, [run("cl", 0), run("cl", 1)], tmp_path)
+    assert seeds[seeds.index("--samplers") + 1] == "cl"
+    assert seeds[seeds.index("--seeds") + 1] == "0,1"
+    alone = pn.command(words, [run("m", 4)], tmp_path)
+    assert alone[alone.index("--workers") + 1] == "1"
+    assert alone[alone.index("--train.threads") + 1] == "2"
+    with pytest.raises(ValueError, match="share neither a method nor a seed"):
+        pn.command(words, [run("cl", 0), run("rnd", 1)], tmp_path)
+    with pytest.raises(ValueError, match="no ```bash block"):
+        pn.plan_command("# a plan\n```bash\necho hi\n```\n")
+
+
+def _plan_repo(tmp_path: Path) -> Path:
+    results = tmp_path / "repo" / "results" / "v2"
+    results.mkdir(parents=True)
+    (results / "PLAN.md").write_text(PLAN.replace(
+        "seeds: uniform 10; deimos 10; deimos-minmax-threshold 5; cl 3; rnd 3; "
+        "deimos-canonical 3; deimos-min-threshold 3", "seeds: uniform 2; deimos 2; cl 1"))
+    return results
+
+
+def _next(results: Path, runs: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(SCRIPT), str(results), str(runs), *args],
+                          capture_output=True, text=True, env={**os.environ, **GIT})
+
+
+def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(tmp_path: Path) -> None:
+    results = _plan_repo(tmp_path)
+    runs = tmp_path / "runs"
+    done = _next(results, runs)
+    assert done.returncode == 1 and "is not committed" in done.stderr
+    repo = results.parents[1]
+    for args in (["init", "-q"], ["add", "."], ["commit", "-q", "-m", "plan"]):
+        subprocess.run(["git", "-C", str(repo), *args], check=True, env={**os.environ, **GIT})
+    commit = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                            text=True, check=True).stdout.strip()
+    # Seed 0's pair is committed, uniform seed 1 finished in the study's folder: deimos seed 1
+    # goes alone, on both cores.
+    for folder, name in ((results, "uniform/seed0"), (results, "deimos/seed0"),
+                         (runs, "uniform/seed1")):
+        (folder / name).mkdir(parents=True)
+        (folder / name / "done.json").write_text("{}")
+    for name, end in (("uniform/seed0", 1200), ("deimos/seed0", 1800)):  # 20 and 30 min
+        rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(0, end + 1, 120)))
+        (results / name / "progress.csv").write_text("iteration,time\n" + rows)
+        (results / name / "done.json").write_text(f'{{"finished": {end}}}')
+    done = _next(results, runs)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "3 of the 5 planned runs are done, 2 to go"
+    name, _, cmd = lines[1].partition(": ")
+    words = shlex.split(cmd)
+    assert name == "deimos/seed1" and words[:2] == ["deimos", "study"]
+    assert words[words.index("--seeds") + 1] == "1" and words[words.index("--workers") + 1] == "1"
+    assert lines[2] == f"Run it from a worktree at {commit[:7]}, the commit that added " \
+        f"{results / 'PLAN.md'}."
+    assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each on their clocks, " \
+        "two at a time."
+    assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
+        ["deimos/seed1", "cl/seed0"]
+    # From a worktree at the plan's commit, the command runs that worktree's code.
+    worktree = tmp_path / "wt"
+    subprocess.run(["git", "-C", str(repo), "worktree", "add", "-q", "--detach", str(worktree),
+                    commit], check=True)
+    words = shlex.split(_next(results, runs, "--worktree", str(worktree)).stdout.splitlines()[1]
+                        .partition(": ")[2])
+    assert words[:4] == [f"PYTHONPATH={worktree.resolve() / 'src'}", "python", "-m", "deimos.cli"]
+    (worktree / "results" / "v2" / "PLAN.md").write_text("edited")
+    done = _next(results, runs, "--worktree", str(worktree))
+    assert done.returncode == 1 and "has uncommitted edits" in done.stderr
+    done = _next(results, runs, "--worktree", str(tmp_path))
+    assert done.returncode == 1 and "is not a git checkout" in done.stderr
+    # Every planned run done: nothing to run.
+    for folder, name in ((runs, "deimos/seed1"), (runs, "cl/seed0")):
+        (folder / name).mkdir(parents=True)
+        (folder / name / "done.json").write_text("{}")
+    assert _next(results, runs).stdout == "5 of the 5 planned runs are done, 0 to go\n"
+
+
+def test_a_study_without_a_plan_is_refused(tmp_path: Path) -> None:
+    done = _next(tmp_path, tmp_path / "runs")
+    assert done.returncode == 1 and f"error: {tmp_path / 'PLAN.md'} does not exist" in done.stderr

@@ -1,0 +1,188 @@
+"""The next runs of a pre-registered study, and the ``deimos study`` command that runs them.
+
+Run:  python tools/plan_next.py RESULTS RUNS [--worktree WT] [--all]
+
+RESULTS is the study's results folder in this checkout (``results/v2/quad-arm``), holding its
+``PLAN.md``; RUNS is where the study trains (its ``--out``). The plan's ``seeds`` line gives
+the runs and their order: two methods that follow each other with the same count go seed by
+seed in pairs (``uniform`` and ``deimos``), any other method two seeds at a time, and an odd
+run out alone on both cores. A run is done where ``done.json`` is in RESULTS or in RUNS.
+
+It prints the next unit (at most two runs) and its command: the plan's own ``deimos study``
+command (its fenced ``bash`` block) restricted to those runs, so that the study stops by
+itself when they are done and no run starts that a session's end would cut off. The command
+must run from the commit that added PLAN.md (printed), so that every run has the plan's code:
+with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
+(``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
+``--all`` lists every unit still to go instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from deimos.study.analysis.plan import PLAN_FILE, parse_plan
+from deimos.study.grid.machine_time import MAX_GAP_MIN, run_spans
+
+
+@dataclass(frozen=True)
+class Run:
+    """One planned run: its method (directory name) and seed."""
+
+    method: str
+    seed: int
+
+    def __str__(self) -> str:
+        return f"{self.method}/seed{self.seed}"
+
+
+def units(seeds: dict[str, int]) -> list[list[Run]]:
+    """The plan's runs in order, grouped into the units that run at once (two, or one)."""
+    methods = list(seeds.items())
+    out: list[list[Run]] = []
+    i = 0
+    while i < len(methods):
+        name, count = methods[i]
+        if i + 1 < len(methods) and methods[i + 1][1] == count:
+            other = methods[i + 1][0]
+            out += [[Run(name, s), Run(other, s)] for s in range(count)]
+            i += 2
+        else:
+            out += [[Run(name, s) for s in range(a, min(a + 2, count))]
+                    for a in range(0, count, 2)]
+            i += 1
+    return out
+
+
+def done(run: Run, *folders: Path) -> bool:
+    """Whether the run has finished in one of the folders (its ``done.json``)."""
+    return any((f / run.method / f"seed{run.seed}" / "done.json").is_file() for f in folders)
+
+
+def pending(seeds: dict[str, int], results: Path, runs: Path) -> list[list[Run]]:
+    """The units still to go, each holding only its runs that have not finished."""
+    todo = [[r for r in unit if not done(r, results, runs)] for unit in units(seeds)]
+    return [unit for unit in todo if unit]
+
+
+def plan_command(text: str) -> list[str]:
+    """The words of the ``deimos study`` command in the plan's fenced ``bash`` block."""
+    lines, inside = [], False
+    for line in text.splitlines():
+        if line.strip().startswith("```"):
+            inside = line.strip() == "```bash"
+        elif inside:
+            lines.append(line)
+    words = shlex.split(" ".join(x.rstrip().removesuffix("\\") for x in lines))
+    if words[:2] != ["deimos", "study"]:
+        raise ValueError(f"{PLAN_FILE} has no ```bash block with a `deimos study` command")
+    return words
+
+
+def _set(words: list[str], flag: str, value: str) -> list[str]:
+    """``words`` with ``flag``'s value replaced, or the flag added."""
+    if flag in words:
+        i = words.index(flag)
+        return [*words[:i + 1], value, *words[i + 2:]]
+    return [*words, flag, value]
+
+
+def command(words: list[str], unit: list[Run], runs: Path) -> list[str]:
+    """The plan's command restricted to the unit's runs, training into ``runs``."""
+    methods = list(dict.fromkeys(r.method for r in unit))
+    seeds = list(dict.fromkeys(r.seed for r in unit))
+    if len(methods) > 1 and len(seeds) > 1:
+        raise ValueError(f"{', '.join(map(str, unit))} share neither a method nor a seed")
+    words = _set(words, "--samplers", ",".join(methods))
+    words = _set(words, "--seeds", ",".join(map(str, seeds)))
+    words = _set(words, "--out", str(runs))
+    if len(unit) == 1:  # alone: every core on it
+        words = _set(_set(words, "--workers", "1"), "--train.threads", "2")
+    return words
+
+
+def plan_commit(plan: Path) -> str:
+    """The commit that added the plan file (its runs' code), or an error naming the file."""
+    found = subprocess.run(["git", "log", "--diff-filter=A", "--format=%H", "--", plan.name],
+                           cwd=plan.parent, capture_output=True, text=True).stdout.split()
+    if not found:
+        raise ValueError(f"{plan} is not committed: the study runs from the commit that adds it")
+    return found[-1]
+
+
+def check_worktree(worktree: Path, commit: str) -> None:
+    """ValueError unless ``worktree`` is a git checkout at ``commit`` with no edits."""
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(worktree), *args], capture_output=True,
+                              text=True)
+        if done.returncode:
+            raise ValueError(f"--worktree {worktree} is not a git checkout")
+        return done.stdout
+    head = git("rev-parse", "HEAD").strip()
+    if head != commit:
+        raise ValueError(f"--worktree {worktree} is at {head[:7]}, not at {commit[:7]}, the "
+                         "commit that added the plan")
+    if git("status", "--porcelain", "--untracked-files=no"):
+        raise ValueError(f"--worktree {worktree} has uncommitted edits")
+
+
+def run_minutes(results: Path) -> list[float]:
+    """Minutes each finished run in RESULTS took, from its own clock."""
+    out = []
+    for run in sorted(results.glob("*/seed*/done.json")):
+        spans = run_spans(run.parent, MAX_GAP_MIN * 60)
+        out.append(sum(b - a for a, b in spans) / 60)
+    return out
+
+
+def main() -> None:
+    """Print the next unit of the study and its command (or every unit with ``--all``)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("results", type=Path, help="the study's results folder (its PLAN.md)")
+    parser.add_argument("runs", type=Path, help="where the study trains (its --out)")
+    parser.add_argument("--worktree", type=Path, help="a clean worktree at the plan's commit")
+    parser.add_argument("--all", action="store_true", help="list every unit still to go")
+    args = parser.parse_args()
+    plan = args.results / PLAN_FILE
+    try:
+        if not plan.is_file():
+            raise ValueError(f"{plan} does not exist")
+        text = plan.read_text(encoding="utf-8")
+        seeds = dict(parse_plan(text).seeds)
+        words, commit = plan_command(text), plan_commit(plan)
+        if args.worktree is not None:
+            check_worktree(args.worktree, commit)
+    except ValueError as exc:
+        sys.exit(f"error: {exc}")
+    todo = pending(seeds, args.results, args.runs)
+    total = sum(seeds.values())
+    left = sum(len(u) for u in todo)
+    print(f"{total - left} of the {total} planned runs are done, {left} to go")
+    if not todo:
+        return
+    prefix = []
+    if args.worktree is not None:
+        prefix = [f"PYTHONPATH={args.worktree.resolve() / 'src'}", "python", "-m", "deimos.cli"]
+    for unit in todo if args.all else todo[:1]:
+        line = command(words, unit, args.runs)
+        if prefix:
+            line = [*prefix, *line[1:]]
+        print(f"{', '.join(map(str, unit))}: {shlex.join(line)}")
+    try:
+        minutes = run_minutes(args.results)
+    except ValueError as exc:
+        sys.exit(f"error: {exc}")
+    if args.worktree is None:
+        print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
+    if minutes:
+        print(f"The {len(minutes)} finished runs in {args.results} took "
+              f"{min(minutes):.0f}-{max(minutes):.0f} min each on their clocks, two at a time.")
+
+
+if __name__ == "__main__":
+    main()
