@@ -37,6 +37,30 @@ def _tiny_fear_run(out: Path, sampler: str = "deimos", **sampler_kwargs: object)
                              eval=EvalConfig(env_steps=64, num_envs=4)))
 
 
+def _copy_study(src: Path, dest: Path) -> Path:
+    """The study's ``PLAN.md`` and its runs' own files (no report, no policies) into ``dest``."""
+    import shutil
+
+    from deimos.study.analysis.plan import PLAN_FILE
+    from deimos.study.grid.collect import RESULT_FILES
+    from deimos.study.grid.rescore import CSV_NAME
+
+    keep = {*RESULT_FILES, "done.json", CSV_NAME}
+    runs = [p for p in src.glob("*/seed*/*") if p.name in keep]
+    for path in [src / PLAN_FILE, *runs]:
+        if path.is_file():
+            target = dest / path.relative_to(src)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+    return dest
+
+
+@pytest.fixture
+def copy_study() -> Callable[[Path, Path], Path]:
+    """``copy_study(src, dest)``: a study's plan and run files copied, for its report to redo."""
+    return _copy_study
+
+
 @pytest.fixture
 def tiny_fear_run() -> Callable[..., Path]:
     """``tiny_fear_run(out, sampler="deimos", **sampler_kwargs)``: a tiny fear-sampler run."""

@@ -13,6 +13,7 @@ import csv
 import json
 import shutil
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -20,8 +21,6 @@ import pytest
 from deimos.study.analysis.plan import parse_plan
 from deimos.study.analysis.stats import PAPER_POINTS
 from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS
-from deimos.study.grid.collect import RESULT_FILES
-from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import write_report
 from deimos.train import TrainConfig
 
@@ -34,8 +33,6 @@ CELLS = {("medium", 0.5), ("medium", 2.0), ("medium", 10.0), ("easy", 2.0), ("ha
 STUDY = TrainConfig(steps=20_000_000)
 """The study's run: 20 M env-steps, the default envs and evaluation schedule."""
 RUNS = sorted(STUDY_DIR.glob("*/seed*"))
-RUN_FILES = (*RESULT_FILES, "done.json", CSV_NAME)
-"""The files of a collected run that its report reads."""
 
 
 def run_problems(run: Path) -> list[str]:
@@ -122,15 +119,10 @@ def test_a_committed_run_is_a_planned_finished_run(run: Path) -> None:
 
 
 @pytest.mark.skipif(not RUNS, reason="no run of study v2 is committed yet")
-def test_the_committed_report_is_the_one_deimos_report_writes(tmp_path: Path,
-                                                              monkeypatch: pytest.MonkeyPatch,
-                                                              ) -> None:
+def test_the_committed_report_is_the_one_deimos_report_writes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        copy_study: Callable[[Path, Path], Path]) -> None:
     # As `deimos report results/v2/quad-arm` runs in the repository's root.
     monkeypatch.chdir(tmp_path)
-    study = Path("results") / "v2" / "quad-arm"
-    for path in [STUDY_DIR / "PLAN.md", *STUDY_DIR.glob("*/seed*/*")]:
-        if path.name in RUN_FILES or path.name == "PLAN.md":
-            target = study / path.relative_to(STUDY_DIR)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, target)
+    study = copy_study(STUDY_DIR, Path("results") / "v2" / "quad-arm")
     assert write_report(study).read_text() == (STUDY_DIR / "report.md").read_text()

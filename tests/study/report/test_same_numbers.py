@@ -11,20 +11,18 @@ from __future__ import annotations
 
 import csv
 import math
-import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-from deimos.study.grid.collect import RESULT_FILES
-from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import write_report
 from deimos.study.report.readme import BEGIN, END, block_study, results_block
 
 ROOT = Path(__file__).parents[3]
 FIXTURES = Path(__file__).parents[1] / "fixtures"
 RESULTS = ROOT / "results" / "v1" / "quad-arm"
-RUN_FILES = (*RESULT_FILES, "done.json", CSV_NAME)
+CopyStudy = Callable[[Path, Path], Path]
 
 
 def _same(a: str, b: str) -> bool:
@@ -52,18 +50,9 @@ def _assert_same_tables(before: Path, after: Path, new: tuple[str, ...] = ()) ->
             assert not bad, f"{name}:{i}: {bad}"
 
 
-def _copy_runs(src: Path, dest: Path) -> Path:
-    """The runs' own files only (no report, no policies)."""
-    for path in src.glob("*/seed*/*"):
-        if path.name in RUN_FILES:
-            target = dest / path.relative_to(src)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, target)
-    return dest
-
-
-def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> None:
-    study = _copy_runs(FIXTURES / "tiny_study", tmp_path / "tiny_study")
+def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path,
+                                                          copy_study: CopyStudy) -> None:
+    study = copy_study(FIXTURES / "tiny_study", tmp_path / "tiny_study")
     write_report(study)
     # Issue 31 added the ANCOVA, commits, per-run learning-stage and walk-start tables.
     _assert_same_tables(FIXTURES / "tiny_study_tables", study,
@@ -73,17 +62,17 @@ def test_the_tiny_studys_tables_are_the_pre_redesign_ones(tmp_path: Path) -> Non
 
 @pytest.mark.skipif(not RESULTS.is_dir(), reason="results/v1/quad-arm is not checked out")
 def test_the_committed_v1_report_and_tables_are_regenerated(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, copy_study: CopyStudy) -> None:
     # As `deimos report results/v1/quad-arm` runs in the repository's root.
     monkeypatch.chdir(tmp_path)
-    study = _copy_runs(RESULTS, Path("results") / "v1" / "quad-arm")
+    study = copy_study(RESULTS, Path("results") / "v1" / "quad-arm")
     report = write_report(study).read_text()
     _assert_same_tables(RESULTS, study)
     assert report == (RESULTS / "report.md").read_text()
 
 
 def test_the_readme_block_is_the_one_its_command_writes(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, copy_study: CopyStudy) -> None:
     # As the command in the block's first line runs in the repository's root.
     readme = (ROOT / "README.md").read_text()
     named, named_beside = block_study(ROOT / "README.md")
@@ -93,8 +82,6 @@ def test_the_readme_block_is_the_one_its_command_writes(
     monkeypatch.chdir(tmp_path)
     for path in (study, beside):
         if path is not None:
-            _copy_runs(ROOT / path, path)
-            if (ROOT / path / "PLAN.md").is_file():
-                shutil.copyfile(ROOT / path / "PLAN.md", path / "PLAN.md")
+            copy_study(ROOT / path, path)
     start, end = readme.index(BEGIN), readme.index(END) + len(END)
     assert results_block(study, Path("README.md"), beside) == readme[start:end]
