@@ -137,10 +137,17 @@ def test_equal_tracking_line_reads_both_forms_per_cell(study: Path) -> None:
         "-150.0 (safer at equal tracking): *safer at equal tracking*" in text
     # easy: no ANCOVA row, the line's interval above 0: the forms disagree.
     assert "easy, T = 2 s: line fit +1.5 ± 2.0 [+0.5, +4.0] against a raw +2.0 ± 1.0 per " \
-        "evaluation (more crashes at equal tracking (opposite to the paper)), ANCOVA - " in text
+        "evaluation (more crashes at equal tracking (opposite to the paper)), ANCOVA not " \
+        "determined by the runs so far (not resolved): *not resolved*" in text
+    # No share of a raw lead within twice its SE of 0: -7.6 of a raw -0.1 ± 7.7 is noise.
+    rows[0][3:] = [-7.6, 9.9, -30.0, 10.0, -0.1, 7.7]
+    assert line(rows, fits).startswith(
+        "medium, T = 2 s: line fit -7.6 ± 9.9 [-30.0, +10.0] against a raw -0.1 ± 7.7 per "
+        "evaluation (not resolved), ANCOVA -52.0 [-147.5, +43.5] against a raw -128.3 (not "
+        "resolved): *not resolved*; ")
     # With fewer than 3 baseline runs the report has a difference but no interval.
     rows[0][5:7] = [float("nan"), float("nan")]
-    assert "line fit -2.6 ± 3.7 (no bootstrap interval) against a raw" in line(rows, fits)
+    assert "line fit -7.6 ± 9.9 (no bootstrap interval) against a raw" in line(rows, fits)
     assert _equal_tracking_lines(dataclasses.replace(judgement, equal=[]), []) == []
 
 

@@ -268,14 +268,15 @@ def _equal_tracking_lines(j: Judgement, groups: list[str]) -> list[str]:
             diff = pm(line["difference"], line["difference_se"], 1, sign=True)
             interval, raw = ci(line), pm(line["raw_difference"], line["raw_difference_se"], 1,
                                          sign=True)
-        ancova = t.NO_ANCOVA if fit is None or math.isnan(fit["ci_low"]) else (
-            f"{fit['difference']:+.1f} [{fit['ci_low']:+.1f}, {fit['ci_high']:+.1f}]")
+        ancova = t.NO_ANCOVA if fit is None or math.isnan(fit["ci_low"]) else t.ANCOVA_FIT.format(
+            difference=fit["difference"], low=fit["ci_low"], high=fit["ci_high"],
+            raw=fit["raw_difference"])
         text = t.EQUAL_CELL.format(
             cell_text=cell_text(e.cell), difference=diff, ci=interval, raw=raw,
-            line_reading=e.line_reading, ancova=ancova,
-            ancova_raw=math.nan if fit is None else fit["raw_difference"],
-            ancova_reading=e.ancova_reading, reading=e.reading)
-        if line is not None and line["raw_difference"] < 0 and line["difference"] < 0:
+            line_reading=e.line_reading, ancova=ancova, ancova_reading=e.ancova_reading,
+            reading=e.reading)
+        if line is not None and line["difference"] < 0 \
+                and line["raw_difference"] <= -2 * line["raw_difference_se"]:
             text += t.EQUAL_KEPT.format(kept=100 * line["difference"] / line["raw_difference"])
         parts.append(text)
     return ["", t.EQUAL.format(groups=" + ".join(groups)), "; ".join(parts) + ".", ""]

@@ -265,10 +265,12 @@ EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"), two forms: 
          "equal tracking* only where it holds 0 and excludes the raw difference, else *not "
          "resolved*; a cell's reading is the forms' where they agree, else not resolved:")
 EQUAL_CELL = ("{cell_text}: line fit {difference} {ci} against a raw {raw} per evaluation "
-              "({line_reading}), ANCOVA {ancova} against a raw {ancova_raw:+.1f} "
-              "({ancova_reading}): *{reading}*")
+              "({line_reading}), {ancova} ({ancova_reading}): *{reading}*")
+ANCOVA_FIT = "ANCOVA {difference:+.1f} [{low:+.1f}, {high:+.1f}] against a raw {raw:+.1f}"
+NO_ANCOVA = "ANCOVA not determined by the runs so far"
+"""Where the runs do not determine the fit (no more runs than its coefficients)."""
 EQUAL_KEPT = ", {kept:.0f} % of the raw lead kept by the line fit"
-NO_ANCOVA = "-"
+"""Only where the raw lead is at least twice its SE: a share of a lead that may be 0 is noise."""
 EQUAL_REST = "the other cells {low:+.1f} to {high:+.1f}"
 EQUAL_EXCLUDING = "intervals that exclude 0: {cells}"
 NO_INTERVAL = "(no bootstrap interval)"
