@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import platform
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
+# torch picks its CPU kernels by the CPU's vector instructions, and AVX-512 ones round float32
+# sums differently from AVX2 ones: the bit-for-bit fixtures were made with AVX2 kernels, so on
+# an x86 machine every test uses them (read once, at torch's import, which comes after this).
+if platform.machine().lower() in ("x86_64", "amd64"):
+    os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
 
 
 @pytest.fixture
