@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
-from deimos.study.grid.machine_time import MAX_GAP_MIN, run_spans
+from deimos.study.grid.machine_time import machine_time, union_seconds
 
 
 @dataclass(frozen=True)
@@ -132,12 +132,10 @@ def check_worktree(worktree: Path, commit: str) -> None:
 
 
 def run_minutes(results: Path) -> list[float]:
-    """Minutes each finished run in RESULTS took, from its own clock."""
-    out = []
-    for run in sorted(results.glob("*/seed*/done.json")):
-        spans = run_spans(run.parent, MAX_GAP_MIN * 60)
-        out.append(sum(b - a for a, b in spans) / 60)
-    return out
+    """Minutes each finished run in RESULTS took, from its own clock (none: [])."""
+    if not any(results.glob("*/seed*/done.json")):
+        return []
+    return [union_seconds(spans) / 60 for spans in machine_time(results).spans.values()]
 
 
 def main() -> None:
@@ -157,6 +155,7 @@ def main() -> None:
         words, commit = plan_command(text), plan_commit(plan)
         if args.worktree is not None:
             check_worktree(args.worktree, commit)
+        minutes = run_minutes(args.results)
     except ValueError as exc:
         sys.exit(f"error: {exc}")
     todo = pending(seeds, args.results, args.runs)
@@ -173,10 +172,6 @@ def main() -> None:
         if prefix:
             line = [*prefix, *line[1:]]
         print(f"{', '.join(map(str, unit))}: {shlex.join(line)}")
-    try:
-        minutes = run_minutes(args.results)
-    except ValueError as exc:
-        sys.exit(f"error: {exc}")
     if args.worktree is None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:

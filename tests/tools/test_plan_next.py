@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shlex
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -20,12 +20,8 @@ GIT = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": 
 
 
 @pytest.fixture(scope="module")
-def pn() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("plan_next", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["plan_next"] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+def pn(load_tool: Callable[[str], ModuleType]) -> ModuleType:
+    return load_tool("plan_next")
 
 
 def test_the_units_pair_equal_counts_seed_by_seed_and_leave_an_odd_run_alone(
@@ -78,7 +74,8 @@ def _next(results: Path, runs: Path, *args: str) -> subprocess.CompletedProcess[
                           capture_output=True, text=True, env={**os.environ, **GIT})
 
 
-def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(tmp_path: Path) -> None:
+def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
+        tmp_path: Path, finish: Callable[..., None]) -> None:
     results = _plan_repo(tmp_path)
     runs = tmp_path / "runs"
     done = _next(results, runs)
@@ -90,10 +87,8 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(tmp_pat
                             text=True, check=True).stdout.strip()
     # Seed 0's pair is committed, uniform seed 1 finished in the study's folder: deimos seed 1
     # goes alone, on both cores.
-    for folder, name in ((results, "uniform/seed0"), (results, "deimos/seed0"),
-                         (runs, "uniform/seed1")):
-        (folder / name).mkdir(parents=True)
-        (folder / name / "done.json").write_text("{}")
+    finish(results, "uniform/seed0", "deimos/seed0")
+    finish(runs, "uniform/seed1")
     for name, end in (("uniform/seed0", 1200), ("deimos/seed0", 1800)):  # 20 and 30 min
         rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(0, end + 1, 120)))
         (results / name / "progress.csv").write_text("iteration,time\n" + rows)
@@ -125,9 +120,7 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(tmp_pat
     done = _next(results, runs, "--worktree", str(tmp_path))
     assert done.returncode == 1 and "is not a git checkout" in done.stderr
     # Every planned run done: nothing to run.
-    for folder, name in ((runs, "deimos/seed1"), (runs, "cl/seed0")):
-        (folder / name).mkdir(parents=True)
-        (folder / name / "done.json").write_text("{}")
+    finish(runs, "deimos/seed1", "cl/seed0")
     assert _next(results, runs).stdout == "5 of the 5 planned runs are done, 0 to go\n"
 
 

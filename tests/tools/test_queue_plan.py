@@ -2,31 +2,21 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
-SCRIPT = Path(__file__).parents[2] / "tools" / "queue_plan.py"
+Finish = Callable[..., None]
 
 
 @pytest.fixture(scope="module")
-def qp() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("queue_plan", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["queue_plan"] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-def _finish(runs: Path, *names: str) -> None:
-    for name in names:
-        (runs / name).mkdir(parents=True)
-        (runs / name / "done.json").write_text("{}")
+def qp(load_tool: Callable[[str], ModuleType]) -> ModuleType:
+    return load_tool("queue_plan")
 
 
 def test_the_queue_holds_every_run_once_in_the_issues_order(qp: ModuleType) -> None:
@@ -38,8 +28,9 @@ def test_the_queue_holds_every_run_once_in_the_issues_order(qp: ModuleType) -> N
     assert {r.group for r in qp.QUEUE[32:]} == {qp.LATER}
 
 
-def test_pending_skips_runs_with_done_json_only(qp: ModuleType, tmp_path: Path) -> None:
-    _finish(tmp_path, "deimos-canonical/seed0", "rnd/seed0")
+def test_pending_skips_runs_with_done_json_only(qp: ModuleType, tmp_path: Path,
+                                                finish: Finish) -> None:
+    finish(tmp_path, "deimos-canonical/seed0", "rnd/seed0")
     (tmp_path / "cl" / "seed0").mkdir(parents=True)  # started, not finished
     todo = qp.pending(tmp_path)
     assert len(todo) == len(qp.QUEUE) - 2
@@ -109,15 +100,15 @@ def test_plan_of_a_session_is_pair_then_solo_then_a_pair_for_a_kept_machine(
 
 def test_main_prints_the_next_unit_and_refuses_bad_input(
         qp: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    _finish(tmp_path, *(f"{r.name}/seed{r.seed}" for r in qp.QUEUE[:-1]))
+        monkeypatch: pytest.MonkeyPatch, finish: Finish) -> None:
+    finish(tmp_path, *(f"{r.name}/seed{r.seed}" for r in qp.QUEUE[:-1]))
     monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path)])
     qp.main()
     assert capsys.readouterr().out.split()[:2] == ["later", "deimos-warm60-seed4"]
     monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path), "--plan"])
     qp.main()
     assert capsys.readouterr().out.splitlines()[-1] == "1 run(s) to go"
-    _finish(tmp_path, "deimos-warm60/seed4")
+    finish(tmp_path, "deimos-warm60/seed4")
     monkeypatch.setattr(sys, "argv", ["queue_plan.py", str(tmp_path)])
     qp.main()
     assert capsys.readouterr().out == ""  # all finished: nothing to start
