@@ -131,11 +131,32 @@ def check_worktree(worktree: Path, commit: str) -> None:
         raise ValueError(f"--worktree {worktree} has uncommitted edits")
 
 
-def run_minutes(results: Path) -> list[float]:
-    """Minutes each finished run in RESULTS took, from its own clock (none: [])."""
+def run_minutes(results: Path) -> dict[bool, list[float]]:
+    """Minutes each finished run in RESULTS took on its own clock, by how it ran.
+
+    Keyed True where the run ran beside another (their spans meet), False where it ran alone;
+    no finished run: {}.
+    """
     if not any(results.glob("*/seed*/done.json")):
-        return []
-    return [union_seconds(spans) / 60 for spans in machine_time(results).spans.values()]
+        return {}
+    spans = machine_time(results).spans
+    found: dict[bool, list[float]] = {}
+    for name, own in spans.items():
+        beside = any(a < d and c < b for other, theirs in spans.items() if other != name
+                     for a, b in own for c, d in theirs)
+        found.setdefault(beside, []).append(union_seconds(own) / 60)
+    return found
+
+
+def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
+    """How long the finished runs took, two at a time and alone, as one sentence."""
+    def span(xs: list[float]) -> str:
+        lo, hi = f"{min(xs):.0f}", f"{max(xs):.0f}"
+        return f"{lo} min" if lo == hi else f"{lo}-{hi} min"
+    parts = [f"{span(minutes[k])}{' each' if len(minutes[k]) > 1 else ''} {label}"
+             for k, label in ((True, "two at a time"), (False, "alone")) if k in minutes]
+    total = sum(map(len, minutes.values()))
+    return f"The {total} finished runs in {results} took {' and '.join(parts)} on their clocks."
 
 
 def main() -> None:
@@ -175,8 +196,7 @@ def main() -> None:
     if args.worktree is None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
-        print(f"The {len(minutes)} finished runs in {args.results} took "
-              f"{min(minutes):.0f}-{max(minutes):.0f} min each on their clocks, two at a time.")
+        print(minutes_line(args.results, minutes))
 
 
 if __name__ == "__main__":

@@ -103,8 +103,8 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
     assert words[words.index("--seeds") + 1] == "1" and words[words.index("--workers") + 1] == "1"
     assert lines[2] == f"Run it from a worktree at {commit[:7]}, the commit that added " \
         f"{results / 'PLAN.md'}."
-    assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each on their clocks, " \
-        "two at a time."
+    assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each two at a time on " \
+        "their clocks."
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
     # From a worktree at the plan's commit, the command runs that worktree's code.
@@ -127,3 +127,19 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
 def test_a_study_without_a_plan_is_refused(tmp_path: Path) -> None:
     done = _next(tmp_path, tmp_path / "runs")
     assert done.returncode == 1 and f"error: {tmp_path / 'PLAN.md'} does not exist" in done.stderr
+
+
+def test_the_minutes_tell_runs_beside_another_from_runs_alone(
+        pn: ModuleType, tmp_path: Path, finish: Callable[..., None]) -> None:
+    # Two runs at once (0-20 and 10-40 min), then one alone (60-130 min).
+    finish(tmp_path, "uniform/seed0", "deimos/seed0", "m/seed4")
+    for name, start, end in (("uniform/seed0", 0, 1200), ("deimos/seed0", 600, 2400),
+                             ("m/seed4", 3600, 7800)):
+        rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(start, end + 1, 120)))
+        (tmp_path / name / "progress.csv").write_text("iteration,time\n" + rows)
+        (tmp_path / name / "done.json").write_text(f'{{"finished": {end}}}')
+    minutes = pn.run_minutes(tmp_path)
+    assert minutes == {True: [30.0, 20.0], False: [70.0]}
+    assert pn.minutes_line(tmp_path, minutes) == f"The 3 finished runs in {tmp_path} took " \
+        "20-30 min each two at a time and 70 min alone on their clocks."
+    assert pn.run_minutes(tmp_path / "none") == {}
