@@ -30,17 +30,8 @@ say() { echo "$(date -u '+%F %T') $*"; }
 
 # The README block's own command where its study is RESULTS; nothing otherwise.
 block_command() {
-    python - "$results" <<'PY'
-import os, sys
-from deimos.study.report.readme import block_study
-try:
-    study, beside = block_study("README.md")
-except ValueError:
-    sys.exit(0)
-if os.path.normpath(study) == os.path.normpath(sys.argv[1]):
-    print(" ".join(["report", study, "--readme", "README.md"] +
-                   ([] if beside is None else ["--beside", beside])))
-PY
+    python -c 'import sys; from deimos.study.report.readme import block_command as c
+print(c("README.md", sys.argv[1]) or "")' "$results"
 }
 
 once() {
@@ -65,7 +56,7 @@ once() {
         deimos report "$results" ||
             { report="the report failed"; say "the report failed (above): committing the runs only"; }
     # shellcheck disable=SC2086  # the block's command, split into its words
-    elif deimos $cmd; then
+    elif deimos ${cmd#deimos }; then
         readme=(README.md)
     else
         report="the report or README's block failed"

@@ -11,7 +11,7 @@ import pytest
 from deimos.cli import main
 from deimos.study.analysis.commits import commit_table, compared_commits, method_commits
 from deimos.study.report.main_cell import labels
-from deimos.study.report.readme import BEGIN, END, results_block
+from deimos.study.report.readme import BEGIN, END, block_command, results_block
 
 PLAN = (Path(__file__).parents[3] / "docs" / "study_plan_template.md").read_text()
 
@@ -68,6 +68,22 @@ def test_the_block_shows_the_main_cell_of_both_versions(tmp_path: Path,
         "[results/v1/tiny/report.md](results/v1/tiny/report.md))" in text
     assert "- DEIMOS has fewer crashes than Uniform on medium terrain" in text  # judged
     assert "| 0.5 s |" not in text  # the paper's three periods give way to the main cell
+
+
+def test_the_blocks_command_is_given_for_its_own_study_only(
+        tmp_path: Path, versions: tuple[Path, Path]) -> None:
+    v1, v2 = versions
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n\n{BEGIN} old\n{END}\n")
+    assert block_command(readme, "results/v2/tiny") is None  # no command in the line
+    readme.write_text(results_block(v2, readme, beside=v1) + "\n")
+    assert block_command(readme, "./results/v2/tiny/") == \
+        "deimos report results/v2/tiny --readme README.md --beside results/v1/tiny"
+    assert block_command(readme, "results/v1/tiny") is None  # the block is v2's
+    readme.write_text(results_block(v1, readme) + "\n")
+    assert block_command(readme, "results/v1/tiny") == \
+        "deimos report results/v1/tiny --readme README.md"
+    assert block_command(tmp_path / "none.md", "results/v1/tiny") is None
 
 
 def test_a_study_under_way_says_what_has_run_and_judges_nothing(

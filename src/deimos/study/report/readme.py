@@ -8,6 +8,7 @@ them.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -20,7 +21,8 @@ from deimos.study.report.claims import claim_lines
 from deimos.study.report.main_cell import progress_lines
 from deimos.study.report.tables import readme_path
 
-__all__ = ["BEGIN", "END", "block_study", "check_beside", "results_block", "update_readme"]
+__all__ = ["BEGIN", "END", "block_command", "block_study", "check_beside", "report_command",
+           "results_block", "update_readme"]
 
 BEGIN = "<!-- results: begin"
 """Prefix of the block's first line; the line names the command that wrote it."""
@@ -42,15 +44,20 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
         _earlier(a, Path(beside))
     readme = Path(readme)
     where = readme_path(a.root, readme)
-    command = f"deimos report {where} --readme {readme.name}"
-    if earlier is not None:
-        command += f" --beside {readme_path(earlier.root, readme)}"
+    command = report_command(where, readme.name,
+                             None if earlier is None else readme_path(earlier.root, readme))
     if shortfall(a.agg.counts(PRIMARY_CELL)):
         check_task(a.root, a.data.configs)  # judge checks it otherwise
         body = progress_lines(a, earlier, readme, where)
     else:
         body = claim_lines(a, a.judgement, readme, where, before_tail=False, beside=earlier)
     return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "", *body, END])
+
+
+def report_command(study: str, readme: str, beside: str | None = None) -> str:
+    """The ``deimos report`` command that writes a README's block: its first line names it."""
+    return f"deimos report {study} --readme {readme}" + \
+        ("" if beside is None else f" --beside {beside}")
 
 
 def check_beside(study: Path, beside: Path) -> None:
@@ -88,6 +95,21 @@ def block_study(readme: str | Path) -> tuple[str, str | None]:
         raise ValueError(f"{readme} has no line starting '{BEGIN}' that names the "
                          f"`deimos report STUDY --readme {readme.name}` command that wrote it")
     return found[1], found[2]
+
+
+def block_command(readme: str | Path, study: str | Path) -> str | None:
+    """The command that wrote the README's block, where that block is ``study``'s; else None.
+
+    For a tool that regenerates the block as it was generated, and only its own study's block
+    (``tools/watch.sh``). ``study`` is a path as the README's folder sees it.
+    """
+    try:
+        named, beside = block_study(readme)
+    except ValueError:
+        return None
+    if os.path.normpath(named) != os.path.normpath(study):
+        return None
+    return report_command(named, Path(readme).name, beside)
 
 
 def update_readme(study: str | Path | Analysis, readme: str | Path,
