@@ -41,6 +41,7 @@ from deimos.study.analysis.learning import tail_trend
 from deimos.study.analysis.load import run_columns
 from deimos.study.analysis.training import BASE_TRACKING, walk_start
 from deimos.study.definition import WALK_TRACKING
+from deimos.train.config import saved_iterations, tail_iterations
 
 WALK_BEFORE = 60
 LEVEL_MIN = 4.0
@@ -100,16 +101,15 @@ def read_targets(run: Path) -> tuple[str, list[Target]]:
     """A run's header line and its targets."""
     config = json.loads((run / "config.json").read_text())
     rows, evals = _rows(run), _evals(run)
-    steps_per_it = config["num_envs"] * config["ppo"]["num_steps_per_env"]
-    planned = max(1, math.ceil(config["steps"] / steps_per_it))
+    planned = saved_iterations(config)
     done = len(rows)
     head = (f"{run} ({config.get('task', 'quad-arm')}, {config['sampler']}, seed "
             f"{config['seed']}, task {config.get('task_version', 'v1')}): {done} of {planned} "
             "iterations"
             + ("" if done >= planned else " (unfinished: read as far as it goes)"))
     evaluated = sorted({e["iteration"] for e in evals})
-    schedule = {planned - 1 - k * config["eval_tail_every"] for k in range(config["eval_tail"])}
-    tail = schedule & set(evaluated)
+    tail = set(tail_iterations(planned, config["eval_tail"], config["eval_tail_every"])) & \
+        set(evaluated)
     tail_name = "tail evaluations"
     if not tail and evaluated:  # the tail is not reached yet: the latest evaluation stands in
         tail, tail_name = {evaluated[-1]}, f"evaluation at iteration {evaluated[-1]} (no tail yet)"

@@ -4,6 +4,7 @@ recorded code version and the TorchScript export."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import subprocess
@@ -17,6 +18,7 @@ import torch
 from deimos.study.analysis.stats import paper_aggregate
 from deimos.tasks import make_env
 from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, load_policy, train
+from deimos.train.config import saved_iterations, tail_iterations
 from deimos.train.progress import progress_column
 from deimos.train.trainer import export_policy
 
@@ -46,6 +48,16 @@ def test_schedule_is_a_sparse_series_plus_a_tail_ending_at_the_final_iteration()
     short = TrainConfig(num_envs=1, steps=24 * 5, eval_every=0, eval_tail=14, eval_tail_every=2)
     assert short.eval_iterations == (0, 2, 4)  # a tail longer than the run stops at iteration 0
     assert TrainConfig(num_envs=1, steps=24 * 5, eval_every=0, eval_tail=0).eval_iterations == ()
+    assert tail_iterations(100, 14, 2) == tuple(tail) and tail_iterations(5, 14, 2) == (0, 2, 4)
+
+
+def test_a_saved_config_gives_the_iterations_its_run_trains_for(tmp_path: Path) -> None:
+    # 1000 env-steps on 4 envs of 24 steps: 96 per iteration, 10.4 -> 11 iterations.
+    cfg = TrainConfig(num_envs=4, steps=1000, out=str(tmp_path))
+    saved = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+    assert saved_iterations(saved) == cfg.iterations == 11
+    with pytest.raises(KeyError):
+        saved_iterations({k: v for k, v in saved.items() if k != "steps"})
 
 
 @pytest.mark.parametrize("field,value", [("eval_every", -1), ("eval_tail", -2), ("steps", 0),

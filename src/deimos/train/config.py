@@ -8,13 +8,15 @@ Plain frozen dataclasses, validated on construction, importable without the task
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from deimos.cli_types import Cells, EnvSteps, ScalePairs, SettingPairs
 from deimos.goals.checks import count_problems
 from deimos.train.ppo import PPOConfig
 
-__all__ = ["EvalConfig", "TrainConfig"]
+__all__ = ["EvalConfig", "TrainConfig", "saved_iterations", "tail_iterations"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ class TrainConfig:
     @property
     def iterations(self) -> int:
         """PPO iterations covering ``steps``."""
-        return max(1, math.ceil(self.steps / (self.num_envs * self.ppo.num_steps_per_env)))
+        return _iterations(self.steps, self.num_envs, self.ppo.num_steps_per_env)
 
     @property
     def eval_iterations(self) -> tuple[int, ...]:
@@ -123,5 +125,27 @@ class TrainConfig:
         """
         n = self.iterations
         sparse = range(self.eval_every - 1, n, self.eval_every) if self.eval_every else ()
-        tail = (n - 1 - k * self.eval_tail_every for k in range(self.eval_tail))
-        return tuple(sorted({*sparse, *(i for i in tail if i >= 0)}))
+        return tuple(sorted({*sparse, *tail_iterations(n, self.eval_tail, self.eval_tail_every)}))
+
+
+def _iterations(steps: float, num_envs: int, num_steps_per_env: int) -> int:
+    return max(1, math.ceil(steps / (num_envs * num_steps_per_env)))
+
+
+def tail_iterations(iterations: int, eval_tail: int, eval_tail_every: int) -> tuple[int, ...]:
+    """The tail evaluations' iterations (0-based, sorted).
+
+    ``eval_tail`` of them, ``eval_tail_every`` apart, ending at the final one of
+    ``iterations``; those that would fall before the first are left out.
+    """
+    tail = (iterations - 1 - k * eval_tail_every for k in range(eval_tail))
+    return tuple(sorted(i for i in tail if i >= 0))
+
+
+def saved_iterations(config: Mapping[str, Any]) -> int:
+    """:attr:`TrainConfig.iterations` of a run's saved ``config.json`` (a dict of it).
+
+    For readers of finished or running runs that need no TrainConfig. KeyError, TypeError or
+    ZeroDivisionError where it lacks ``steps``, ``num_envs`` or ``ppo.num_steps_per_env``.
+    """
+    return _iterations(config["steps"], config["num_envs"], config["ppo"]["num_steps_per_env"])

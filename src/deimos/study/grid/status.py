@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import os
 import re
 import socket
@@ -30,6 +29,7 @@ from rich import box
 from rich.table import Table
 
 from deimos.rundir import latest_checkpoint, lock_holder
+from deimos.train.config import saved_iterations
 from deimos.train.progress import progress_column
 
 __all__ = ["RunStatus", "run_status", "status_footer", "status_table", "study_status"]
@@ -200,12 +200,10 @@ def _failed(path: Path) -> set[tuple[str, int]]:
 def _budget(config: Path) -> int:
     """PPO iterations of the run's budget, as ``TrainConfig.iterations`` computes them."""
     try:
-        cfg = json.loads(config.read_text())
-        steps = cfg["steps"] / (cfg["num_envs"] * cfg["ppo"]["num_steps_per_env"])
+        return saved_iterations(json.loads(config.read_text()))
     except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError) as exc:
         raise ValueError(f"{config}: not a run's config.json with steps, num_envs and "
                          f"ppo.num_steps_per_env ({exc!r})") from None
-    return max(1, math.ceil(steps))
 
 
 def _progress(path: Path) -> dict[int, float]:
