@@ -122,7 +122,9 @@ def test_config_records_the_code_that_ran(tmp_path: Path) -> None:
     assert code["torch"] == torch.__version__.split("+")[0] or code["torch"] == torch.__version__
     import mujoco
     assert code["mujoco"] == mujoco.__version__
-    assert set(code) == {"git_commit", "git_dirty", "package", "torch", "mujoco", "rsl_rl"}
+    assert set(code) == {"git_commit", "git_dirty", "package", "torch", "mujoco", "rsl_rl", "cpu",
+                         "cpu_kernels"}
+    assert code["cpu_kernels"] == torch.backends.cpu.get_cpu_capability()
 
 
 def test_the_recorded_commit_is_that_of_the_checkout_the_package_runs_from(
