@@ -14,13 +14,15 @@ itself when they are done and no run starts that a session's end would cut off. 
 must run from the commit that added PLAN.md (printed), so that every run has the plan's code:
 with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
-``--all`` lists every unit still to go instead.
+``--all`` lists every unit still to go instead. It also prints how long the finished runs
+took, and the hours the units to go would take at the median paired run's time.
 """
 
 from __future__ import annotations
 
 import argparse
 import shlex
+import statistics
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -159,6 +161,14 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
     return f"The {total} finished runs in {results} took {' and '.join(parts)} on their clocks."
 
 
+def left_line(units: int, paired: list[float]) -> str:
+    """The machine time of the units to go, each counted at the median paired run's minutes."""
+    each = statistics.median(paired)
+    return (f"At {each:.0f} min a unit (the median run beside another), the {units} "
+            f"{'units' if units != 1 else 'unit'} to go "
+            f"{'take' if units != 1 else 'takes'} about {units * each / 60:.1f} h.")
+
+
 def main() -> None:
     """Print the next unit of the study and its command (or every unit with ``--all``)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -197,6 +207,8 @@ def main() -> None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
         print(minutes_line(args.results, minutes))
+        if True in minutes:
+            print(left_line(len(todo), minutes[True]))
 
 
 if __name__ == "__main__":
