@@ -23,7 +23,7 @@ def test_the_tiny_studys_training_lines_by_hand(reported: Path) -> None:
     assert "| uniform | 2 | 0.0 ± 0.0 | 4.30 ± 0.20 | - | - | - |" in lines
     assert "| deimos | 2 | 0.0 ± 0.0 | 5.35 ± 0.25 | 0.60 ± 0.05 | 0.30 ± 0.10 | 0.20 ± 0.10 |" \
         in lines
-    # Two runs give r = ±1 or none (their rewards are constant here): no correlation line.
+    # The README leaves the per-run correlations to report.md's claims section.
     assert not any(line.startswith("Per run, how crashes follow") for line in lines)
     # Each run ticks 10 s for 190 s and finishes 60 s later: 4 x 250 s = 0.28 run-hours; the
     # two pairs run 1000-1250 and 1400-1650: 500 s = 0.14 h.

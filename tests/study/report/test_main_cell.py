@@ -70,6 +70,22 @@ def test_the_block_shows_the_main_cell_of_both_versions(tmp_path: Path,
     assert "| 0.5 s |" not in text  # the paper's three periods give way to the main cell
 
 
+def test_the_table_keeps_the_newer_studys_methods_and_names_the_earliers_others(
+        tmp_path: Path, versions: tuple[Path, Path]) -> None:
+    v1, v2 = versions
+    for method in ("deimos-tau0.3", "cl"):  # v1 only
+        shutil.copytree(v1 / "deimos", v1 / method)
+        _set(v1, method, sampler=method)
+    text = results_block(v2, tmp_path / "README.md", beside=v1)
+    assert "| deimos-tau0.3 |" not in text and "| cl |" not in text
+    assert "(v1's verdicts, and its `cl` and `deimos-tau0.3`, which v2 does not run: " \
+        "[results/v1/tiny/report.md](results/v1/tiny/report.md))" in text
+    (v2 / "PLAN.md").write_text(PLAN)  # v2 plans cl, not deimos-tau0.3
+    text = results_block(v2, tmp_path / "README.md", beside=v1)
+    assert "| cl | 15.0 ± 5.0 (2) | - | - |" in text
+    assert "its `deimos-tau0.3`, which v2 does not run" in text
+
+
 def test_the_blocks_command_is_given_for_its_own_study_only(
         tmp_path: Path, versions: tuple[Path, Path]) -> None:
     v1, v2 = versions

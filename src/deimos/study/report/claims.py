@@ -50,15 +50,15 @@ def _capital(text: str) -> str:
 
 
 def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
-                boxplot: bool = True, before_tail: bool = True,
+                boxplot: bool = True, full: bool = True,
                 beside: Analysis | None = None) -> list[str]:
     """The claims' lines for the file ``target`` (links relative to its folder).
 
     ``study``: how a command run in ``target``'s folder names the study (default: as the
     analysis was given it); ``boxplot``: show the crashes' box plot (``report.md`` has it);
-    ``before_tail``: the table of evaluations before the tail (the README leaves it to
-    ``report.md``, for its length); ``beside``: an earlier version of the study, whose main
-    cell replaces the paper's table with a table of both (:mod:`.main_cell`).
+    ``full``: with the table of evaluations before the tail and the per-run correlations (the
+    README leaves them to ``report.md``, for its length); ``beside``: an earlier version of the
+    study, whose main cell replaces the paper's table with a table of both (:mod:`.main_cell`).
     """
     from deimos.study.report.tables import readme_path
 
@@ -116,9 +116,9 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
     lines += ["", _power_line(j, study)]
     lines += _equal_tracking_lines(j, a.agg.groups)
     lines += _training_lines(a)
-    lines += _early_lines(a) if before_tail else []
+    lines += _early_lines(a) if full else []
     lines += _learning_lines(j)
-    lines += _correlation_lines(a)
+    lines += _correlation_lines(a) if full else []
     lines += machine_time_lines(a, study)
     return lines
 

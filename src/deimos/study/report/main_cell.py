@@ -65,10 +65,19 @@ def _cell(values: Sequence[float]) -> str:
     return f"{pm(*mean_se(values), 1)} ({len(values)})"
 
 
+def _methods(a: Analysis) -> set[str]:
+    """The methods a study has run in the main cell or plans to run."""
+    return set(a.agg.counts(PRIMARY_CELL)) | (set(dict(a.plan.seeds)) if a.plan else set())
+
+
 def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
-    """Crashes in the main cell per method, one column per ``(label, study)``, and the paper's."""
+    """Crashes in the main cell per method, one column per ``(label, study)``, and the paper's.
+
+    The rows are the last study's methods, run or planned: an earlier study's other methods
+    are in its own report.
+    """
     table, paper = paper_cell(PRIMARY_CELL)
-    methods = primary_first({m for _, a in studies for m in a.agg.counts(PRIMARY_CELL)})
+    methods = primary_first(_methods(studies[-1][1]))
     head = [t.MAIN_CELL_COLUMN.format(label=label, setting=_setting(a.data.configs))
             for label, a in studies]
     lines = [t.MAIN_CELL_HEADER.format(columns=" | ".join(head), seeds=table.seeds),
@@ -84,9 +93,14 @@ def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
 def main_cell_lines(a: Analysis, earlier: Analysis, target: Path) -> list[str]:
     """The sentence and table the block opens with where a study is shown beside ``earlier``."""
     first, second = labels(earlier.root, a.root)
+    left = primary_first(set(earlier.agg.counts(PRIMARY_CELL)) - _methods(a))
+    named = [f"`{m}`" for m in left]
+    others = t.MAIN_CELL_OTHERS.format(
+        methods=" and ".join([", ".join(named[:-1]), named[-1]] if len(named) > 1 else named),
+        label=second) if left else ""
     return [t.MAIN_CELL.format(cell_text=cell_text(PRIMARY_CELL), earlier=first, label=second,
                                report=readme_path(earlier.root / "report.md", target),
-                               table=paper_cell(PRIMARY_CELL)[0].name), "",
+                               table=paper_cell(PRIMARY_CELL)[0].name, others=others), "",
             *main_cell_table([(first, earlier), (second, a)]), ""]
 
 

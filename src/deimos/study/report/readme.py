@@ -50,7 +50,7 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
         check_task(a.root, a.data.configs)  # judge checks it otherwise
         body = progress_lines(a, earlier, readme, where)
     else:
-        body = claim_lines(a, a.judgement, readme, where, before_tail=False, beside=earlier)
+        body = claim_lines(a, a.judgement, readme, where, full=False, beside=earlier)
     return "\n".join([t.BLOCK_BEGIN.format(begin=BEGIN, command=command), "", *body, END])
 
 
