@@ -34,4 +34,5 @@ def test_torchs_own_setting_changes_what_is_recorded() -> None:
 def test_the_cpu_is_cpuinfos_model_name() -> None:
     with open("/proc/cpuinfo", encoding="utf-8") as f:
         names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
-    assert names and cpu_model() == names[0]
+    # Without a model name (e.g. some ARM kernels), the platform's name or None stands in.
+    assert cpu_model() == (names[0] if names and names[0] else platform.processor() or None)

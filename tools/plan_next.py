@@ -155,10 +155,12 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
     def span(xs: list[float]) -> str:
         lo, hi = f"{min(xs):.0f}", f"{max(xs):.0f}"
         return f"{lo} min" if lo == hi else f"{lo}-{hi} min"
-    parts = [f"{span(minutes[k])}{' each' if len(minutes[k]) > 1 else ''} {label}"
+    parts = [f"{span(minutes[k])}{' each,' if len(minutes[k]) > 1 else ','} {label},"
              for k, label in ((True, "two at a time"), (False, "alone")) if k in minutes]
     total = sum(map(len, minutes.values()))
-    return f"The {total} finished runs in {results} took {' and '.join(parts)} on their clocks."
+    runs, clocks = ("finished run", "its clock") if total == 1 else \
+        (f"{total} finished runs", "their clocks")
+    return f"The {runs} in {results} took {' and '.join(parts)} on {clocks}."
 
 
 def left_line(units: int, paired: list[float]) -> str:

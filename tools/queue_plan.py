@@ -34,8 +34,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from deimos.train.config import saved_iterations
-
 CELLS = "medium:0.5,medium:2,medium:10,easy:2,hard:2"
 PAPER, LATER = "paper", "later"
 """The groups: the runs of the paper's six methods, and those of the methods added later."""
@@ -103,7 +101,8 @@ def _checkpoint(run: Path) -> int | None:
 def _length(run: Path) -> int | None:
     """The iterations ``run`` trains for, from its ``config.json``; None if unreadable."""
     try:
-        return saved_iterations(json.loads((run / "config.json").read_text()))
+        cfg = json.loads((run / "config.json").read_text())
+        return max(1, math.ceil(cfg["steps"] / (cfg["num_envs"] * cfg["ppo"]["num_steps_per_env"])))
     except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
         return None
 

@@ -103,7 +103,7 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
     assert words[words.index("--seeds") + 1] == "1" and words[words.index("--workers") + 1] == "1"
     assert lines[2] == f"Run it from a worktree at {commit[:7]}, the commit that added " \
         f"{results / 'PLAN.md'}."
-    assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each two at a time on " \
+    assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each, two at a time, on " \
         "their clocks."
     assert lines[4] == "At 25 min a unit (the median run beside another), the 2 units to go take " \
         "about 0.8 h."
@@ -143,7 +143,9 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     minutes = pn.run_minutes(tmp_path)
     assert minutes == {True: [30.0, 20.0], False: [70.0]}
     assert pn.minutes_line(tmp_path, minutes) == f"The 3 finished runs in {tmp_path} took " \
-        "20-30 min each two at a time and 70 min alone on their clocks."
+        "20-30 min each, two at a time, and 70 min, alone, on their clocks."
+    assert pn.minutes_line(tmp_path, {False: [70.0]}) == \
+        f"The finished run in {tmp_path} took 70 min, alone, on its clock."
     assert pn.run_minutes(tmp_path / "none") == {}
     assert pn.left_line(1, [30.0, 20.0, 40.0]) == \
         "At 30 min a unit (the median run beside another), the 1 unit to go takes about 0.5 h."

@@ -181,3 +181,15 @@ def test_a_resumed_run_counts_only_the_share_of_its_time_still_to_go(
     # No config.json: its length is unknown, so it counts in full too.
     (partner.directory(tmp_path) / "config.json").unlink()
     assert qp.left([partner], tmp_path)[partner] == 1.0
+
+
+def test_a_runs_length_is_what_its_config_trains_for(qp: ModuleType, tmp_path: Path) -> None:
+    # The script keeps its own formula (queue.sh runs it with a python3 that may lack deimos):
+    # it must agree with TrainConfig's, read back from a saved config.json.
+    from deimos.train.config import saved_iterations
+
+    config = {"steps": 20e6, "num_envs": 2048, "ppo": {"num_steps_per_env": 24}}
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    assert qp._length(tmp_path) == saved_iterations(config) == 407
+    (tmp_path / "config.json").write_text("{")
+    assert qp._length(tmp_path) is None

@@ -5,6 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
+
+from deimos.study.analysis.analyse import analyse
+from deimos.study.report import claims
 from deimos.study.report.claims import _correlation_lines, _early_lines, _training_lines
 from deimos.study.report.readme import results_block
 
@@ -23,7 +27,6 @@ def test_the_tiny_studys_training_lines_by_hand(reported: Path) -> None:
     assert "| uniform | 2 | 0.0 ± 0.0 | 4.30 ± 0.20 | - | - | - |" in lines
     assert "| deimos | 2 | 0.0 ± 0.0 | 5.35 ± 0.25 | 0.60 ± 0.05 | 0.30 ± 0.10 | 0.20 ± 0.10 |" \
         in lines
-    # The README leaves the per-run correlations to report.md's claims section.
     assert not any(line.startswith("Per run, how crashes follow") for line in lines)
     # Each run ticks 10 s for 190 s and finishes 60 s later: 4 x 250 s = 0.28 run-hours; the
     # two pairs run 1000-1250 and 1400-1650: 500 s = 0.14 h.
@@ -76,3 +79,16 @@ def test_the_early_evaluations_median_and_range_per_iteration() -> None:
     assert "| 95 | - | 0.40 (0.40–0.40) | - | 7 (5–9) |" in lines
     assert _early_lines(SimpleNamespace(agg=SimpleNamespace(groups=["arm"]),
                                         early_rows=early)) == []  # no walking group
+
+
+def test_the_readme_leaves_the_correlations_and_the_early_table_to_the_report(
+        reported: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The tiny study's two runs give no correlation: stand-ins show where each line goes.
+    monkeypatch.setattr(claims, "_correlation_lines", lambda a: ["CORRELATIONS", ""])
+    monkeypatch.setattr(claims, "_early_lines", lambda a: ["EARLY", ""])
+    a = analyse(reported)
+    report = claims.claim_lines(a, a.judgement, reported / "report.md")
+    assert "CORRELATIONS" in report and "EARLY" in report
+    block = results_block(a, reported.parent / "README.md").splitlines()
+    assert "CORRELATIONS" not in block and "EARLY" not in block
+    assert any(line.startswith("Machine time") for line in block)  # the block's last line stays

@@ -123,6 +123,7 @@ def test_a_study_under_way_says_what_has_run_and_judges_nothing(
     report = write_report(v2).read_text()
     assert "`deimos` 1 of the planned 10; none yet of `cl` (3)" in report
     assert "[report.md](report.md)" not in report
+    assert "| deimos-minmax-threshold | - | - |" in report  # planned, not run: a row all the same
 
 
 def test_the_report_judges_nothing_of_a_study_that_is_not_the_papers(

@@ -1,7 +1,8 @@
 """The README block's main-cell table across study versions, and the block of a study under way.
 
-``deimos report STUDY --readme README.md --beside EARLIER`` shows the crashes of every method in
-the paper's main cell for both studies side by side (:func:`main_cell_table`), each column
+``deimos report STUDY --readme README.md --beside EARLIER`` shows the crashes of STUDY's
+methods (run or planned) in the paper's main cell for both studies side by side
+(:func:`main_cell_table`), each column
 naming its study, task version and env-steps, beside the paper's. Until the baseline and the
 proposed method each have two runs there, no claim is judged: the block then says what has
 finished and what has not (:func:`progress_lines`).
