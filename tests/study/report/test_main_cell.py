@@ -82,8 +82,12 @@ def test_the_table_keeps_the_newer_studys_methods_and_names_the_earliers_others(
         "[results/v1/tiny/report.md](results/v1/tiny/report.md))" in text
     (v2 / "PLAN.md").write_text(PLAN)  # v2 plans cl, not deimos-tau0.3
     text = results_block(v2, tmp_path / "README.md", beside=v1)
-    assert "| cl | 15.0 ± 5.0 (2) | - | - |" in text
+    assert "| cl | 15.0 ± 5.0 (2) | not run yet (0 of 3) | - |" in text  # v2's count of its plan
+    assert "| uniform | 40.0 ± 10.0 (2) | 40.0 ± 10.0 (2 of 10) | 209.60 ± 33.72 |" in text
     assert "its `deimos-tau0.3`, which v2 does not run" in text
+    (v2 / "PLAN.md").write_text(PLAN.replace("uniform 10;", "uniform 2;"))
+    text = results_block(v2, tmp_path / "README.md", beside=v1)
+    assert "| uniform | 40.0 ± 10.0 (2) | 40.0 ± 10.0 (2) | 209.60 ± 33.72 |" in text  # all in
 
 
 def test_the_blocks_command_is_given_for_its_own_study_only(
@@ -113,7 +117,7 @@ def test_a_study_under_way_says_what_has_run_and_judges_nothing(
         "planned 10, `deimos` 1 of the planned 10; none yet of `cl` (3), `rnd` (3), " \
         "`deimos-canonical` (3), `deimos-min-threshold` (3), `deimos-minmax-threshold` (5) (" \
         in text  # in the plan's order
-    assert "| deimos | 15.0 ± 5.0 (2) | 10.0 (1) | 120.65 ± 8.75 |" in text  # seed 0 alone
+    assert "| deimos | 15.0 ± 5.0 (2) | 10.0 (1 of 10) | 120.65 ± 8.75 |" in text  # seed 0 alone
     assert "none is computed until `deimos` has 2 runs there." in text
     assert "Code: every run here was trained by commit 0000000." in text
     assert "- DEIMOS has fewer crashes" not in text and "Welch" not in text
@@ -123,7 +127,7 @@ def test_a_study_under_way_says_what_has_run_and_judges_nothing(
     report = write_report(v2).read_text()
     assert "`deimos` 1 of the planned 10; none yet of `cl` (3)" in report
     assert "[report.md](report.md)" not in report
-    assert "| deimos-minmax-threshold | - | - |" in report  # planned, not run: a row all the same
+    assert "| deimos-minmax-threshold | not run yet (0 of 5) | - |" in report  # planned, not run
 
 
 def test_the_report_judges_nothing_of_a_study_that_is_not_the_papers(

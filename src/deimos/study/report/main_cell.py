@@ -60,10 +60,13 @@ def _setting(configs: Mapping[Any, Any]) -> str:
     return f"{task}, {span} M env-steps"
 
 
-def _cell(values: Sequence[float]) -> str:
+def _cell(values: Sequence[float], planned: int | None = None) -> str:
+    """``mean ± SE (n)``; ``(n of planned)`` while a study has fewer runs than it plans."""
+    n = len(values)
+    count = f"{n} of {planned}" if planned is not None and n < planned else f"{n}"
     if not values:
-        return "-"
-    return f"{pm(*mean_se(values), 1)} ({len(values)})"
+        return t.MAIN_CELL_NONE.format(count=count) if planned else "-"
+    return f"{pm(*mean_se(values), 1)} ({count})"
 
 
 def _methods(a: Analysis) -> set[str]:
@@ -75,7 +78,7 @@ def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
     """Crashes in the main cell per method, one column per ``(label, study)``, and the paper's.
 
     The rows are the last study's methods, run or planned: an earlier study's other methods
-    are in its own report.
+    are in its own report. The last study's counts say how many of its planned runs are in.
     """
     table, paper = paper_cell(PRIMARY_CELL)
     methods = primary_first(_methods(studies[-1][1]))
@@ -83,8 +86,10 @@ def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
             for label, a in studies]
     lines = [t.MAIN_CELL_HEADER.format(columns=" | ".join(head), seeds=table.seeds),
              "|---|" + "---|" * (len(studies) + 1)]
+    planned = dict(studies[-1][1].plan.seeds) if studies[-1][1].plan else {}
     for method in methods:
-        cells = [_cell(a.agg.values(PRIMARY_CELL, method)) for _, a in studies]
+        cells = [_cell(a.agg.values(PRIMARY_CELL, method)) for _, a in studies[:-1]]
+        cells.append(_cell(studies[-1][1].agg.values(PRIMARY_CELL, method), planned.get(method)))
         ours = paper.get(method)
         lines.append(f"| {method} | " + " | ".join(cells) + " | "
                      + (pm(*ours, 2) if ours else "-") + " |")
