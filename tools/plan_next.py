@@ -15,7 +15,7 @@ must run from the commit that added PLAN.md (printed), so that every run has the
 with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
 ``--all`` lists every unit still to go instead. It also prints how long the finished runs
-took, and the hours the units to go would take at the median paired run's time.
+took, and the hours the units to go would take at the median pair's time.
 """
 
 from __future__ import annotations
@@ -133,6 +133,11 @@ def check_worktree(worktree: Path, commit: str) -> None:
         raise ValueError(f"--worktree {worktree} has uncommitted edits")
 
 
+def _beside(own: list[tuple[float, float]], theirs: list[tuple[float, float]]) -> bool:
+    """Whether two runs' spans meet: they ran at once."""
+    return any(a < d and c < b for a, b in own for c, d in theirs)
+
+
 def run_minutes(results: Path) -> dict[bool, list[float]]:
     """Minutes each finished run in RESULTS took on its own clock, by how it ran.
 
@@ -144,10 +149,24 @@ def run_minutes(results: Path) -> dict[bool, list[float]]:
     spans = machine_time(results).spans
     found: dict[bool, list[float]] = {}
     for name, own in spans.items():
-        beside = any(a < d and c < b for other, theirs in spans.items() if other != name
-                     for a, b in own for c, d in theirs)
+        beside = any(_beside(own, theirs) for other, theirs in spans.items() if other != name)
         found.setdefault(beside, []).append(union_seconds(own) / 60)
     return found
+
+
+def unit_minutes(results: Path) -> list[float]:
+    """Minutes each group of finished runs that ran at once took, first start to last end.
+
+    A pair lasts as long as its slower run; a run that ran alone is left out.
+    """
+    if not any(results.glob("*/seed*/done.json")):
+        return []
+    groups: list[tuple[int, list[tuple[float, float]]]] = []  # (runs, their spans)
+    for own in machine_time(results).spans.values():
+        meets = [g for g in groups if _beside(own, g[1])]
+        groups = [g for g in groups if g not in meets] + [
+            (1 + sum(n for n, _ in meets), [*own, *(x for _, g in meets for x in g)])]
+    return [union_seconds(g) / 60 for n, g in groups if n > 1]
 
 
 def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
@@ -164,9 +183,9 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 
 
 def left_line(units: int, paired: list[float]) -> str:
-    """The machine time of the units to go, each counted at the median paired run's minutes."""
+    """The machine time of the units to go, each counted at the median pair's minutes."""
     each = statistics.median(paired)
-    return (f"At {each:.0f} min a unit (the median run beside another), the {units} "
+    return (f"At {each:.0f} min a unit (the median pair, to its slower run's end), the {units} "
             f"{'units' if units != 1 else 'unit'} to go "
             f"{'take' if units != 1 else 'takes'} about {units * each / 60:.1f} h.")
 
@@ -209,8 +228,9 @@ def main() -> None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
         print(minutes_line(args.results, minutes))
-        if True in minutes:
-            print(left_line(len(todo), minutes[True]))
+        pairs = unit_minutes(args.results)
+        if pairs:
+            print(left_line(len(todo), pairs))
 
 
 if __name__ == "__main__":

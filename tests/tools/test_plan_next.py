@@ -105,8 +105,8 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
         f"{results / 'PLAN.md'}."
     assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each, two at a time, on " \
         "their clocks."
-    assert lines[4] == "At 25 min a unit (the median run beside another), the 2 units to go take " \
-        "about 0.8 h."
+    assert lines[4] == "At 30 min a unit (the median pair, to its slower run's end), the 2 units " \
+        "to go take about 1.0 h."  # the pair lasted as long as deimos, 30 min
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
     # From a worktree at the plan's commit, the command runs that worktree's code.
@@ -147,5 +147,7 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     assert pn.minutes_line(tmp_path, {False: [70.0]}) == \
         f"The finished run in {tmp_path} took 70 min, alone, on its clock."
     assert pn.run_minutes(tmp_path / "none") == {}
-    assert pn.left_line(1, [30.0, 20.0, 40.0]) == \
-        "At 30 min a unit (the median run beside another), the 1 unit to go takes about 0.5 h."
+    assert pn.unit_minutes(tmp_path) == [40.0]  # the pair, 0-40 min; the run alone left out
+    assert pn.unit_minutes(tmp_path / "none") == []
+    assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair, to its " \
+        "slower run's end), the 1 unit to go takes about 0.5 h."
