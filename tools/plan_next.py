@@ -154,19 +154,23 @@ def run_minutes(results: Path) -> dict[bool, list[float]]:
     return found
 
 
-def unit_minutes(results: Path) -> list[float]:
-    """Minutes each group of finished runs that ran at once took, first start to last end.
+def unit_minutes(results: Path, plan_units: list[list[Run]]) -> list[float]:
+    """Minutes of machine time each finished pair of the plan took, its two runs at once.
 
-    A pair lasts as long as its slower run; a run that ran alone is left out.
+    A pair's time is the union of its runs' spans (first start to last end, stops left out).
+    Runs are grouped by the plan's units, so that a pair starting while the last one's
+    evaluation ends is not counted as one unit with it; runs alone and unfinished pairs are
+    left out.
     """
     if not any(results.glob("*/seed*/done.json")):
         return []
-    groups: list[tuple[int, list[tuple[float, float]]]] = []  # (runs, their spans)
-    for own in machine_time(results).spans.values():
-        meets = [g for g in groups if _beside(own, g[1])]
-        groups = [g for g in groups if g not in meets] + [
-            (1 + sum(n for n, _ in meets), [*own, *(x for _, g in meets for x in g)])]
-    return [union_seconds(g) / 60 for n, g in groups if n > 1]
+    spans = machine_time(results).spans
+    found = []
+    for unit in plan_units:
+        own = [spans.get(str(r)) for r in unit]
+        if len(own) == 2 and own[0] and own[1] and _beside(own[0], own[1]):
+            found.append(union_seconds([*own[0], *own[1]]) / 60)
+    return found
 
 
 def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
@@ -185,7 +189,7 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 def left_line(units: int, paired: list[float]) -> str:
     """The machine time of the units to go, each counted at the median pair's minutes."""
     each = statistics.median(paired)
-    return (f"At {each:.0f} min a unit (the median pair, to its slower run's end), the {units} "
+    return (f"At {each:.0f} min a unit (the median pair's machine time), the {units} "
             f"{'units' if units != 1 else 'unit'} to go "
             f"{'take' if units != 1 else 'takes'} about {units * each / 60:.1f} h.")
 
@@ -228,7 +232,7 @@ def main() -> None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
         print(minutes_line(args.results, minutes))
-        pairs = unit_minutes(args.results)
+        pairs = unit_minutes(args.results, units(seeds))
         if pairs:
             print(left_line(len(todo), pairs))
 

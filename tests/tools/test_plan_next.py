@@ -105,8 +105,8 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
         f"{results / 'PLAN.md'}."
     assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each, two at a time, on " \
         "their clocks."
-    assert lines[4] == "At 30 min a unit (the median pair, to its slower run's end), the 2 units " \
-        "to go take about 1.0 h."  # the pair lasted as long as deimos, 30 min
+    assert lines[4] == "At 30 min a unit (the median pair's machine time), the 2 units to go " \
+        "take about 1.0 h."  # the pair ran 0-30 min
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
     # From a worktree at the plan's commit, the command runs that worktree's code.
@@ -147,7 +147,24 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     assert pn.minutes_line(tmp_path, {False: [70.0]}) == \
         f"The finished run in {tmp_path} took 70 min, alone, on its clock."
     assert pn.run_minutes(tmp_path / "none") == {}
-    assert pn.unit_minutes(tmp_path) == [40.0]  # the pair, 0-40 min; the run alone left out
-    assert pn.unit_minutes(tmp_path / "none") == []
-    assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair, to its " \
-        "slower run's end), the 1 unit to go takes about 0.5 h."
+    assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's machine " \
+        "time), the 1 unit to go takes about 0.5 h."
+
+
+def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_it_ends(
+        pn: ModuleType, tmp_path: Path, finish: Callable[..., None]) -> None:
+    # Seed 0's pair (0-20 and 10-40 min), seed 1's starting at 39 min (39-80 and 45-70 min),
+    # and m's seed 4, alone (100-130 min).
+    plan = pn.units({"uniform": 2, "deimos": 2, "m": 5})
+    spans = {"uniform/seed0": (0, 1200), "deimos/seed0": (600, 2400),
+             "uniform/seed1": (2340, 4800), "deimos/seed1": (2700, 4200),
+             "m/seed4": (6000, 7800)}
+    finish(tmp_path, *spans)
+    for name, (start, end) in spans.items():
+        rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(start, end + 1, 60)))
+        (tmp_path / name / "progress.csv").write_text("iteration,time\n" + rows)
+        (tmp_path / name / "done.json").write_text(f'{{"finished": {end}}}')
+    assert pn.unit_minutes(tmp_path, plan) == [40.0, 41.0]  # one per pair; m alone left out
+    (tmp_path / "deimos" / "seed1" / "done.json").unlink()  # an unfinished pair: left out
+    assert pn.unit_minutes(tmp_path, plan) == [40.0]
+    assert pn.unit_minutes(tmp_path / "none", plan) == []

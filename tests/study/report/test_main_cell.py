@@ -82,12 +82,13 @@ def test_the_table_keeps_the_newer_studys_methods_and_names_the_earliers_others(
         "[results/v1/tiny/report.md](results/v1/tiny/report.md))" in text
     (v2 / "PLAN.md").write_text(PLAN)  # v2 plans cl, not deimos-tau0.3
     text = results_block(v2, tmp_path / "README.md", beside=v1)
-    assert "| cl | 15.0 ± 5.0 (2) | not run yet (0 of 3) | - |" in text  # v2's count of its plan
+    assert "| cl | 15.0 ± 5.0 (2) | none yet (0 of 3) | - |" in text  # v2's count of its plan
     assert "| uniform | 40.0 ± 10.0 (2) | 40.0 ± 10.0 (2 of 10) | 209.60 ± 33.72 |" in text
     assert "its `deimos-tau0.3`, which v2 does not run" in text
-    (v2 / "PLAN.md").write_text(PLAN.replace("uniform 10;", "uniform 2;"))
+    (v2 / "PLAN.md").write_text(PLAN.replace("uniform 10; deimos 10;", "uniform 2; deimos 1;"))
     text = results_block(v2, tmp_path / "README.md", beside=v1)
     assert "| uniform | 40.0 ± 10.0 (2) | 40.0 ± 10.0 (2) | 209.60 ± 33.72 |" in text  # all in
+    assert "| deimos | 15.0 ± 5.0 (2) | 15.0 ± 5.0 (2 of 1) | 120.65 ± 8.75 |" in text  # over it
 
 
 def test_the_blocks_command_is_given_for_its_own_study_only(
@@ -127,7 +128,7 @@ def test_a_study_under_way_says_what_has_run_and_judges_nothing(
     report = write_report(v2).read_text()
     assert "`deimos` 1 of the planned 10; none yet of `cl` (3)" in report
     assert "[report.md](report.md)" not in report
-    assert "| deimos-minmax-threshold | not run yet (0 of 5) | - |" in report  # planned, not run
+    assert "| deimos-minmax-threshold | none yet (0 of 5) | - |" in report  # planned, not run
 
 
 def test_the_report_judges_nothing_of_a_study_that_is_not_the_papers(

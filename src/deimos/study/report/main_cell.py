@@ -61,9 +61,13 @@ def _setting(configs: Mapping[Any, Any]) -> str:
 
 
 def _cell(values: Sequence[float], planned: int | None = None) -> str:
-    """``mean ± SE (n)``; ``(n of planned)`` while a study has fewer runs than it plans."""
+    """One study's crashes of a method in the main cell, ``mean ± SE (n)``.
+
+    ``(n of planned)`` where the plan's count differs; ``none yet (0 of planned)`` where a
+    planned method has no run evaluated there yet.
+    """
     n = len(values)
-    count = f"{n} of {planned}" if planned is not None and n < planned else f"{n}"
+    count = f"{n} of {planned}" if planned and n != planned else f"{n}"
     if not values:
         return t.MAIN_CELL_NONE.format(count=count) if planned else "-"
     return f"{pm(*mean_se(values), 1)} ({count})"

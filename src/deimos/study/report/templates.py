@@ -159,13 +159,13 @@ PLAN = ("Pre-registration: the study's PLAN.md (primary cell {primary}, Holm ove
         "{departures}.")
 NO_DEPARTURE = "none"
 MAIN_CELL = ("Main cell, {cell_text}: crashes as the paper aggregates them, mean ± SE over "
-             "seeds (n, or n of the planned), {earlier} beside {label} and the paper's {table} "
-             "({earlier}'s verdicts{others}: [{report}]({report})):")
+             "seeds (n; in {label}'s column, n of its planned runs), {earlier} beside {label} "
+             "and the paper's {table} ({earlier}'s verdicts{others}: [{report}]({report})):")
 MAIN_CELL_OTHERS = ", and its {methods}, which {label} does not run"
 MAIN_CELL_ALONE = ("Main cell, {cell_text}: crashes as the paper aggregates them, mean ± SE "
-                   "over seeds (n, or n of the planned), beside the paper's {table}:")
+                   "over seeds (n, or n of those planned), beside the paper's {table}:")
 MAIN_CELL_COLUMN = "{label}: {setting}"
-MAIN_CELL_NONE = "not run yet ({count})"
+MAIN_CELL_NONE = "none yet ({count})"
 MAIN_CELL_HEADER = "| method | {columns} | paper (n = {seeds}) |"
 HERE = "here"
 PROGRESS = ("Under way: the runs evaluated at {cell_text} so far are {runs}{waiting}"
