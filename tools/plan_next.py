@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
-from deimos.study.grid.machine_time import machine_time, union_seconds
+from deimos.study.grid.machine_time import Span, machine_time, union_seconds
 
 
 @dataclass(frozen=True)
@@ -138,15 +138,22 @@ def _beside(own: list[tuple[float, float]], theirs: list[tuple[float, float]]) -
     return any(a < d and c < b for a, b in own for c, d in theirs)
 
 
-def run_minutes(results: Path) -> dict[bool, list[float]]:
-    """Minutes each finished run in RESULTS took on its own clock, by how it ran.
+def finished_spans(results: Path) -> dict[str, list[Span]]:
+    """Each finished run's running spans in RESULTS (``machine_time``'s); no finished run: {}.
+
+    Read once, for both :func:`run_minutes` and :func:`unit_minutes`.
+    """
+    if not any(results.glob("*/seed*/done.json")):
+        return {}
+    return machine_time(results).spans
+
+
+def run_minutes(spans: dict[str, list[Span]]) -> dict[bool, list[float]]:
+    """Minutes each finished run took on its own clock, by how it ran.
 
     Keyed True where the run ran beside another (their spans meet), False where it ran alone;
     no finished run: {}.
     """
-    if not any(results.glob("*/seed*/done.json")):
-        return {}
-    spans = machine_time(results).spans
     found: dict[bool, list[float]] = {}
     for name, own in spans.items():
         beside = any(_beside(own, theirs) for other, theirs in spans.items() if other != name)
@@ -154,7 +161,7 @@ def run_minutes(results: Path) -> dict[bool, list[float]]:
     return found
 
 
-def unit_minutes(results: Path, plan_units: list[list[Run]]) -> list[float]:
+def unit_minutes(spans: dict[str, list[Span]], plan_units: list[list[Run]]) -> list[float]:
     """Minutes of machine time each finished pair of the plan took, its two runs at once.
 
     A pair's time is the union of its runs' spans (first start to last end, stops left out).
@@ -162,9 +169,6 @@ def unit_minutes(results: Path, plan_units: list[list[Run]]) -> list[float]:
     evaluation ends is not counted as one unit with it; runs alone and unfinished pairs are
     left out.
     """
-    if not any(results.glob("*/seed*/done.json")):
-        return []
-    spans = machine_time(results).spans
     found = []
     for unit in plan_units:
         own = [spans.get(str(r)) for r in unit]
@@ -211,7 +215,8 @@ def main() -> None:
         words, commit = plan_command(text), plan_commit(plan)
         if args.worktree is not None:
             check_worktree(args.worktree, commit)
-        minutes = run_minutes(args.results)
+        spans = finished_spans(args.results)
+        minutes = run_minutes(spans)
     except ValueError as exc:
         sys.exit(f"error: {exc}")
     todo = pending(seeds, args.results, args.runs)
@@ -232,7 +237,7 @@ def main() -> None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
         print(minutes_line(args.results, minutes))
-        pairs = unit_minutes(args.results, units(seeds))
+        pairs = unit_minutes(spans, units(seeds))
         if pairs:
             print(left_line(len(todo), pairs))
 

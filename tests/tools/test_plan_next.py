@@ -140,13 +140,13 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
         rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(start, end + 1, 120)))
         (tmp_path / name / "progress.csv").write_text("iteration,time\n" + rows)
         (tmp_path / name / "done.json").write_text(f'{{"finished": {end}}}')
-    minutes = pn.run_minutes(tmp_path)
+    minutes = pn.run_minutes(pn.finished_spans(tmp_path))
     assert minutes == {True: [30.0, 20.0], False: [70.0]}
     assert pn.minutes_line(tmp_path, minutes) == f"The 3 finished runs in {tmp_path} took " \
         "20-30 min each, two at a time, and 70 min, alone, on their clocks."
     assert pn.minutes_line(tmp_path, {False: [70.0]}) == \
         f"The finished run in {tmp_path} took 70 min, alone, on its clock."
-    assert pn.run_minutes(tmp_path / "none") == {}
+    assert pn.finished_spans(tmp_path / "none") == {} and pn.run_minutes({}) == {}
     assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's machine " \
         "time), the 1 unit to go takes about 0.5 h."
 
@@ -164,7 +164,8 @@ def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_
         rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(start, end + 1, 60)))
         (tmp_path / name / "progress.csv").write_text("iteration,time\n" + rows)
         (tmp_path / name / "done.json").write_text(f'{{"finished": {end}}}')
-    assert pn.unit_minutes(tmp_path, plan) == [40.0, 41.0]  # one per pair; m alone left out
+    found = pn.finished_spans(tmp_path)
+    assert pn.unit_minutes(found, plan) == [40.0, 41.0]  # one per pair; m alone left out
     (tmp_path / "deimos" / "seed1" / "done.json").unlink()  # an unfinished pair: left out
-    assert pn.unit_minutes(tmp_path, plan) == [40.0]
-    assert pn.unit_minutes(tmp_path / "none", plan) == []
+    assert pn.unit_minutes(pn.finished_spans(tmp_path), plan) == [40.0]
+    assert pn.unit_minutes({}, plan) == []
