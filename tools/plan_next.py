@@ -25,11 +25,13 @@ import shlex
 import statistics
 import subprocess
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
-from deimos.study.grid.machine_time import Span, machine_time, union_seconds
+from deimos.study.grid.machine_time import MAX_GAP_MIN, Span, machine_time, stretches, union_seconds
+from deimos.train.progress import progress_column
 
 
 @dataclass(frozen=True)
@@ -148,15 +150,37 @@ def finished_spans(results: Path) -> dict[str, list[Span]]:
     return machine_time(results).spans
 
 
-def run_minutes(spans: dict[str, list[Span]]) -> dict[bool, list[float]]:
+def running_spans(results: Path, runs: Path) -> list[list[Span]]:
+    """The running spans so far of each run in RUNS that has not finished (no ``done.json``).
+
+    Only to tell whether a finished run ran beside one still running (the other half of its
+    pair); a run whose ``progress.csv`` cannot be read yet is left out.
+    """
+    found = []
+    for progress in sorted(runs.glob("*/seed*/progress.csv")):
+        run = progress.parent
+        name = f"{run.parent.name}/{run.name}"
+        if (run / "done.json").exists() or (results / name / "done.json").exists():
+            continue
+        try:
+            times = progress_column(progress, "time")
+            found.append(stretches([times[i] for i in sorted(times)], MAX_GAP_MIN * 60))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def run_minutes(spans: dict[str, list[Span]],
+                running: Sequence[list[Span]] = ()) -> dict[bool, list[float]]:
     """Minutes each finished run took on its own clock, by how it ran.
 
-    Keyed True where the run ran beside another (their spans meet), False where it ran alone;
-    no finished run: {}.
+    Keyed True where the run ran beside another, finished or still ``running`` (their spans
+    meet), False where it ran alone; no finished run: {}.
     """
     found: dict[bool, list[float]] = {}
     for name, own in spans.items():
-        beside = any(_beside(own, theirs) for other, theirs in spans.items() if other != name)
+        beside = any(_beside(own, theirs) for other, theirs in spans.items() if other != name) \
+            or any(_beside(own, theirs) for theirs in running)
         found.setdefault(beside, []).append(union_seconds(own) / 60)
     return found
 
@@ -216,7 +240,7 @@ def main() -> None:
         if args.worktree is not None:
             check_worktree(args.worktree, commit)
         spans = finished_spans(args.results)
-        minutes = run_minutes(spans)
+        minutes = run_minutes(spans, running_spans(args.results, args.runs))
     except ValueError as exc:
         sys.exit(f"error: {exc}")
     todo = pending(seeds, args.results, args.runs)

@@ -147,6 +147,16 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     assert pn.minutes_line(tmp_path, {False: [70.0]}) == \
         f"The finished run in {tmp_path} took 70 min, alone, on its clock."
     assert pn.finished_spans(tmp_path / "none") == {} and pn.run_minutes({}) == {}
+    # m's pair-mate still training in RUNS (50-70 min so far): m ran beside it, not alone.
+    runs = tmp_path / "runs"
+    (runs / "m" / "seed5").mkdir(parents=True)
+    rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(3000, 4201, 120)))
+    (runs / "m" / "seed5" / "progress.csv").write_text("iteration,time\n" + rows)
+    (runs / "m" / "seed4").mkdir()  # finished: in RESULTS, so not a running run
+    (runs / "m" / "seed4" / "progress.csv").write_text("iteration,time\n0,3600\n")
+    running = pn.running_spans(tmp_path, runs)
+    assert running == [[(3000.0, 4200.0)]]
+    assert pn.run_minutes(pn.finished_spans(tmp_path), running) == {True: [30.0, 70.0, 20.0]}
     assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's machine " \
         "time), the 1 unit to go takes about 0.5 h."
 
