@@ -6,7 +6,8 @@ RESULTS is the study's results folder in this checkout (``results/v2/quad-arm``)
 ``PLAN.md``; RUNS is where the study trains (its ``--out``). The plan's ``seeds`` line gives
 the runs and their order: two methods that follow each other with the same count go seed by
 seed in pairs (``uniform`` and ``deimos``), any other method two seeds at a time, and an odd
-run out alone on both cores. A run is done where ``done.json`` is in RESULTS or in RUNS.
+run out alone on both cores (the rest of a started pair, alone, keeps its pair's one thread).
+A run is done where ``done.json`` is in RESULTS or in RUNS.
 
 It prints the next unit (at most two runs) and its command: the plan's own ``deimos study``
 command (its fenced ``bash`` block) restricted to those runs, so that the study stops by
@@ -21,6 +22,7 @@ took, and the hours the units to go would take at the median pair's time.
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import statistics
 import subprocess
@@ -105,9 +107,28 @@ def command(words: list[str], unit: list[Run], runs: Path) -> list[str]:
     words = _set(words, "--samplers", ",".join(methods))
     words = _set(words, "--seeds", ",".join(map(str, seeds)))
     words = _set(words, "--out", str(runs))
-    if len(unit) == 1:  # alone: every core on it
-        words = _set(_set(words, "--workers", "1"), "--train.threads", "2")
+    if len(unit) == 1:  # alone: every core on it, unless it started on fewer
+        threads = started_threads(runs / str(unit[0])) or 2
+        words = _set(_set(words, "--workers", "1"), "--train.threads", str(threads))
     return words
+
+
+def started_threads(run: Path) -> int | None:
+    """The thread count a started run (its ``config.json``) trains with; None if not started.
+
+    A run's numbers depend on its thread count, so the rest of a pair, resumed alone, keeps
+    the pair's one thread rather than taking both cores. ValueError where the file is damaged.
+    """
+    path = run / "config.json"
+    if not path.is_file():
+        return None
+    try:
+        threads = json.loads(path.read_text(encoding="utf-8"))["threads"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: no thread count to resume the run with ({exc!r})") from None
+    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
+        raise ValueError(f"{path}: threads {threads!r} is not a thread count")
+    return threads
 
 
 def plan_commit(plan: Path) -> str:
@@ -253,7 +274,10 @@ def main() -> None:
     if args.worktree is not None:
         prefix = [f"PYTHONPATH={args.worktree.resolve() / 'src'}", "python", "-m", "deimos.cli"]
     for unit in todo if args.all else todo[:1]:
-        line = command(words, unit, args.runs)
+        try:
+            line = command(words, unit, args.runs)
+        except ValueError as exc:
+            sys.exit(f"error: {exc}")
         if prefix:
             line = [*prefix, *line[1:]]
         print(f"{', '.join(map(str, unit))}: {shlex.join(line)}")

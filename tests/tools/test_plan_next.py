@@ -54,6 +54,15 @@ def test_the_command_is_the_plans_restricted_to_the_unit(pn: ModuleType, tmp_pat
     alone = pn.command(words, [run("m", 4)], tmp_path)
     assert alone[alone.index("--workers") + 1] == "1"
     assert alone[alone.index("--train.threads") + 1] == "2"
+    # The rest of a pair, started on one thread: resumed alone, it keeps its one thread.
+    (tmp_path / "uniform" / "seed6").mkdir(parents=True)
+    (tmp_path / "uniform" / "seed6" / "config.json").write_text('{"threads": 1}')
+    rest = pn.command(words, [run("uniform", 6)], tmp_path)
+    assert rest[rest.index("--workers") + 1] == "1"
+    assert rest[rest.index("--train.threads") + 1] == "1"
+    (tmp_path / "uniform" / "seed6" / "config.json").write_text('{"threads": "one"}')
+    with pytest.raises(ValueError, match="threads 'one' is not a thread count"):
+        pn.command(words, [run("uniform", 6)], tmp_path)
     with pytest.raises(ValueError, match="share neither a method nor a seed"):
         pn.command(words, [run("cl", 0), run("rnd", 1)], tmp_path)
     with pytest.raises(ValueError, match="no ```bash block"):
