@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -92,12 +93,33 @@ def _attempt(spec: RunSpec, report: Callable[[str], None]) -> str | None:
     return error
 
 
+def _exit_with_parent(parent: int, every_s: float = 2.0) -> None:
+    """A worker's initializer: end this worker once the study process that started it is gone.
+
+    A study process ended by SIGTERM or SIGKILL never shuts its pool down, so its workers would
+    train on unseen, holding their runs' locks, and the study run again would find those runs
+    locked. The worker's run resumes from its newest checkpoint.
+    """
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _pool(workers: int, every_s: float = 2.0) -> ProcessPoolExecutor:
+    """``workers`` fresh processes that end within ``every_s`` of this process's end."""
+    context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo thread pools
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_exit_with_parent, initargs=(os.getpid(), every_s))
+
+
 def _run_in_processes(specs: list[RunSpec], workers: int,
                       report: Callable[[str], None]) -> list[str | None]:
     """Run the specs in ``workers`` fresh processes at once; return their errors in order."""
     errors: list[str | None] = [None] * len(specs)
-    context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo thread pools
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with _pool(workers) as pool:
         futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
         report(f"{len(specs)} runs on {workers} worker processes, "
                f"{specs[0].train.threads} thread(s) each")
