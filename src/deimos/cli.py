@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, Union
 
@@ -350,7 +354,40 @@ def main(argv: Sequence[str] | None = None) -> None:
     if missing:
         raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
                          "install leaves out: pip install 'deimos-rl[tasks]'")
-    run(command)
+    with _stops_on_sigterm():
+        try:
+            run(command)
+        except KeyboardInterrupt as exc:
+            how = "SIGTERM" if isinstance(exc, Terminated) else "interrupted"
+            print(f"\n{how}: `deimos {name}` stopped{RESUMES.get(name, '')}", file=sys.stderr)
+            raise SystemExit(143 if isinstance(exc, Terminated) else 130) from None
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised as Ctrl-C is, so that a stopped command cleans up and says so."""
+
+
+RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
+           "study": "; the same command again resumes its unfinished runs from their newest "
+                    "checkpoints"}
+"""What a stopped verb's user runs to continue, where it can be continued."""
+
+
+@contextlib.contextmanager
+def _stops_on_sigterm() -> Iterator[None]:
+    """While inside, SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminated(signum: int, frame: object) -> None:
+        raise Terminated
+
+    before = signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,19 @@
-"""A study's worker processes end with the study process, however it ends."""
+"""A study's worker processes end with the study process, however it ends, and a stopped
+study says how to resume."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import textwrap
 import time
 from pathlib import Path
+
+import pytest
+
+from deimos.rundir import lock_holder
 
 # The study process, ended as SIGKILL ends it: no pool shutdown, no clean-up.
 STUDY = textwrap.dedent("""
@@ -49,3 +55,71 @@ def test_a_worker_ends_once_the_study_process_is_gone(tmp_path: Path) -> None:
     while _alive(pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _alive(pid), f"worker {pid} still runs after its study process ended"
+
+
+# Two runs long enough to be stopped while they train (a few minutes each left alone).
+LONG_STUDY = ["--samplers", "uniform,deimos", "--seeds", "0", "--workers", "2",
+              "--train.task", "quad", "--train.num-envs", "8", "--train.steps", "200000",
+              "--train.eval-every", "0", "--train.eval-tail", "0",
+              "--train.final-eval-factor", "0"]
+
+
+def _workers(out: Path) -> list[int]:
+    """The PIDs training the study's two runs, once both have logged an iteration."""
+    runs = [out / m / "seed0" for m in ("uniform", "deimos")]
+    if not all((r / "progress.csv").is_file() and
+               len((r / "progress.csv").read_text().splitlines()) > 1 for r in runs):
+        return []
+    held = [lock_holder((r / ".lock").read_text()) for r in runs]
+    return [h[0] for h in held if h is not None]
+
+
+@pytest.mark.parametrize(("sig", "status", "word"), [(signal.SIGINT, 130, "interrupted"),
+                                                    (signal.SIGTERM, 143, "SIGTERM")])
+def test_a_stopped_study_ends_its_workers_and_says_how_to_resume(
+        tmp_path: Path, sig: int, status: int, word: str) -> None:
+    out = tmp_path / "study"
+    study = subprocess.Popen([sys.executable, "-m", "deimos.cli", "study", *LONG_STUDY,
+                              "--out", str(out)], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers := _workers(out)) < 2 and time.monotonic() < deadline:
+            assert study.poll() is None, study.communicate()[1]
+            time.sleep(0.2)
+        assert len(workers) == 2, "the two runs did not start training within 2 min"
+        study.send_signal(sig)  # the study process alone, as `kill` sends it
+        _, stderr = study.communicate(timeout=60)
+    finally:
+        study.kill()
+    assert study.returncode == status, stderr
+    assert f"{word}: `deimos study` stopped; the same command again resumes" in stderr
+    assert "Traceback" not in stderr
+    deadline = time.monotonic() + 20
+    while any(map(_alive, workers)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(map(_alive, workers)), f"workers {workers} still run"
+    assert not list(out.glob("*/seed0/done.json"))  # stopped, not finished
+
+
+def test_a_stopped_train_says_how_to_resume(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    run = subprocess.Popen([sys.executable, "-m", "deimos.cli", "train", "--task", "quad",
+                            "--num-envs", "8", "--steps", "200000", "--eval-every", "0",
+                            "--eval-tail", "0", "--final-eval-factor", "0", "--no-progress",
+                            "--out", str(out)], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        progress = out / "progress.csv"
+        while not (progress.is_file() and len(progress.read_text().splitlines()) > 1) \
+                and time.monotonic() < deadline:
+            assert run.poll() is None, run.communicate()[1]
+            time.sleep(0.2)
+        run.send_signal(signal.SIGINT)
+        _, stderr = run.communicate(timeout=60)
+    finally:
+        run.kill()
+    assert run.returncode == 130, stderr
+    assert "interrupted: `deimos train` stopped; --resume continues the run from its newest " \
+        "checkpoint" in stderr and "Traceback" not in stderr

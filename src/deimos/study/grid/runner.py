@@ -120,18 +120,37 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
     """Run the specs in ``workers`` fresh processes at once; return their errors in order."""
     errors: list[str | None] = [None] * len(specs)
     with _pool(workers) as pool:
-        futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
-        report(f"{len(specs)} runs on {workers} worker processes, "
-               f"{specs[0].train.threads} thread(s) each")
-        for n, future in enumerate(as_completed(futures), 1):
-            i = futures[future]
-            try:
-                errors[i] = future.result()
-            except Exception as exc:  # the worker process itself died
-                errors[i] = f"worker process failed: {exc!r}"
-            report(f"[{n}/{len(specs)}] {specs[i].method} seed {specs[i].seed}: "
-                   f"{'done' if errors[i] is None else 'FAILED'}")
+        try:
+            futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
+            report(f"{len(specs)} runs on {workers} worker processes, "
+                   f"{specs[0].train.threads} thread(s) each")
+            for n, future in enumerate(as_completed(futures), 1):
+                i = futures[future]
+                try:
+                    errors[i] = future.result()
+                except Exception as exc:  # the worker process itself died
+                    errors[i] = f"worker process failed: {exc!r}"
+                report(f"[{n}/{len(specs)}] {specs[i].method} seed {specs[i].seed}: "
+                       f"{'done' if errors[i] is None else 'FAILED'}")
+        except BaseException:  # Ctrl-C or SIGTERM: leaving the pool would wait for every run
+            _stop_workers(pool)
+            raise
     return errors
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End the pool's workers now and drop its queued runs; each run resumes later."""
+    stop = getattr(pool, "terminate_workers", None)  # Python 3.14 and later
+    if stop is not None:
+        stop()
+        return
+    # Before 3.14 only the pool's private table names its processes; shutdown() clears it.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(10)
 
 
 def run_study(cfg: StudyConfig, report: Callable[[str], None] = print) -> dict[str, list]:
