@@ -108,7 +108,8 @@ def command(words: list[str], unit: list[Run], runs: Path) -> list[str]:
     words = _set(words, "--seeds", ",".join(map(str, seeds)))
     words = _set(words, "--out", str(runs))
     if len(unit) == 1:  # alone: every core on it, unless it started on fewer
-        threads = started_threads(runs / str(unit[0])) or 2
+        threads = started_threads(runs / str(unit[0]))
+        threads = 2 if threads is None else threads
         words = _set(_set(words, "--workers", "1"), "--train.threads", str(threads))
     return words
 
@@ -172,20 +173,21 @@ def finished_spans(results: Path) -> dict[str, list[Span]]:
 
 
 def running_spans(results: Path, runs: Path) -> list[list[Span]]:
-    """The running spans so far of each run in RUNS that has not finished (no ``done.json``).
+    """The running spans so far of each run in RUNS not yet collected into RESULTS.
 
     Only to tell whether a finished run ran beside one still running (the other half of its
-    pair); a run whose ``progress.csv`` cannot be read yet is left out.
+    pair), or finished but not yet collected; a run whose ``progress.csv`` holds no row or
+    cannot be read yet is left out.
     """
     found = []
     for progress in sorted(runs.glob("*/seed*/progress.csv")):
         run = progress.parent
-        name = f"{run.parent.name}/{run.name}"
-        if (run / "done.json").exists() or (results / name / "done.json").exists():
+        if (results / run.parent.name / run.name / "done.json").exists():
             continue
         try:
             times = progress_column(progress, "time")
-            found.append(stretches([times[i] for i in sorted(times)], MAX_GAP_MIN * 60))
+            if times:
+                found.append(stretches([times[i] for i in sorted(times)], MAX_GAP_MIN * 60))
         except (OSError, ValueError):
             continue
     return found

@@ -60,6 +60,9 @@ def test_the_command_is_the_plans_restricted_to_the_unit(pn: ModuleType, tmp_pat
     rest = pn.command(words, [run("uniform", 6)], tmp_path)
     assert rest[rest.index("--workers") + 1] == "1"
     assert rest[rest.index("--train.threads") + 1] == "1"
+    (tmp_path / "uniform" / "seed6" / "config.json").write_text('{"threads": 0}')  # every core
+    rest = pn.command(words, [run("uniform", 6)], tmp_path)
+    assert rest[rest.index("--train.threads") + 1] == "0"
     (tmp_path / "uniform" / "seed6" / "config.json").write_text('{"threads": "one"}')
     with pytest.raises(ValueError, match="threads 'one' is not a thread count"):
         pn.command(words, [run("uniform", 6)], tmp_path)
@@ -163,8 +166,13 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     (runs / "m" / "seed5" / "progress.csv").write_text("iteration,time\n" + rows)
     (runs / "m" / "seed4").mkdir()  # finished: in RESULTS, so not a running run
     (runs / "m" / "seed4" / "progress.csv").write_text("iteration,time\n0,3600\n")
+    (runs / "m" / "seed6").mkdir()  # just started: its header alone, no span yet
+    (runs / "m" / "seed6" / "progress.csv").write_text("iteration,time\n")
+    (runs / "m" / "seed7").mkdir()  # finished in RUNS, not yet collected: it ran all the same
+    (runs / "m" / "seed7" / "progress.csv").write_text("iteration,time\n0,100\n1,200\n")
+    (runs / "m" / "seed7" / "done.json").write_text('{"finished": 250}')
     running = pn.running_spans(tmp_path, runs)
-    assert running == [[(3000.0, 4200.0)]]
+    assert running == [[(3000.0, 4200.0)], [(100.0, 200.0)]]
     assert pn.run_minutes(pn.finished_spans(tmp_path), running) == {True: [30.0, 70.0, 20.0]}
     assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's machine " \
         "time), the 1 unit to go takes about 0.5 h."
