@@ -21,7 +21,7 @@ STUDY = textwrap.dedent("""
     from deimos.study.grid.runner import _pool
 
     if __name__ == "__main__":
-        pool = _pool(1, every_s=0.1)
+        pool = _pool(1)  # its workers look for their parent every 2 s
         pid = pool.submit(os.getpid).result()
         pool.submit(time.sleep, 60)  # a run that would go on for a minute
         time.sleep(0.5)
@@ -57,8 +57,9 @@ def test_a_worker_ends_once_the_study_process_is_gone(tmp_path: Path) -> None:
     assert not _alive(pid), f"worker {pid} still runs after its study process ended"
 
 
-# Two runs long enough to be stopped while they train (a few minutes each left alone).
-LONG_STUDY = ["--samplers", "uniform,deimos", "--seeds", "0", "--workers", "2",
+# Four runs long enough to be stopped while they train (a few minutes each left alone): seed
+# 0's two train, seed 1's wait in the queue.
+LONG_STUDY = ["--samplers", "uniform,deimos", "--seeds", "0,1", "--workers", "2",
               "--train.task", "quad", "--train.num-envs", "8", "--train.steps", "200000",
               "--train.eval-every", "0", "--train.eval-tail", "0",
               "--train.final-eval-factor", "0"]
@@ -81,14 +82,17 @@ def test_a_stopped_study_ends_its_workers_and_says_how_to_resume(
     out = tmp_path / "study"
     study = subprocess.Popen([sys.executable, "-m", "deimos.cli", "study", *LONG_STUDY,
                               "--out", str(out)], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
         while len(workers := _workers(out)) < 2 and time.monotonic() < deadline:
             assert study.poll() is None, study.communicate()[1]
             time.sleep(0.2)
         assert len(workers) == 2, "the two runs did not start training within 2 min"
-        study.send_signal(sig)  # the study process alone, as `kill` sends it
+        if sig == signal.SIGINT:  # as a terminal's Ctrl-C: to the study and its workers
+            os.killpg(study.pid, sig)
+        else:  # as `kill` sends it: to the study process alone
+            study.send_signal(sig)
         _, stderr = study.communicate(timeout=60)
     finally:
         study.kill()
@@ -99,7 +103,8 @@ def test_a_stopped_study_ends_its_workers_and_says_how_to_resume(
     while any(map(_alive, workers)) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(map(_alive, workers)), f"workers {workers} still run"
-    assert not list(out.glob("*/seed0/done.json"))  # stopped, not finished
+    assert not list(out.glob("*/seed*/done.json"))  # stopped, not finished
+    assert not list(out.glob("*/seed1"))  # the queued runs were dropped, not started
 
 
 def test_a_stopped_train_says_how_to_resume(tmp_path: Path) -> None:
@@ -123,3 +128,4 @@ def test_a_stopped_train_says_how_to_resume(tmp_path: Path) -> None:
     assert run.returncode == 130, stderr
     assert "interrupted: `deimos train` stopped; --resume continues the run from its newest " \
         "checkpoint" in stderr and "Traceback" not in stderr
+

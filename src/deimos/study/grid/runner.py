@@ -13,13 +13,15 @@ the study.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import os
+import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -93,13 +95,18 @@ def _attempt(spec: RunSpec, report: Callable[[str], None]) -> str | None:
     return error
 
 
-def _exit_with_parent(parent: int, every_s: float = 2.0) -> None:
-    """A worker's initializer: end this worker once the study process that started it is gone.
+def _init_worker(parent: int, every_s: float = 2.0) -> None:
+    """A worker's initializer: leave Ctrl-C to the study process, and end with it.
 
-    A study process ended by SIGTERM or SIGKILL never shuts its pool down, so its workers would
-    train on unseen, holding their runs' locks, and the study run again would find those runs
-    locked. The worker's run resumes from its newest checkpoint.
+    A terminal's Ctrl-C reaches the workers too; the study process ends them itself (see
+    :func:`_stop_workers`), so they ignore it rather than each print a traceback. A study
+    process killed outright never shuts its pool down, so its workers would train on unseen,
+    holding their runs' locks, and the study run again would find those runs locked: each
+    worker ends once its parent is gone, and its run resumes from its newest checkpoint.
     """
+    with contextlib.suppress(ValueError):  # not the worker's main thread: nothing to ignore
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     def watch() -> None:
         while os.getppid() == parent:
             time.sleep(every_s)
@@ -108,11 +115,25 @@ def _exit_with_parent(parent: int, every_s: float = 2.0) -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
+@contextlib.contextmanager
+def _ignoring(*signals: signal.Signals) -> Iterator[None]:
+    """While inside, ``signals`` are ignored (main thread only; the handlers are restored)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {s: signal.signal(s, signal.SIG_IGN) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+
+
 def _pool(workers: int, every_s: float = 2.0) -> ProcessPoolExecutor:
     """``workers`` fresh processes that end within ``every_s`` of this process's end."""
     context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo thread pools
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_exit_with_parent, initargs=(os.getpid(), every_s))
+                               initializer=_init_worker, initargs=(os.getpid(), every_s))
 
 
 def _run_in_processes(specs: list[RunSpec], workers: int,
@@ -121,7 +142,10 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
     errors: list[str | None] = [None] * len(specs)
     with _pool(workers) as pool:
         try:
-            futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
+            # The workers start here; ignoring Ctrl-C meanwhile, they inherit that, so that a
+            # Ctrl-C while they import torch does not print a traceback from each.
+            with _ignoring(signal.SIGINT):
+                futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
             report(f"{len(specs)} runs on {workers} worker processes, "
                    f"{specs[0].train.threads} thread(s) each")
             for n, future in enumerate(as_completed(futures), 1):
@@ -133,7 +157,8 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
                 report(f"[{n}/{len(specs)}] {specs[i].method} seed {specs[i].seed}: "
                        f"{'done' if errors[i] is None else 'FAILED'}")
         except BaseException:  # Ctrl-C or SIGTERM: leaving the pool would wait for every run
-            _stop_workers(pool)
+            with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second one must not cut this
+                _stop_workers(pool)
             raise
     return errors
 
