@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, Union
 
@@ -19,6 +17,7 @@ from deimos.demo import SelectorDemoArgs
 from deimos.extras import missing_task_modules
 from deimos.goals.samplers.registry import SAMPLERS, hyperparameters
 from deimos.rundir import RunLockedError
+from deimos.signals import handling
 from deimos.study.grid.config import StudyConfig
 from deimos.train.config import TrainConfig
 from deimos.train.export import ExportArgs
@@ -354,7 +353,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if missing:
         raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
                          "install leaves out: pip install 'deimos-rl[tasks]'")
-    with _stops_on_sigterm():
+    with handling((signal.SIGTERM,), _terminated):
         try:
             run(command)
         except KeyboardInterrupt as exc:
@@ -373,22 +372,9 @@ RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
 """What a stopped verb's user runs to continue, where it can be continued."""
 
 
-@contextlib.contextmanager
-def _stops_on_sigterm() -> Iterator[None]:
-    """While inside, SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def terminated(signum: int, frame: object) -> None:
-        raise Terminated
-
-    before = signal.signal(signal.SIGTERM, terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
-
+def _terminated(signum: int, frame: object) -> None:
+    """SIGTERM's handler while a verb runs."""
+    raise Terminated
 
 if __name__ == "__main__":
     main()

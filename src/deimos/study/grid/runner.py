@@ -21,7 +21,7 @@ import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -29,6 +29,7 @@ from pathlib import Path
 from deimos.atomic import write_text_atomic
 from deimos.cli_types import parse_seeds
 from deimos.rundir import RESUMABLE_FIELDS, RunLock, differing_fields
+from deimos.signals import handling
 from deimos.study.grid.config import StudyConfig
 from deimos.train.config import TrainConfig
 from deimos.train.trainer import train
@@ -115,20 +116,6 @@ def _init_worker(parent: int, every_s: float = 2.0) -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
-@contextlib.contextmanager
-def _ignoring(*signals: signal.Signals) -> Iterator[None]:
-    """While inside, ``signals`` are ignored (main thread only; the handlers are restored)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    before = {s: signal.signal(s, signal.SIG_IGN) for s in signals}
-    try:
-        yield
-    finally:
-        for s, handler in before.items():
-            signal.signal(s, signal.SIG_DFL if handler is None else handler)
-
-
 def _pool(workers: int, every_s: float = 2.0) -> ProcessPoolExecutor:
     """``workers`` fresh processes that end within ``every_s`` of this process's end."""
     context = multiprocessing.get_context("spawn")  # no forked torch or MuJoCo thread pools
@@ -144,7 +131,7 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
         try:
             # The workers start here; ignoring Ctrl-C meanwhile, they inherit that, so that a
             # Ctrl-C while they import torch does not print a traceback from each.
-            with _ignoring(signal.SIGINT):
+            with handling((signal.SIGINT,), signal.SIG_IGN):
                 futures = {pool.submit(_attempt, spec, print): i for i, spec in enumerate(specs)}
             report(f"{len(specs)} runs on {workers} worker processes, "
                    f"{specs[0].train.threads} thread(s) each")
@@ -157,7 +144,8 @@ def _run_in_processes(specs: list[RunSpec], workers: int,
                 report(f"[{n}/{len(specs)}] {specs[i].method} seed {specs[i].seed}: "
                        f"{'done' if errors[i] is None else 'FAILED'}")
         except BaseException:  # Ctrl-C or SIGTERM: leaving the pool would wait for every run
-            with _ignoring(signal.SIGINT, signal.SIGTERM):  # a second one must not cut this
+            # A second one must not cut this short.
+            with handling((signal.SIGINT, signal.SIGTERM), signal.SIG_IGN):
                 _stop_workers(pool)
             raise
     return errors
