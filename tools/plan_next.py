@@ -22,6 +22,7 @@ took, and the hours the units to go would take at the median pair's time.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shlex
 import statistics
@@ -32,8 +33,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
-from deimos.study.grid.machine_time import MAX_GAP_MIN, Span, machine_time, stretches, union_seconds
-from deimos.train.progress import progress_column
+from deimos.study.grid.machine_time import (
+    MAX_GAP_MIN,
+    Span,
+    clock_spans,
+    machine_time,
+    union_seconds,
+)
 
 
 @dataclass(frozen=True)
@@ -184,12 +190,8 @@ def running_spans(results: Path, runs: Path) -> list[list[Span]]:
         run = progress.parent
         if (results / run.parent.name / run.name / "done.json").exists():
             continue
-        try:
-            times = progress_column(progress, "time")
-            if times:
-                found.append(stretches([times[i] for i in sorted(times)], MAX_GAP_MIN * 60))
-        except (OSError, ValueError):
-            continue
+        with contextlib.suppress(ValueError):  # no row yet, or cut mid-write
+            found.append(clock_spans(progress, MAX_GAP_MIN * 60))
     return found
 
 

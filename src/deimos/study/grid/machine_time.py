@@ -19,8 +19,8 @@ from pathlib import Path
 
 from deimos.train.progress import progress_column
 
-__all__ = ["MAX_GAP_MIN", "MachineTime", "machine_time", "run_spans", "stretches",
-           "union_seconds"]
+__all__ = ["MAX_GAP_MIN", "MachineTime", "clock_spans", "machine_time", "run_spans",
+           "stretches", "union_seconds"]
 
 MAX_GAP_MIN = 7.5
 """Minutes between two clock readings from which on the gap counts as a stop."""
@@ -70,8 +70,26 @@ def union_seconds(spans: list[Span]) -> float:
     return total
 
 
+def clock_spans(progress: Path, max_gap_s: float) -> list[Span]:
+    """The :func:`stretches` of a run's ``progress.csv`` rows so far, finished or not.
+
+    ValueError naming the file where it is unreadable, has no rows, is not finite, or goes
+    back in time.
+    """
+    try:
+        times = progress_column(progress, "time")
+    except OSError as err:
+        raise ValueError(f"{progress}: cannot be read ({err})") from None
+    if not times:
+        raise ValueError(f"{progress} has no rows")
+    try:
+        return stretches([times[it] for it in sorted(times)], max_gap_s)
+    except ValueError as err:
+        raise ValueError(f"{progress}: {err}") from None
+
+
 def run_spans(run: Path, max_gap_s: float) -> list[Span]:
-    """A finished run's running spans: its rows' :func:`stretches`, the last one to ``finished``.
+    """A finished run's running spans: its :func:`clock_spans`, the last one to ``finished``.
 
     ValueError naming the file where ``done.json`` or ``progress.csv`` is unreadable, empty,
     not finite, or goes back in time.
@@ -81,16 +99,7 @@ def run_spans(run: Path, max_gap_s: float) -> list[Span]:
         finished = float(json.loads(done.read_text())["finished"])
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ValueError(f"{done}: no 'finished' time ({err})") from None
-    try:
-        times = progress_column(progress, "time")
-    except OSError as err:
-        raise ValueError(f"{progress}: cannot be read ({err})") from None
-    if not times:
-        raise ValueError(f"{progress} has no rows")
-    try:
-        spans = stretches([times[it] for it in sorted(times)], max_gap_s)
-    except ValueError as err:
-        raise ValueError(f"{progress}: {err}") from None
+    spans = clock_spans(progress, max_gap_s)
     if not (math.isfinite(finished) and finished >= spans[-1][1]):
         raise ValueError(f"{done}: finished {finished} is not after the last row of "
                          f"{progress} ({spans[-1][1]})")
