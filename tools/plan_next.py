@@ -16,7 +16,8 @@ must run from the commit that added PLAN.md (printed), so that every run has the
 with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
 ``--all`` lists every unit still to go instead. It also prints how long the finished runs
-took, and the hours the units to go would take at the median pair's time.
+took, and the hours the units to go would take: the median pair's time for a unit not started,
+and for a started one what the finished runs took after the iteration it has reached.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from deimos.study.grid.machine_time import (
     machine_time,
     union_seconds,
 )
+from deimos.train.progress import progress_column
 
 
 @dataclass(frozen=True)
@@ -239,12 +241,61 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
     return f"The {runs} in {results} took {' and '.join(parts)} on {clocks}."
 
 
-def left_line(units: int, paired: list[float]) -> str:
-    """The machine time of the units to go, each counted at the median pair's minutes."""
-    each = statistics.median(paired)
-    return (f"At {each:.0f} min a unit (the median pair's machine time), the {units} "
+def reached(run: Path) -> int | None:
+    """The last iteration in a run's ``progress.csv``; None where it has not started.
+
+    A stopped run resumes from its newest checkpoint, a few iterations before this one, so
+    the time left from here is a slight underestimate.
+    """
+    progress = run / "progress.csv"
+    if not progress.is_file():
+        return None
+    try:
+        times = progress_column(progress, "time")
+    except (OSError, ValueError):  # cut mid-write: the study repairs it on resume
+        return None
+    return max(times) if times else None
+
+
+def minutes_after(results: Path, spans: dict[str, list[Span]], iteration: int) -> float:
+    """The median minutes the finished runs ran after ending ``iteration``, stops left out.
+
+    ``spans`` are the finished runs' (:func:`finished_spans`); runs without that iteration's
+    row are left out, and where none has it, ValueError.
+    """
+    found = []
+    for name, own in spans.items():
+        times = progress_column(results / name / "progress.csv", "time")
+        if iteration in times:
+            t0 = times[iteration]
+            found.append(sum(max(0.0, b - max(a, t0)) for a, b in own) / 60)
+    if not found:
+        raise ValueError(f"no finished run in {results} has iteration {iteration}")
+    return statistics.median(found)
+
+
+def unit_left(unit: list[Run], runs: Path, results: Path, spans: dict[str, list[Span]],
+              pair: float) -> float:
+    """The minutes a unit still to go (its runs not finished) would take.
+
+    A pair neither of whose runs has started takes ``pair`` (the median pair's minutes). Any
+    other unit ends with its slowest run: a started run takes what the finished runs took
+    after its iteration, one not started the median finished run's whole time.
+    """
+    at = [reached(runs / str(r)) for r in unit]
+    if len(unit) == 2 and at == [None, None]:
+        return pair
+    whole = statistics.median(union_seconds(own) / 60 for own in spans.values())
+    return max(whole if i is None else minutes_after(results, spans, i) for i in at)
+
+
+def left_line(left: list[float], paired: list[float]) -> str:
+    """The machine time of the units to go (``left``, minutes each), and the median pair's."""
+    units = len(left)
+    return (f"At {statistics.median(paired):.0f} min a unit (the median pair's machine time), "
+            f"less what the started runs have done, the {units} "
             f"{'units' if units != 1 else 'unit'} to go "
-            f"{'take' if units != 1 else 'takes'} about {units * each / 60:.1f} h.")
+            f"{'take' if units != 1 else 'takes'} about {sum(left) / 60:.1f} h.")
 
 
 def main() -> None:
@@ -291,7 +342,12 @@ def main() -> None:
         print(minutes_line(args.results, minutes))
         pairs = unit_minutes(spans, units(seeds))
         if pairs:
-            print(left_line(len(todo), pairs))
+            each = statistics.median(pairs)
+            try:
+                left = [unit_left(u, args.runs, args.results, spans, each) for u in todo]
+            except ValueError as exc:
+                sys.exit(f"error: {exc}")
+            print(left_line(left, pairs))
 
 
 if __name__ == "__main__":

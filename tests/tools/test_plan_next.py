@@ -117,8 +117,10 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
         f"{results / 'PLAN.md'}."
     assert lines[3] == f"The 2 finished runs in {results} took 20-30 min each, two at a time, on " \
         "their clocks."
-    assert lines[4] == "At 30 min a unit (the median pair's machine time), the 2 units to go " \
-        "take about 1.0 h."  # the pair ran 0-30 min
+    # The pair ran 0-30 min; deimos seed 1 and cl seed 0, each alone and not started, take the
+    # median run's 25 min each.
+    assert lines[4] == "At 30 min a unit (the median pair's machine time), less what the " \
+        "started runs have done, the 2 units to go take about 0.8 h."
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
     # From a worktree at the plan's commit, the command runs that worktree's code.
@@ -174,8 +176,8 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     running = pn.running_spans(tmp_path, runs)
     assert running == [[(3000.0, 4200.0)], [(100.0, 200.0)]]
     assert pn.run_minutes(pn.finished_spans(tmp_path), running) == {True: [30.0, 70.0, 20.0]}
-    assert pn.left_line(1, [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's machine " \
-        "time), the 1 unit to go takes about 0.5 h."
+    assert pn.left_line([45.0], [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's " \
+        "machine time), less what the started runs have done, the 1 unit to go takes about 0.8 h."
 
 
 def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_it_ends(
@@ -196,3 +198,42 @@ def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_
     (tmp_path / "deimos" / "seed1" / "done.json").unlink()  # an unfinished pair: left out
     assert pn.unit_minutes(pn.finished_spans(tmp_path), plan) == [40.0]
     assert pn.unit_minutes({}, plan) == []
+
+
+def test_a_started_unit_counts_what_the_finished_runs_took_after_its_iteration(
+        pn: ModuleType, tmp_path: Path, finish: Callable[..., None]) -> None:
+    # Two finished runs of iterations 0-10, a minute each, with the last three 3 min each:
+    # a 10-min stop after iteration 2 in uniform seed 0, and a 4-min final evaluation each.
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    finish(results, "uniform/seed0", "deimos/seed0")
+    for name, stop in (("uniform/seed0", 600), ("deimos/seed0", 0)):
+        times = [60 * i + (stop if i > 2 else 0) for i in range(8)]
+        times += [times[-1] + 180 * k for k in (1, 2, 3)]
+        rows = "".join(f"{i},{t}\n" for i, t in enumerate(times))
+        (results / name / "progress.csv").write_text("iteration,time\n" + rows)
+        (results / name / "done.json").write_text(f'{{"finished": {times[-1] + 240}}}')
+    spans = pn.finished_spans(results)
+    # After iteration 7: three 3-min iterations and the final evaluation, stop or not.
+    assert pn.minutes_after(results, spans, 7) == 13.0
+    # After iteration 1: 19 min in deimos; 18 in uniform, whose stop takes iteration 3's
+    # minute with it.
+    assert pn.minutes_after(results, spans, 1) == 18.5
+    with pytest.raises(ValueError, match="has iteration 11"):
+        pn.minutes_after(results, spans, 11)
+    assert pn.reached(runs / "uniform" / "seed1") is None  # no folder
+    (runs / "uniform" / "seed1").mkdir(parents=True)
+    (runs / "uniform" / "seed1" / "progress.csv").write_text("iteration,time\n")
+    assert pn.reached(runs / "uniform" / "seed1") is None  # its header alone
+    (runs / "uniform" / "seed1" / "progress.csv").write_text("iteration,time\n0,5\n1,9\n")
+    assert pn.reached(runs / "uniform" / "seed1") == 1
+    unit = [pn.Run("uniform", 1), pn.Run("deimos", 1)]
+    # Uniform at iteration 1 (18.5 min left), deimos not started: the median whole run (19
+    # and 20 min).
+    assert pn.unit_left(unit, runs, results, spans, 50.0) == 19.5
+    (runs / "deimos" / "seed1").mkdir(parents=True)
+    (runs / "deimos" / "seed1" / "progress.csv").write_text(
+        "iteration,time\n" + "".join(f"{i},{i}\n" for i in range(8)))
+    assert pn.unit_left(unit, runs, results, spans, 50.0) == 18.5  # the slower: uniform
+    pair = [pn.Run("cl", 0), pn.Run("cl", 1)]
+    assert pn.unit_left(pair, runs, results, spans, 50.0) == 50.0  # a pair not started
+    assert pn.unit_left(pair[:1], runs, results, spans, 50.0) == 19.5  # a run alone
