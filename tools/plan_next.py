@@ -17,7 +17,8 @@ with ``--worktree WT``, a clean worktree at that commit (checked), the command r
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
 ``--all`` lists every unit still to go instead. It also prints how long the finished runs
 took, and the hours the units to go would take: the median pair's time for a unit not started,
-and for a started one what the finished runs took after the iteration it has reached.
+and for a started one what the finished runs took after the iteration it has reached (its
+last row while it runs, else its newest checkpoint, where it resumes).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from deimos.study.grid.machine_time import (
     machine_time,
     union_seconds,
 )
+from deimos.study.grid.status import run_status
 from deimos.train.progress import progress_column
 
 
@@ -242,51 +244,62 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 
 
 def reached(run: Path) -> int | None:
-    """The last iteration in a run's ``progress.csv``; None where it has not started.
+    """The iteration a run has reached; None where it has not started or cannot be read.
 
-    A stopped run resumes from its newest checkpoint, a few iterations before this one, so
-    the time left from here is a slight underestimate.
+    A running run (``deimos status``'s state) has reached its last ``progress.csv`` row; any
+    other resumes from its newest checkpoint, so that is where its time left starts (None
+    without a checkpoint: it starts over). A run cut mid-write (the study repairs it on
+    resume) counts as not started.
     """
-    progress = run / "progress.csv"
-    if not progress.is_file():
+    if not (run / "config.json").is_file():
         return None
     try:
-        times = progress_column(progress, "time")
-    except (OSError, ValueError):  # cut mid-write: the study repairs it on resume
+        status = run_status(run)
+    except ValueError:
         return None
-    return max(times) if times else None
+    if status.state == "running":
+        return status.iterations_done - 1 if status.iterations_done else None
+    return status.checkpoint
 
 
-def minutes_after(results: Path, spans: dict[str, list[Span]], iteration: int) -> float:
+def finished_clocks(results: Path, spans: dict[str, list[Span]]) -> dict[str, dict[int, float]]:
+    """Each finished run's (``spans``'s keys) clock: its iterations' ``progress.csv`` times."""
+    return {name: progress_column(results / name / "progress.csv", "time") for name in spans}
+
+
+def minutes_after(clocks: dict[str, dict[int, float]], spans: dict[str, list[Span]],
+                  iteration: int) -> float:
     """The median minutes the finished runs ran after ending ``iteration``, stops left out.
 
-    ``spans`` are the finished runs' (:func:`finished_spans`); runs without that iteration's
-    row are left out, and where none has it, ValueError.
+    ``spans`` are the finished runs' (:func:`finished_spans`) and ``clocks`` their
+    :func:`finished_clocks`; runs without that iteration's row are left out, and where none
+    has it, ValueError.
     """
     found = []
     for name, own in spans.items():
-        times = progress_column(results / name / "progress.csv", "time")
+        times = clocks[name]
         if iteration in times:
             t0 = times[iteration]
             found.append(sum(max(0.0, b - max(a, t0)) for a, b in own) / 60)
     if not found:
-        raise ValueError(f"no finished run in {results} has iteration {iteration}")
+        raise ValueError(f"no finished run has iteration {iteration}")
     return statistics.median(found)
 
 
-def unit_left(unit: list[Run], runs: Path, results: Path, spans: dict[str, list[Span]],
-              pair: float) -> float:
+def unit_left(unit: list[Run], runs: Path, clocks: dict[str, dict[int, float]],
+              spans: dict[str, list[Span]], pair: float) -> float:
     """The minutes a unit still to go (its runs not finished) would take.
 
     A pair neither of whose runs has started takes ``pair`` (the median pair's minutes). Any
     other unit ends with its slowest run: a started run takes what the finished runs took
-    after its iteration, one not started the median finished run's whole time.
+    after the iteration it has reached (:func:`reached`), one not started the median finished
+    run's whole time.
     """
     at = [reached(runs / str(r)) for r in unit]
     if len(unit) == 2 and at == [None, None]:
         return pair
     whole = statistics.median(union_seconds(own) / 60 for own in spans.values())
-    return max(whole if i is None else minutes_after(results, spans, i) for i in at)
+    return max(whole if i is None else minutes_after(clocks, spans, i) for i in at)
 
 
 def left_line(left: list[float], paired: list[float]) -> str:
@@ -344,7 +357,8 @@ def main() -> None:
         if pairs:
             each = statistics.median(pairs)
             try:
-                left = [unit_left(u, args.runs, args.results, spans, each) for u in todo]
+                clocks = finished_clocks(args.results, spans)
+                left = [unit_left(u, args.runs, clocks, spans, each) for u in todo]
             except ValueError as exc:
                 sys.exit(f"error: {exc}")
             print(left_line(left, pairs))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shlex
 import subprocess
@@ -11,6 +12,8 @@ from pathlib import Path
 from types import ModuleType
 
 import pytest
+
+from deimos.rundir import RunLock
 
 ROOT = Path(__file__).parents[2]
 SCRIPT = ROOT / "tools" / "plan_next.py"
@@ -213,27 +216,42 @@ def test_a_started_unit_counts_what_the_finished_runs_took_after_its_iteration(
         (results / name / "progress.csv").write_text("iteration,time\n" + rows)
         (results / name / "done.json").write_text(f'{{"finished": {times[-1] + 240}}}')
     spans = pn.finished_spans(results)
+    clocks = pn.finished_clocks(results, spans)
     # After iteration 7: three 3-min iterations and the final evaluation, stop or not.
-    assert pn.minutes_after(results, spans, 7) == 13.0
+    assert pn.minutes_after(clocks, spans, 7) == 13.0
     # After iteration 1: 19 min in deimos; 18 in uniform, whose stop takes iteration 3's
     # minute with it.
-    assert pn.minutes_after(results, spans, 1) == 18.5
+    assert pn.minutes_after(clocks, spans, 1) == 18.5
     with pytest.raises(ValueError, match="has iteration 11"):
-        pn.minutes_after(results, spans, 11)
-    assert pn.reached(runs / "uniform" / "seed1") is None  # no folder
-    (runs / "uniform" / "seed1").mkdir(parents=True)
-    (runs / "uniform" / "seed1" / "progress.csv").write_text("iteration,time\n")
-    assert pn.reached(runs / "uniform" / "seed1") is None  # its header alone
-    (runs / "uniform" / "seed1" / "progress.csv").write_text("iteration,time\n0,5\n1,9\n")
-    assert pn.reached(runs / "uniform" / "seed1") == 1
+        pn.minutes_after(clocks, spans, 11)
+    run = runs / "uniform" / "seed1"
+    assert pn.reached(run) is None  # no folder
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps(
+        {"steps": 220, "num_envs": 2, "ppo": {"num_steps_per_env": 10}}))  # 11 iterations
+    (run / "progress.csv").write_text("iteration,time\n")
+    assert pn.reached(run) is None  # its header alone
+    (run / "progress.csv").write_text(
+        "iteration,time\n" + "".join(f"{i},{5 + i}\n" for i in range(4)))
+    assert pn.reached(run) is None  # stopped before its first checkpoint: starts over
+    (run / "checkpoints").mkdir()
+    for i in (1, 2):
+        (run / "checkpoints" / f"model_{i}.pt").write_bytes(b"")
+    assert pn.reached(run) == 2  # stopped: resumes from its newest checkpoint
+    with RunLock(run):
+        assert pn.reached(run) == 3  # running: its last row
+    (run / "checkpoints" / "model_2.pt").unlink()
     unit = [pn.Run("uniform", 1), pn.Run("deimos", 1)]
-    # Uniform at iteration 1 (18.5 min left), deimos not started: the median whole run (19
-    # and 20 min).
-    assert pn.unit_left(unit, runs, results, spans, 50.0) == 19.5
-    (runs / "deimos" / "seed1").mkdir(parents=True)
-    (runs / "deimos" / "seed1" / "progress.csv").write_text(
+    # Uniform resumes from iteration 1 (18.5 min left), deimos not started: the median whole
+    # run (19 and 20 min).
+    assert pn.unit_left(unit, runs, clocks, spans, 50.0) == 19.5
+    other = runs / "deimos" / "seed1"
+    other.mkdir(parents=True)
+    (other / "config.json").write_text((run / "config.json").read_text())
+    (other / "progress.csv").write_text(
         "iteration,time\n" + "".join(f"{i},{i}\n" for i in range(8)))
-    assert pn.unit_left(unit, runs, results, spans, 50.0) == 18.5  # the slower: uniform
+    with RunLock(other):  # running at iteration 7 (13 min left)
+        assert pn.unit_left(unit, runs, clocks, spans, 50.0) == 18.5  # the slower: uniform
     pair = [pn.Run("cl", 0), pn.Run("cl", 1)]
-    assert pn.unit_left(pair, runs, results, spans, 50.0) == 50.0  # a pair not started
-    assert pn.unit_left(pair[:1], runs, results, spans, 50.0) == 19.5  # a run alone
+    assert pn.unit_left(pair, runs, clocks, spans, 50.0) == 50.0  # a pair not started
+    assert pn.unit_left(pair[:1], runs, clocks, spans, 50.0) == 19.5  # a run alone
