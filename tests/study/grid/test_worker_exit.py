@@ -65,6 +65,13 @@ LONG_STUDY = ["--samplers", "uniform,deimos", "--seeds", "0,1", "--workers", "2"
               "--train.final-eval-factor", "0"]
 
 
+def _sigint_default() -> None:
+    """In the child before exec: SIGINT's default action, so that Python turns it into
+    KeyboardInterrupt. A shell's background job (``cmd &`` without job control, as a CI
+    script may be started) ignores SIGINT, and Python keeps an ignored SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _workers(out: Path) -> list[int]:
     """The PIDs training the study's two runs, once both have logged an iteration."""
     runs = [out / m / "seed0" for m in ("uniform", "deimos")]
@@ -82,7 +89,8 @@ def test_a_stopped_study_ends_its_workers_and_says_how_to_resume(
     out = tmp_path / "study"
     study = subprocess.Popen([sys.executable, "-m", "deimos.cli", "study", *LONG_STUDY,
                               "--out", str(out)], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+                             stderr=subprocess.PIPE, text=True, start_new_session=True,
+                             preexec_fn=_sigint_default)
     try:
         deadline = time.monotonic() + 120
         while len(workers := _workers(out)) < 2 and time.monotonic() < deadline:
@@ -113,7 +121,7 @@ def test_a_stopped_train_says_how_to_resume(tmp_path: Path) -> None:
                             "--num-envs", "8", "--steps", "200000", "--eval-every", "0",
                             "--eval-tail", "0", "--final-eval-factor", "0", "--no-progress",
                             "--out", str(out)], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True)
+                           stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
     try:
         deadline = time.monotonic() + 120
         progress = out / "progress.csv"
