@@ -105,6 +105,25 @@ class Power:
     """Seeds per method -> the difference found with 80 % power."""
     power: dict[int, float]
     """Seeds per method -> the power for the paper's relative difference."""
+    welch: Difference
+    """method − baseline there, Welch 95 % interval: set beside the paper's difference."""
+
+    @property
+    def paper_difference(self) -> float:
+        """The paper's relative difference in this study's crashes (method − baseline)."""
+        return -self.paper_relative * self.mean_baseline
+
+    @property
+    def paper_reading(self) -> str:
+        """Where the interval lies against the paper's difference.
+
+        ``within`` it, ``short`` of it (a reduction that large is ruled out), ``beyond`` it
+        (a larger one), or ``none`` where the runs have no spread to give an interval.
+        """
+        d = self.paper_difference
+        if math.isnan(self.welch.low) or math.isnan(self.welch.high):
+            return "none"
+        return "short" if self.welch.low > d else "beyond" if self.welch.high < d else "within"
 
 
 @dataclass(frozen=True)
@@ -314,7 +333,8 @@ def _power(baseline: list[float], method: list[float], paper: Mapping[str, tuple
     relative = 1 - paper[METHOD][0] / paper[BASELINE][0]
     return Power(sd_b, sd_m, len(baseline), len(method), mean_b, relative,
                  {n: detectable_difference(sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
-                 {n: power_for(relative * mean_b, sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS})
+                 {n: power_for(relative * mean_b, sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
+                 welch_interval(method, baseline, ALPHA))
 
 
 def _secondary(agg: Aggregates) -> list[SecondaryCell]:

@@ -221,7 +221,11 @@ def _power_line(j: Judgement, study: str) -> str:
         found0=p.found[n0], found1=p.found[n1], pct0=100 * p.found[n0] / p.mean_baseline,
         pct1=100 * p.found[n1] / p.mean_baseline, mean_b=p.mean_baseline,
         paper=100 * p.paper_relative, paper_crashes=p.paper_relative * p.mean_baseline,
-        power0=100 * p.power[n0], power1=100 * p.power[n1], study=study)
+        power0=100 * p.power[n0], power1=100 * p.power[n1], study=study,
+        interval="" if p.paper_reading == "none" else t.POWER_INTERVAL.format(
+            method=METHOD, baseline=BASELINE, low=p.welch.low, high=p.welch.high,
+            reading=t.POWER_READING[p.paper_reading].format(
+                paper_difference=p.paper_difference)))
 
 
 def _plan_line(j: Judgement) -> str:

@@ -255,7 +255,16 @@ POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, wi
          "{baseline}'s {mean_b:.0f}) with 80 % power, {n1} seeds each {found1:.0f} "
          "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
          "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
-         "{n1} (`python bench/study_power.py {study}` for other counts).")
+         "{n1} (`python bench/study_power.py {study}` for other counts).{interval}")
+POWER_INTERVAL = (" The Welch 95 % CI of {method} − {baseline} there so far, [{low:+.1f}, "
+                  "{high:+.1f}], {reading} (a reading beside the plan's verdicts, not one of "
+                  "them).")
+POWER_READING = {
+    "within": "holds the paper's relative difference ({paper_difference:+.0f})",
+    "short": "lies above the paper's relative difference ({paper_difference:+.0f}): a "
+             "reduction that large is ruled out",
+    "beyond": "lies below the paper's relative difference ({paper_difference:+.0f}): a larger "
+              "reduction than the paper's"}
 POWER_NO_CRASHES = ("Power at {cell_text}: {baseline}'s {n_b} runs did not crash there, so a "
                     "relative difference (the paper's −{paper:.0f} %) is no number of crashes "
                     "and no power is computed.")
