@@ -15,7 +15,10 @@ itself when they are done and no run starts that a session's end would cut off. 
 must run from the commit that added PLAN.md (printed), so that every run has the plan's code:
 with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
-``--all`` lists every unit still to go instead. It also prints how long the finished runs
+``--all`` lists every unit still to go instead; ``--units N`` prints one command for the
+next N units where one study runs them in the plan's order (pairs whose runs make every
+method at every seed, such as ``cl`` and ``rnd`` seeds 0-2), so that no unit waits for a
+person to start it, and their hours. It also prints how long the finished runs
 took, and the hours the units to go would take: the median pair's time for a unit not started,
 and for a started one what the finished runs took after the iteration it has reached (its
 last row while it runs, else its newest checkpoint, where it resumes).
@@ -108,12 +111,42 @@ def _set(words: list[str], flag: str, value: str) -> list[str]:
     return [*words, flag, value]
 
 
+def whole_grid(runs: list[Run]) -> bool:
+    """Whether ``runs`` are each of their methods at each of their seeds, in study order.
+
+    That is the order ``deimos study`` runs them in: seed by seed, the methods in their order.
+    """
+    methods = list(dict.fromkeys(r.method for r in runs))
+    seeds = list(dict.fromkeys(r.seed for r in runs))
+    return runs == [Run(m, k) for k in seeds for m in methods]
+
+
+def flat(group: list[list[Run]]) -> list[Run]:
+    """The runs of a group of units, in order."""
+    return [r for unit in group for r in unit]
+
+
+def batch(todo: list[list[Run]], count: int) -> list[list[Run]]:
+    """The first units of ``todo``, at most ``count``, that one ``deimos study`` runs in order.
+
+    Pairs join while their runs stay a :func:`whole_grid`; a run alone (on both cores, or the
+    rest of a pair) is a batch by itself.
+    """
+    out = todo[:1]
+    for unit in todo[1:count]:
+        if len(out[0]) < 2 or len(unit) < 2 or not whole_grid([*flat(out), *unit]):
+            break
+        out.append(unit)
+    return out
+
+
 def command(words: list[str], unit: list[Run], runs: Path) -> list[str]:
-    """The plan's command restricted to the unit's runs, training into ``runs``."""
+    """The plan's command restricted to the unit's (or a :func:`batch`'s) runs, into ``runs``."""
     methods = list(dict.fromkeys(r.method for r in unit))
     seeds = list(dict.fromkeys(r.seed for r in unit))
-    if len(methods) > 1 and len(seeds) > 1:
-        raise ValueError(f"{', '.join(map(str, unit))} share neither a method nor a seed")
+    if not whole_grid(unit):
+        raise ValueError(f"{', '.join(map(str, unit))} are not each of their methods at each "
+                         "of their seeds, seed by seed: no one study runs just them")
     words = _set(words, "--samplers", ",".join(methods))
     words = _set(words, "--seeds", ",".join(map(str, seeds)))
     words = _set(words, "--out", str(runs))
@@ -318,7 +351,14 @@ def main() -> None:
     parser.add_argument("runs", type=Path, help="where the study trains (its --out)")
     parser.add_argument("--worktree", type=Path, help="a clean worktree at the plan's commit")
     parser.add_argument("--all", action="store_true", help="list every unit still to go")
+    parser.add_argument("--units", type=int, default=1, metavar="N",
+                        help="one command for the next N units where one study can run them "
+                             "in order (default 1)")
     args = parser.parse_args()
+    if args.units < 1:
+        parser.error(f"--units {args.units}: give 1 or more")
+    if args.all and args.units != 1:
+        parser.error("--all lists every unit on its own; leave --units out with it")
     plan = args.results / PLAN_FILE
     try:
         if not plan.is_file():
@@ -341,7 +381,10 @@ def main() -> None:
     prefix = []
     if args.worktree is not None:
         prefix = [f"PYTHONPATH={args.worktree.resolve() / 'src'}", "python", "-m", "deimos.cli"]
-    for unit in todo if args.all else todo[:1]:
+    first = batch(todo, args.units)
+    shown = [[u] for u in todo] if args.all else [first]
+    for group in shown:
+        unit = flat(group)
         try:
             line = command(words, unit, args.runs)
         except ValueError as exc:
@@ -349,6 +392,11 @@ def main() -> None:
         if prefix:
             line = [*prefix, *line[1:]]
         print(f"{', '.join(map(str, unit))}: {shlex.join(line)}")
+    if not args.all and len(first) < min(args.units, len(todo)):
+        after = todo[len(first)]
+        print(f"It holds {len(first)} of the {args.units} units asked for: "
+              f"{', '.join(map(str, after))} needs a command of "
+              f"{'its own' if len(after) < 2 or len(first[0]) < 2 else 'their own'}.")
     if args.worktree is None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
@@ -362,6 +410,9 @@ def main() -> None:
             except ValueError as exc:
                 sys.exit(f"error: {exc}")
             print(left_line(left, pairs))
+            if len(first) > 1:
+                print(f"The command above runs {len(first)} units: about "
+                      f"{sum(left[:len(first)]) / 60:.1f} h.")
 
 
 if __name__ == "__main__":

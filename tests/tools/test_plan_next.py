@@ -69,8 +69,31 @@ def test_the_command_is_the_plans_restricted_to_the_unit(pn: ModuleType, tmp_pat
     (tmp_path / "uniform" / "seed6" / "config.json").write_text('{"threads": "one"}')
     with pytest.raises(ValueError, match="threads 'one' is not a thread count"):
         pn.command(words, [run("uniform", 6)], tmp_path)
-    with pytest.raises(ValueError, match="share neither a method nor a seed"):
+    with pytest.raises(ValueError, match="are not each of their methods at each of their seeds"):
         pn.command(words, [run("cl", 0), run("rnd", 1)], tmp_path)
+    grid = pn.command(words, [run("cl", k) if i == 0 else run("rnd", k)
+                              for k in (0, 1) for i in (0, 1)], tmp_path)
+    assert grid[grid.index("--samplers") + 1] == "cl,rnd"
+    assert grid[grid.index("--seeds") + 1] == "0,1"
+    with pytest.raises(ValueError, match="seed by seed"):  # every run, but method by method
+        pn.command(words, [run("cl", 0), run("cl", 1), run("rnd", 0), run("rnd", 1)], tmp_path)
+
+
+def test_a_batch_joins_pairs_while_one_study_runs_them_in_the_plans_order(
+        pn: ModuleType) -> None:
+    todo = pn.units(dict(pn.parse_plan(PLAN).seeds))[10:]  # from deimos-minmax-threshold on
+    names = [[str(r) for r in unit] for unit in pn.batch(todo, 9)]
+    assert names == [["deimos-minmax-threshold/seed0", "deimos-minmax-threshold/seed1"],
+                     ["deimos-minmax-threshold/seed2", "deimos-minmax-threshold/seed3"]]
+    assert pn.batch(todo, 1) == todo[:1]
+    assert pn.batch(todo[2:], 5) == todo[2:3]  # seed 4 alone, on both cores: by itself
+    # cl and rnd seed by seed: all three pairs, not the canonical pair after them.
+    assert [str(r) for r in pn.flat(pn.batch(todo[3:], 9))] == [
+        "cl/seed0", "rnd/seed0", "cl/seed1", "rnd/seed1", "cl/seed2", "rnd/seed2"]
+    assert pn.batch(todo[4:], 2) == todo[4:6]
+    # The rest of a started pair, alone on its one thread, is by itself too.
+    rest = [[pn.Run("cl", 0)], *todo[4:]]
+    assert pn.batch(rest, 3) == rest[:1]
     with pytest.raises(ValueError, match="no ```bash block"):
         pn.plan_command("# a plan\n```bash\necho hi\n```\n")
 
@@ -126,6 +149,15 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
         "started runs have done, the 2 units to go take about 0.8 h."
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
+    # Two units asked for, but deimos seed 1 runs alone: its command, and why it is one.
+    lines = _next(results, runs, "--units", "2").stdout.splitlines()
+    assert lines[1].startswith("deimos/seed1: ")
+    assert lines[2] == "It holds 1 of the 2 units asked for: cl/seed0 needs a command of its own."
+    assert "The command above runs" not in "".join(lines)
+    for bad, why in ((["--units", "0"], "--units 0: give 1 or more"),
+                     (["--units", "2", "--all"], "leave --units out with it")):
+        refused = _next(results, runs, *bad)
+        assert refused.returncode == 2 and why in refused.stderr
     # From a worktree at the plan's commit, the command runs that worktree's code.
     worktree = tmp_path / "wt"
     subprocess.run(["git", "-C", str(repo), "worktree", "add", "-q", "--detach", str(worktree),
