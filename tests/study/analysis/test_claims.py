@@ -13,14 +13,9 @@ from scipy import stats
 
 from deimos.cli import main
 from deimos.study.analysis.analyse import analyse
-from deimos.study.analysis.claims import (
-    OPPOSITE,
-    Power,
-    _equal,
-    equivalence_verdict,
-    fewer_verdict,
-)
+from deimos.study.analysis.claims import OPPOSITE, _equal, equivalence_verdict, fewer_verdict
 from deimos.study.analysis.inference import Difference
+from deimos.study.analysis.power import Power
 from deimos.study.analysis.stats import PAPER_POINTS, detectable_difference, power_for
 from deimos.study.report import write_report
 from deimos.study.report.claims import _equal_tracking_lines

@@ -30,12 +30,8 @@ from deimos.study.analysis.learning import learning_flag
 from deimos.study.analysis.load import Cell, Run
 from deimos.study.analysis.paper import Aggregates
 from deimos.study.analysis.plan import Plan, departures
-from deimos.study.analysis.stats import (
-    detectable_difference,
-    mean_se,
-    power_for,
-    probability_of_improvement,
-)
+from deimos.study.analysis.power import Power, primary_power
+from deimos.study.analysis.stats import mean_se, probability_of_improvement
 from deimos.study.analysis.sweep import thresholds
 from deimos.study.analysis.verdict_rules import (
     ALPHA,
@@ -88,42 +84,6 @@ class SweepPoint:
     outcome: str
     """:func:`fewer_verdict`'s word on "fewer crashes than the baseline"."""
     p: float
-
-
-@dataclass(frozen=True)
-class Power:
-    """How large a difference in the primary cell the runs' spreads let a study find."""
-
-    sd_baseline: float
-    sd_method: float
-    runs_baseline: int
-    runs_method: int
-    mean_baseline: float
-    paper_relative: float
-    """The paper's relative difference of the method from the baseline there (1 - ratio)."""
-    found: dict[int, float]
-    """Seeds per method -> the difference found with 80 % power."""
-    power: dict[int, float]
-    """Seeds per method -> the power for the paper's relative difference."""
-    welch: Difference
-    """method − baseline there, Welch 95 % interval: set beside the paper's difference."""
-
-    @property
-    def paper_difference(self) -> float:
-        """The paper's relative difference in this study's crashes (method − baseline)."""
-        return -self.paper_relative * self.mean_baseline
-
-    @property
-    def paper_reading(self) -> str:
-        """Where the interval lies against the paper's difference.
-
-        ``within`` it, ``short`` of it (a reduction that large is ruled out), ``beyond`` it
-        (a larger one), or ``none`` where the runs have no spread to give an interval.
-        """
-        d = self.paper_difference
-        if math.isnan(self.welch.low) or math.isnan(self.welch.high):
-            return "none"
-        return "short" if self.welch.low > d else "beyond" if self.welch.high < d else "within"
 
 
 @dataclass(frozen=True)
@@ -326,17 +286,6 @@ def _sweep(root: Path, configs: Mapping[Run, Any], agg: Aggregates,
     return points
 
 
-def _power(baseline: list[float], method: list[float], paper: Mapping[str, tuple[float, float]],
-           ) -> Power:
-    sd_b, sd_m = statistics.stdev(baseline), statistics.stdev(method)
-    mean_b = statistics.fmean(baseline)
-    relative = 1 - paper[METHOD][0] / paper[BASELINE][0]
-    return Power(sd_b, sd_m, len(baseline), len(method), mean_b, relative,
-                 {n: detectable_difference(sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
-                 {n: power_for(relative * mean_b, sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
-                 welch_interval(method, baseline, ALPHA))
-
-
 def _secondary(agg: Aggregates) -> list[SecondaryCell]:
     """The proposed method against the baseline in each secondary cell, Holm over them."""
     cells = [c for c in SECONDARY_CELLS if min(len(agg.values(c, METHOD)),
@@ -402,7 +351,7 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
         agg=agg, counts=counts, others=others, table=table, iqm=iqm,
         verdicts=verdicts, sweep=sweep,
         listed=[m for m in others if m not in taus],
-        power=_power(agg.values(PRIMARY_CELL, BASELINE), agg.values(PRIMARY_CELL, METHOD),
+        power=primary_power(agg.values(PRIMARY_CELL, BASELINE), agg.values(PRIMARY_CELL, METHOD),
                      paper),
         equal_tracking=[r for r in equal_tracking or [] if r["method"] == METHOD],
         secondary=secondary, equal=_equal(equal_tracking or [], ancova or []),
