@@ -278,13 +278,16 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
         "difference of 14 crashes (13 % of uniform's 110) with 80 % power, 10 seeds each 10 " \
         "(9 %); the paper's relative difference (−42 %, 47 crashes here) is found with 100 % " \
         "power at 5 seeds and 100 % at 10 (`python bench/study_power.py a/study` for" in text
-    # deimos − uniform -95, SE sqrt(25 / 3 + 100 / 3) = 6.45 on 2.94 Welch degrees of
-    # freedom: [-95 ∓ t 6.45], wholly below the paper's -42 % of 110.
-    t975 = stats.t.ppf(0.975, (125 / 3) ** 2 / ((25 / 3) ** 2 / 2 + (100 / 3) ** 2 / 2))
-    low, high = -95 - t975 * (125 / 3) ** 0.5, -95 + t975 * (125 / 3) ** 0.5
-    assert f"The Welch 95 % CI of deimos − uniform there so far, [{low:+.1f}, {high:+.1f}], " \
-        "lies below the paper's relative difference (-47): a larger reduction than the " \
-        "paper's (a reading beside the plan's verdicts, not one of them)." in text
+    # The paper's ratio, 120.65 / 209.60 = 0.58: deimos's 10, 15, 20 against 0.58 × uniform's
+    # 100, 110, 120 (57.6, 63.3, 69.1), Welch: about -48 ± 12, wholly below 0.
+    ratio = 120.65 / 209.60
+    ci = stats.ttest_ind([10, 15, 20], [ratio * v for v in (100, 110, 120)],
+                         equal_var=False).confidence_interval(0.95)
+    assert ci.high < 0
+    assert "Against the paper's ratio (deimos at 58 % of uniform's crashes), the Welch 95 % CI " \
+        f"of deimos − 0.58 × uniform there, [{ci.low:+.1f}, {ci.high:+.1f}], lies below 0: a " \
+        "larger reduction than the paper's, at α = 0.05 (a reading beside the plan's " \
+        "verdicts, not one of them)." in text
     assert "The other methods there: `deimos-canonical` 1010.0 ± 5.8 (n = 3; runs 1000.0, " \
         "1010.0, 1020.0; P(deimos fewer) = 1.00); `rnd` 510.0 ± 5.8" in text
     # canonical at 0, 1, 2 on easy: far below deimos (t = 19, p = 0.003 < 0.05 / 6) and rnd,
@@ -392,11 +395,10 @@ def test_markers_in_a_fence_or_mid_line_do_not_count_and_crlf_is_kept(tmp_path: 
 
 
 @pytest.mark.parametrize(("low", "high", "reading"), [
-    (-30.0, 10.0, "short"), (-50.0, 10.0, "within"), (-45.0, -41.0, "within"),
-    (-60.0, -42.5, "beyond"), (float("nan"), float("nan"), "none")])
-def test_the_power_line_sets_the_interval_beside_the_papers_difference(
+    (3.0, 10.0, "short"), (-5.0, 10.0, "within"), (-5.0, 0.0, "within"),
+    (-60.0, -0.5, "beyond"), (float("nan"), float("nan"), "none")])
+def test_the_power_line_reads_the_papers_ratio_by_its_interval_against_0(
         low: float, high: float, reading: str) -> None:
-    # The paper's 42 % fewer of a baseline mean of 100: a difference of -42.
-    power = Power(10.0, 10.0, 3, 3, 100.0, 0.42, {}, {}, Difference(-10.0, low, high, 0.5))
-    assert power.paper_difference == pytest.approx(-42.0)
+    power = Power(10.0, 10.0, 3, 3, 100.0, 0.42, {}, {}, Difference(1.0, low, high, 0.5))
+    assert power.paper_ratio == pytest.approx(0.58)
     assert power.paper_reading == reading

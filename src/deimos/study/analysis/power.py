@@ -2,8 +2,9 @@
 
 The power line of the report: the runs' spreads give the difference found with 80 % power at
 :data:`~deimos.study.analysis.verdict_rules.POWER_SEEDS` seeds, and the power for the paper's
-relative difference scaled to the study's crashes; the Welch interval of the difference is
-set beside that scaled difference, a reading beside the plan's verdicts.
+relative difference scaled to the study's crashes. Beside them, the paper's ratio is tested
+directly (Welch, method against the baseline's runs scaled by the ratio), a reading beside
+the plan's verdicts, not one of them.
 """
 
 from __future__ import annotations
@@ -37,24 +38,25 @@ class Power:
     power: dict[int, float]
     """Seeds per method -> the power for the paper's relative difference."""
     welch: Difference
-    """method − baseline there, Welch 95 % interval: set beside the paper's difference."""
+    """method − (1 − ``paper_relative``) · baseline there, per run, with its Welch interval at
+    :data:`~deimos.study.analysis.verdict_rules.ALPHA`: a test of the paper's ratio."""
 
     @property
-    def paper_difference(self) -> float:
-        """The paper's relative difference in this study's crashes (method − baseline)."""
-        return -self.paper_relative * self.mean_baseline
+    def paper_ratio(self) -> float:
+        """The paper's method crashes as a share of the baseline's (1 − ``paper_relative``)."""
+        return 1 - self.paper_relative
 
     @property
     def paper_reading(self) -> str:
-        """Where the interval lies against the paper's difference.
+        """Where the interval of method − ratio · baseline lies against 0.
 
-        ``within`` it, ``short`` of it (a reduction that large is ruled out), ``beyond`` it
-        (a larger one), or ``none`` where the runs have no spread to give an interval.
+        ``within`` (it holds 0: the paper's ratio is not ruled out), ``short`` (above 0: a
+        reduction as large as the paper's is ruled out), ``beyond`` (below 0: a larger one),
+        or ``none`` where the runs have no spread to give an interval.
         """
-        d = self.paper_difference
         if math.isnan(self.welch.low) or math.isnan(self.welch.high):
             return "none"
-        return "short" if self.welch.low > d else "beyond" if self.welch.high < d else "within"
+        return "short" if self.welch.low > 0 else "beyond" if self.welch.high < 0 else "within"
 
 
 def primary_power(baseline: list[float], method: list[float],
@@ -70,4 +72,4 @@ def primary_power(baseline: list[float], method: list[float],
     return Power(sd_b, sd_m, len(baseline), len(method), mean_b, relative,
                  {n: detectable_difference(sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
                  {n: power_for(relative * mean_b, sd_b, sd_m, n, ALPHA) for n in POWER_SEEDS},
-                 welch_interval(method, baseline, ALPHA))
+                 welch_interval(method, [(1 - relative) * b for b in baseline], ALPHA))

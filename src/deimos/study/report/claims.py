@@ -223,9 +223,9 @@ def _power_line(j: Judgement, study: str) -> str:
         paper=100 * p.paper_relative, paper_crashes=p.paper_relative * p.mean_baseline,
         power0=100 * p.power[n0], power1=100 * p.power[n1], study=study,
         interval="" if p.paper_reading == "none" else t.POWER_INTERVAL.format(
-            method=METHOD, baseline=BASELINE, low=p.welch.low, high=p.welch.high,
-            reading=t.POWER_READING[p.paper_reading].format(
-                paper_difference=p.paper_difference)))
+            method=METHOD, baseline=BASELINE, ratio_pct=100 * p.paper_ratio, ratio=p.paper_ratio,
+            level=100 * (1 - ALPHA), low=p.welch.low, high=p.welch.high,
+            reading=t.POWER_READING[p.paper_reading].format(alpha=ALPHA)))
 
 
 def _plan_line(j: Judgement) -> str:

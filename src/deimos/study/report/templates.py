@@ -256,15 +256,14 @@ POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, wi
          "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
          "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
          "{n1} (`python bench/study_power.py {study}` for other counts).{interval}")
-POWER_INTERVAL = (" The Welch 95 % CI of {method} − {baseline} there so far, [{low:+.1f}, "
-                  "{high:+.1f}], {reading} (a reading beside the plan's verdicts, not one of "
-                  "them).")
+POWER_INTERVAL = (" Against the paper's ratio ({method} at {ratio_pct:.0f} % of {baseline}'s "
+                  "crashes), the Welch {level:g} % CI of {method} − {ratio:.2f} × {baseline} "
+                  "there, [{low:+.1f}, {high:+.1f}], {reading} (a reading beside the plan's "
+                  "verdicts, not one of them).")
 POWER_READING = {
-    "within": "holds the paper's relative difference ({paper_difference:+.0f})",
-    "short": "lies above the paper's relative difference ({paper_difference:+.0f}): a "
-             "reduction that large is ruled out",
-    "beyond": "lies below the paper's relative difference ({paper_difference:+.0f}): a larger "
-              "reduction than the paper's"}
+    "within": "holds 0: the paper's ratio is not ruled out",
+    "short": "lies above 0: a reduction as large as the paper's is ruled out at α = {alpha}",
+    "beyond": "lies below 0: a larger reduction than the paper's, at α = {alpha}"}
 POWER_NO_CRASHES = ("Power at {cell_text}: {baseline}'s {n_b} runs did not crash there, so a "
                     "relative difference (the paper's −{paper:.0f} %) is no number of crashes "
                     "and no power is computed.")
