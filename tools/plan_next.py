@@ -1,6 +1,6 @@
 """The next runs of a pre-registered study, and the ``deimos study`` command that runs them.
 
-Run:  python tools/plan_next.py RESULTS RUNS [--worktree WT] [--all]
+Run:  python tools/plan_next.py RESULTS RUNS [--worktree WT] [--all | --units N]
 
 RESULTS is the study's results folder in this checkout (``results/v2/quad-arm``), holding its
 ``PLAN.md``; RUNS is where the study trains (its ``--out``). The plan's ``seeds`` line gives
@@ -11,7 +11,8 @@ A run is done where ``done.json`` is in RESULTS or in RUNS.
 
 It prints the next unit (at most two runs) and its command: the plan's own ``deimos study``
 command (its fenced ``bash`` block) restricted to those runs, so that the study stops by
-itself when they are done and no run starts that a session's end would cut off. The command
+itself when they are done and no run starts that a session's end would cut off (``--units``
+gives that up for the units it joins). The command
 must run from the commit that added PLAN.md (printed), so that every run has the plan's code:
 with ``--worktree WT``, a clean worktree at that commit (checked), the command runs WT's code
 (``PYTHONPATH=WT/src python -m deimos.cli study ...``) whatever ``deimos`` is installed.
@@ -19,7 +20,8 @@ with ``--worktree WT``, a clean worktree at that commit (checked), the command r
 next N units where one study runs them in the plan's order (pairs whose runs make every
 method at every seed, such as ``cl`` and ``rnd`` seeds 0-2), so that no unit waits for a
 person to start it, and their hours. It also prints how long the finished runs
-took, and the hours the units to go would take: the median pair's time for a unit not started,
+took, and the hours the units to go would take: the median pair's time (its slower run's) for
+a unit not started,
 and for a started one what the finished runs took after the iteration it has reached (its
 last row while it runs, else its newest checkpoint, where it resumes).
 """
@@ -37,6 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from deimos.rundir import latest_checkpoint
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
 from deimos.study.grid.machine_time import (
     MAX_GAP_MIN,
@@ -250,16 +253,17 @@ def run_minutes(spans: dict[str, list[Span]],
 def unit_minutes(spans: dict[str, list[Span]], plan_units: list[list[Run]]) -> list[float]:
     """Minutes of machine time each finished pair of the plan took, its two runs at once.
 
-    A pair's time is the union of its runs' spans (first start to last end, stops left out).
-    Runs are grouped by the plan's units, so that a pair starting while the last one's
-    evaluation ends is not counted as one unit with it; runs alone and unfinished pairs are
-    left out.
+    A pair's time is its slower run's, on that run's clock (stops left out): a pair started
+    together holds both cores until then. Not the union of the two runs' spans, which in a
+    study running several units (``--units``) also counts the time in which a run of the
+    unit before held the other core. Runs are grouped by the plan's units; runs alone and
+    unfinished pairs are left out.
     """
     found = []
     for unit in plan_units:
         own = [spans.get(str(r)) for r in unit]
         if len(own) == 2 and own[0] and own[1] and _beside(own[0], own[1]):
-            found.append(union_seconds([*own[0], *own[1]]) / 60)
+            found.append(max(union_seconds(own[0]), union_seconds(own[1])) / 60)
     return found
 
 
@@ -279,17 +283,18 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 def reached(run: Path) -> int | None:
     """The iteration a run has reached; None where it has not started or cannot be read.
 
-    A running run (``deimos status``'s state) has reached its last ``progress.csv`` row; any
-    other resumes from its newest checkpoint, so that is where its time left starts (None
-    without a checkpoint: it starts over). A run cut mid-write (the study repairs it on
-    resume) counts as not started.
+    A running run (``deimos status``'s state: its lock names a live process here) has
+    reached its last ``progress.csv`` row; any other (stopped, without a lock, or held on
+    another host) is counted from its newest checkpoint, where a resume starts (None without
+    one: it starts over). So is a run whose files ``deimos status`` cannot read.
     """
     if not (run / "config.json").is_file():
         return None
     try:
         status = run_status(run)
-    except ValueError:
-        return None
+    except (OSError, ValueError):
+        found = latest_checkpoint(run)
+        return int(found.stem.removeprefix("model_")) if found else None
     if status.state == "running":
         return status.iterations_done - 1 if status.iterations_done else None
     return status.checkpoint
@@ -338,27 +343,31 @@ def unit_left(unit: list[Run], runs: Path, clocks: dict[str, dict[int, float]],
 def left_line(left: list[float], paired: list[float]) -> str:
     """The machine time of the units to go (``left``, minutes each), and the median pair's."""
     units = len(left)
-    return (f"At {statistics.median(paired):.0f} min a unit (the median pair's machine time), "
+    return (f"At {statistics.median(paired):.0f} min a unit (the median pair's slower run), "
             f"less what the started runs have done, the {units} "
             f"{'units' if units != 1 else 'unit'} to go "
             f"{'take' if units != 1 else 'takes'} about {sum(left) / 60:.1f} h.")
 
 
 def main() -> None:
-    """Print the next unit of the study and its command (or every unit with ``--all``)."""
+    """Print the next unit of the study and its command, with the hours to go.
+
+    ``--units``: the next units that one command runs; ``--all``: every unit, each with its own.
+    """
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", type=Path, help="the study's results folder (its PLAN.md)")
     parser.add_argument("runs", type=Path, help="where the study trains (its --out)")
     parser.add_argument("--worktree", type=Path, help="a clean worktree at the plan's commit")
     parser.add_argument("--all", action="store_true", help="list every unit still to go")
-    parser.add_argument("--units", type=int, default=1, metavar="N",
+    parser.add_argument("--units", type=int, metavar="N",
                         help="one command for the next N units where one study can run them "
                              "in order (default 1)")
     args = parser.parse_args()
-    if args.units < 1:
+    if args.units is not None and args.units < 1:
         parser.error(f"--units {args.units}: give 1 or more")
-    if args.all and args.units != 1:
+    if args.all and args.units is not None:
         parser.error("--all lists every unit on its own; leave --units out with it")
+    asked = 1 if args.units is None else args.units
     plan = args.results / PLAN_FILE
     try:
         if not plan.is_file():
@@ -381,7 +390,7 @@ def main() -> None:
     prefix = []
     if args.worktree is not None:
         prefix = [f"PYTHONPATH={args.worktree.resolve() / 'src'}", "python", "-m", "deimos.cli"]
-    first = batch(todo, args.units)
+    first = batch(todo, asked)
     shown = [[u] for u in todo] if args.all else [first]
     for group in shown:
         unit = flat(group)
@@ -392,11 +401,11 @@ def main() -> None:
         if prefix:
             line = [*prefix, *line[1:]]
         print(f"{', '.join(map(str, unit))}: {shlex.join(line)}")
-    if not args.all and len(first) < min(args.units, len(todo)):
+    if not args.all and len(first) < min(asked, len(todo)):
         after = todo[len(first)]
-        print(f"It holds {len(first)} of the {args.units} units asked for: "
-              f"{', '.join(map(str, after))} needs a command of "
-              f"{'its own' if len(after) < 2 or len(first[0]) < 2 else 'their own'}.")
+        print(f"It holds {len(first)} of the {min(asked, len(todo))} units asked for: "
+              f"{', '.join(map(str, after))} "
+              f"{'needs a command of its own' if len(after) < 2 else 'need one of their own'}.")
     if args.worktree is None:
         print(f"Run it from a worktree at {commit[:7]}, the commit that added {plan}.")
     if minutes:
@@ -412,7 +421,7 @@ def main() -> None:
             print(left_line(left, pairs))
             if len(first) > 1:
                 print(f"The command above runs {len(first)} units: about "
-                      f"{sum(left[:len(first)]) / 60:.1f} h.")
+                      f"{sum(left[:len(first)]) / 60:.1f} h, one after the other.")
 
 
 if __name__ == "__main__":

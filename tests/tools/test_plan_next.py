@@ -98,13 +98,18 @@ def test_a_batch_joins_pairs_while_one_study_runs_them_in_the_plans_order(
         pn.plan_command("# a plan\n```bash\necho hi\n```\n")
 
 
-def _plan_repo(tmp_path: Path) -> Path:
+def _plan_repo(tmp_path: Path, seeds: str = "uniform 2; deimos 2; cl 1") -> Path:
     results = tmp_path / "repo" / "results" / "v2"
     results.mkdir(parents=True)
     (results / "PLAN.md").write_text(PLAN.replace(
         "seeds: uniform 10; deimos 10; deimos-minmax-threshold 5; cl 3; rnd 3; "
-        "deimos-canonical 3; deimos-min-threshold 3", "seeds: uniform 2; deimos 2; cl 1"))
+        "deimos-canonical 3; deimos-min-threshold 3", f"seeds: {seeds}"))
     return results
+
+
+def _commit(repo: Path) -> None:
+    for args in (["init", "-q"], ["add", "."], ["commit", "-q", "-m", "plan"]):
+        subprocess.run(["git", "-C", str(repo), *args], check=True, env={**os.environ, **GIT})
 
 
 def _next(results: Path, runs: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -145,7 +150,7 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
         "their clocks."
     # The pair ran 0-30 min; deimos seed 1 and cl seed 0, each alone and not started, take the
     # median run's 25 min each.
-    assert lines[4] == "At 30 min a unit (the median pair's machine time), less what the " \
+    assert lines[4] == "At 30 min a unit (the median pair's slower run), less what the " \
         "started runs have done, the 2 units to go take about 0.8 h."
     assert [x.split(":")[0] for x in _next(results, runs, "--all").stdout.splitlines()[1:3]] == \
         ["deimos/seed1", "cl/seed0"]
@@ -153,9 +158,11 @@ def test_the_next_unit_skips_what_is_done_and_runs_from_the_plans_commit(
     lines = _next(results, runs, "--units", "2").stdout.splitlines()
     assert lines[1].startswith("deimos/seed1: ")
     assert lines[2] == "It holds 1 of the 2 units asked for: cl/seed0 needs a command of its own."
+    lines = _next(results, runs, "--units", "9").stdout.splitlines()  # 2 units left
+    assert lines[2] == "It holds 1 of the 2 units asked for: cl/seed0 needs a command of its own."
     assert "The command above runs" not in "".join(lines)
     for bad, why in ((["--units", "0"], "--units 0: give 1 or more"),
-                     (["--units", "2", "--all"], "leave --units out with it")):
+                     (["--units", "1", "--all"], "leave --units out with it")):
         refused = _next(results, runs, *bad)
         assert refused.returncode == 2 and why in refused.stderr
     # From a worktree at the plan's commit, the command runs that worktree's code.
@@ -212,10 +219,10 @@ def test_the_minutes_tell_runs_beside_another_from_runs_alone(
     assert running == [[(3000.0, 4200.0)], [(100.0, 200.0)]]
     assert pn.run_minutes(pn.finished_spans(tmp_path), running) == {True: [30.0, 70.0, 20.0]}
     assert pn.left_line([45.0], [30.0, 20.0, 40.0]) == "At 30 min a unit (the median pair's " \
-        "machine time), less what the started runs have done, the 1 unit to go takes about 0.8 h."
+        "slower run), less what the started runs have done, the 1 unit to go takes about 0.8 h."
 
 
-def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_it_ends(
+def test_a_pairs_machine_time_is_its_slower_runs_even_where_the_next_pair_overlaps_it(
         pn: ModuleType, tmp_path: Path, finish: Callable[..., None]) -> None:
     # Seed 0's pair (0-20 and 10-40 min), seed 1's starting at 39 min (39-80 and 45-70 min),
     # and m's seed 4, alone (100-130 min).
@@ -229,9 +236,10 @@ def test_a_pairs_machine_time_is_its_own_even_where_the_next_pair_starts_before_
         (tmp_path / name / "progress.csv").write_text("iteration,time\n" + rows)
         (tmp_path / name / "done.json").write_text(f'{{"finished": {end}}}')
     found = pn.finished_spans(tmp_path)
-    assert pn.unit_minutes(found, plan) == [40.0, 41.0]  # one per pair; m alone left out
+    # One per pair, its slower run's clock (deimos's 30 min, uniform's 41); m alone left out.
+    assert pn.unit_minutes(found, plan) == [30.0, 41.0]
     (tmp_path / "deimos" / "seed1" / "done.json").unlink()  # an unfinished pair: left out
-    assert pn.unit_minutes(pn.finished_spans(tmp_path), plan) == [40.0]
+    assert pn.unit_minutes(pn.finished_spans(tmp_path), plan) == [30.0]
     assert pn.unit_minutes({}, plan) == []
 
 
@@ -273,6 +281,10 @@ def test_a_started_unit_counts_what_the_finished_runs_took_after_its_iteration(
     with RunLock(run):
         assert pn.reached(run) == 3  # running: its last row
     (run / "checkpoints" / "model_2.pt").unlink()
+    config = (run / "config.json").read_text()
+    (run / "config.json").write_text("{not json")  # deimos status cannot read it
+    assert pn.reached(run) == 1  # still counted from its newest checkpoint
+    (run / "config.json").write_text(config)
     unit = [pn.Run("uniform", 1), pn.Run("deimos", 1)]
     # Uniform resumes from iteration 1 (18.5 min left), deimos not started: the median whole
     # run (19 and 20 min).
@@ -287,3 +299,29 @@ def test_a_started_unit_counts_what_the_finished_runs_took_after_its_iteration(
     pair = [pn.Run("cl", 0), pn.Run("cl", 1)]
     assert pn.unit_left(pair, runs, clocks, spans, 50.0) == 50.0  # a pair not started
     assert pn.unit_left(pair[:1], runs, clocks, spans, 50.0) == 19.5  # a run alone
+
+
+def test_units_joins_the_next_pairs_into_one_study_and_gives_their_hours(
+        tmp_path: Path, finish: Callable[..., None]) -> None:
+    results = _plan_repo(tmp_path, "uniform 3; deimos 3; cl 1")
+    _commit(results.parents[1])
+    runs = tmp_path / "runs"
+    # Seed 0's pair finished: 20 and 30 min, so a pair takes its slower run's 30 min.
+    finish(results, "uniform/seed0", "deimos/seed0")
+    for name, end in (("uniform/seed0", 1200), ("deimos/seed0", 1800)):
+        rows = "".join(f"{i},{t}\n" for i, t in enumerate(range(0, end + 1, 120)))
+        (results / name / "progress.csv").write_text("iteration,time\n" + rows)
+        (results / name / "done.json").write_text(f'{{"finished": {end}}}')
+    done = _next(results, runs, "--units", "2")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    name, _, cmd = lines[1].partition(": ")
+    assert name == "uniform/seed1, deimos/seed1, uniform/seed2, deimos/seed2"
+    words = shlex.split(cmd)
+    assert words[words.index("--samplers") + 1] == "uniform,deimos"
+    assert words[words.index("--seeds") + 1] == "1,2" and words[words.index("--workers") + 1] == "2"
+    assert lines[-1] == "The command above runs 2 units: about 1.0 h, one after the other."
+    # Three asked for: cl seed 0, alone on both cores, is not joined.
+    lines = _next(results, runs, "--units", "3").stdout.splitlines()
+    assert lines[1].partition(": ")[0] == name
+    assert lines[2] == "It holds 2 of the 3 units asked for: cl/seed0 needs a command of its own."
