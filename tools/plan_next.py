@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from deimos.rundir import latest_checkpoint
+from deimos.rundir import checkpoint_iteration, latest_checkpoint
 from deimos.study.analysis.plan import PLAN_FILE, parse_plan
 from deimos.study.grid.machine_time import (
     MAX_GAP_MIN,
@@ -294,7 +294,7 @@ def reached(run: Path) -> int | None:
         status = run_status(run)
     except (OSError, ValueError):
         found = latest_checkpoint(run)
-        return int(found.stem.removeprefix("model_")) if found else None
+        return checkpoint_iteration(found) if found else None
     if status.state == "running":
         return status.iterations_done - 1 if status.iterations_done else None
     return status.checkpoint

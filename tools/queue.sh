@@ -115,13 +115,13 @@ done
 import sys
 from pathlib import Path
 
-from deimos.rundir import latest_checkpoint, truncate_logs
+from deimos.rundir import checkpoint_iteration, latest_checkpoint, truncate_logs
 
 for run in sorted(Path(sys.argv[1]).glob("*/seed*")):
     ckpt = latest_checkpoint(run)
     if not (run / "done.json").exists() and ckpt is not None:
         print(f"{run}: cut back to {ckpt.name}")
-        truncate_logs(run, int(ckpt.stem.removeprefix("model_")))
+        truncate_logs(run, checkpoint_iteration(ckpt))
 EOF
 
 # The queue's runs and the choice of what to start next live in tools/queue_plan.py. Each of

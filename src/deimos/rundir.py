@@ -9,7 +9,7 @@
 - :func:`truncate_logs`: after a resume from the checkpoint of iteration ``k``, rows and records
   past ``k`` (and a partial last line) are dropped, so no iteration appears twice.
 - :func:`list_checkpoints`, :func:`latest_checkpoint`: the run's ``checkpoints/model_<i>.pt``
-  by iteration (without loading torch).
+  by iteration (without loading torch); :func:`checkpoint_iteration`: a checkpoint's ``i``.
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ from typing import Any, TextIO
 
 from deimos.atomic import write_text_atomic
 
-__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume", "differing_fields",
-           "latest_checkpoint", "list_checkpoints", "lock_holder", "truncate_logs"]
+__all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume",
+           "checkpoint_iteration", "differing_fields", "latest_checkpoint", "list_checkpoints",
+           "lock_holder", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
@@ -54,6 +55,14 @@ def list_checkpoints(out: str | Path) -> list[Path]:
     found = [(int(m.group(1)), p) for p in folder.glob("model_*.pt")
              if (m := _CKPT.search(p.name))]
     return [p for _, p in sorted(found)]
+
+
+def checkpoint_iteration(path: str | Path) -> int:
+    """The iteration of a ``model_<i>.pt`` checkpoint, from its name; ValueError otherwise."""
+    m = _CKPT.search(Path(path).name)
+    if m is None:
+        raise ValueError(f"{path} is not named as a checkpoint, model_<iteration>.pt")
+    return int(m.group(1))
 
 
 def latest_checkpoint(out: str | Path) -> Path | None:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from deimos.cli import main
-from deimos.rundir import RunLock, RunLockedError, check_resume, truncate_logs
+from deimos.rundir import RunLock, RunLockedError, check_resume, checkpoint_iteration, truncate_logs
 from deimos.study import StudyConfig, run_study
 from deimos.train import EvalConfig, PPOConfig, TrainConfig, latest_checkpoint, train
 
@@ -138,6 +138,9 @@ def test_a_broken_newest_checkpoint_is_skipped_named_and_kept(
     assert "skipped model_7.pt" in err and "model_7.pt.corrupt" in err
     assert (out / "checkpoints" / "model_7.pt.corrupt").exists()
     assert latest_checkpoint(out) == out / "checkpoints" / "model_9.pt"
+    assert checkpoint_iteration(latest_checkpoint(out)) == 9
+    with pytest.raises(ValueError, match=r"model_7\.pt\.corrupt is not named as a checkpoint"):
+        checkpoint_iteration(out / "checkpoints" / "model_7.pt.corrupt")
     assert iterations(out)[0] == list(range(10))
 
 

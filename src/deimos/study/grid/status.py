@@ -28,7 +28,7 @@ from pathlib import Path
 from rich import box
 from rich.table import Table
 
-from deimos.rundir import latest_checkpoint, lock_holder
+from deimos.rundir import checkpoint_iteration, latest_checkpoint, lock_holder
 from deimos.train.config import saved_iterations
 from deimos.train.progress import progress_column
 
@@ -99,7 +99,7 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
         method=run.parent.name, seed=seed,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
         iterations_done=max(rows, default=-1) + 1, iterations_total=total,
-        checkpoint=int(ckpt.stem[6:]) if ckpt else None, last_write_s=last_write,
+        checkpoint=checkpoint_iteration(ckpt) if ckpt else None, last_write_s=last_write,
         iterations_per_min=_pace(rows, recent), host=host)
 
 
