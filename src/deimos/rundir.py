@@ -3,7 +3,9 @@
 - :class:`RunLock`: an exclusive ``fcntl.flock`` on ``<dir>/.lock`` held while a run (or a
   study) works in the directory; a second process is refused with the holder's PID and host
   (:func:`lock_holder`), which the file holds only while the lock is held. The kernel
-  drops the lock when its process dies, so a killed run never blocks the next one.
+  drops the lock when its process dies, so a killed run never blocks the next one;
+  :func:`lock_held` asks the kernel whether anyone holds it, so a PID reused since is not
+  taken for the run.
 - :func:`check_resume`: a resumed run must be the run the directory holds; the differing fields
   (:func:`differing_fields`) are named before anything is written.
 - :func:`truncate_logs`: after a resume from the checkpoint of iteration ``k``, rows and records
@@ -29,7 +31,7 @@ from deimos.atomic import write_text_atomic
 
 __all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume",
            "checkpoint_iteration", "differing_fields", "latest_checkpoint", "list_checkpoints",
-           "lock_holder", "truncate_logs"]
+           "lock_held", "lock_holder", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
@@ -83,6 +85,31 @@ def lock_holder(text: str) -> tuple[int, str | None] | None:
     except (ValueError, IndexError):
         return None
     return (pid, words[1] if len(words) > 1 else None) if pid > 0 else None
+
+
+_LOCK_TABLE = Path("/proc/locks")
+
+
+def lock_held(path: str | Path) -> bool | None:
+    """Whether a process on this machine holds a ``flock`` on ``path`` now.
+
+    Read from the kernel's lock table (Linux's ``/proc/locks``) without taking the lock, so
+    it cannot race a run that is taking it. None where that table cannot be read (another
+    OS); the caller then has only the PID the file names.
+    """
+    try:
+        table = _LOCK_TABLE.read_text()
+    except OSError:
+        return None
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    # A holder's line reads "<n>: FLOCK ADVISORY WRITE <pid> <maj>:<min>:<inode> ...";
+    # a waiter's has "->" after its number.
+    return any("FLOCK" in words and "->" not in words and key in words
+               for words in (line.split() for line in table.splitlines()))
 
 
 class RunLockedError(RuntimeError):

@@ -42,11 +42,12 @@ def _dead_pid() -> int:
 def test_states_iterations_checkpoints_and_pace(tmp_path: Path) -> None:
     minute = [60.0 * i for i in range(5)]  # iterations 0-4, one a minute
     _run(tmp_path, "uniform", 0, [60.0 * i for i in range(10)], done=True, ckpts=(0, 9))
-    _run(tmp_path, "deimos", 0, minute, lock_pid=_recorded_pid(), ckpts=(0, 2, 4))
+    live = _run(tmp_path, "deimos", 0, minute, ckpts=(0, 2, 4))
     _run(tmp_path, "deimos", 1, minute, lock_pid=_dead_pid())
     _run(tmp_path, "cl", 0, minute)  # from a commit before the run lock: no .lock
     _run(tmp_path, "rnd", 0)
-    runs = {(r.method, r.seed): r for r in study_status(tmp_path)}
+    with RunLock(live):
+        runs = {(r.method, r.seed): r for r in study_status(tmp_path)}
     assert {k: r.state for k, r in runs.items()} == {
         ("uniform", 0): "done", ("deimos", 0): "running", ("deimos", 1): "stopped",
         ("cl", 0): "unfinished", ("rnd", 0): "not started"}
@@ -58,12 +59,6 @@ def test_states_iterations_checkpoints_and_pace(tmp_path: Path) -> None:
     fresh = runs[("rnd", 0)]
     assert (fresh.iterations_done, fresh.checkpoint, fresh.iterations_per_min,
             fresh.last_write_s, fresh.minutes_left) == (0, None, None, None, None)
-
-
-def _recorded_pid() -> int:
-    import os
-
-    return os.getpid()  # this live process holds the "lock"
 
 
 def test_the_pace_skips_a_stop_and_a_resume_counts_once(tmp_path: Path) -> None:
@@ -160,12 +155,13 @@ def test_a_lock_held_on_another_host_shows_as_elsewhere(
     assert lock_holder("") is None and lock_holder("x y") is None and lock_holder("0 h") is None
     # A PID is only checked on its own host: a dead PID elsewhere may be a live run there.
     _run(tmp_path, "deimos", 0, [0.0, 60.0], lock_pid=_dead_pid(), lock_host="node-7")
-    _run(tmp_path, "deimos", 1, [0.0, 60.0], lock_pid=os.getpid(), lock_host=here)
+    live = _run(tmp_path, "deimos", 1, [0.0, 60.0])
     _run(tmp_path, "deimos", 2, [0.0, 60.0], lock_pid=_dead_pid(), lock_host=here)
-    runs = {r.seed: r for r in study_status(tmp_path)}
+    with RunLock(live):
+        runs = {r.seed: r for r in study_status(tmp_path)}
+        main(["status", str(tmp_path)])
     assert [(runs[k].state, runs[k].host) for k in (0, 1, 2)] == [
         ("elsewhere", "node-7"), ("running", None), ("stopped", None)]
-    main(["status", str(tmp_path)])
     out = capsys.readouterr().out
     assert "on node-7" in out and out.strip().endswith("1 running, 1 elsewhere, 1 stopped")
     # The lock records this host, and a second process is refused naming both.
@@ -174,3 +170,49 @@ def test_a_lock_held_on_another_host_shows_as_elsewhere(
         assert lock_holder((run / ".lock").read_text()) == (os.getpid(), here)
         with pytest.raises(RunLockedError, match=f"PID {os.getpid()} on {here}"), RunLock(run):
             pass
+
+
+def test_a_lock_naming_a_reused_pid_is_stopped_unless_the_kernel_cannot_say(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+    import socket
+
+    import deimos.rundir as rundir
+
+    # A killed run's lock still names its PID, and a new process now has it (here: this one).
+    run = _run(tmp_path, "deimos", 0, [0.0, 60.0], lock_pid=os.getpid(),
+               lock_host=socket.gethostname())
+    assert rundir.lock_held(run / ".lock") is False
+    assert run_status(run).state == "stopped"
+    with RunLock(run):
+        assert rundir.lock_held(run / ".lock") is True
+        assert run_status(run).state == "running"
+    assert rundir.lock_held(tmp_path / "no-such.lock") is False
+    # Without the kernel's lock table the live PID is all there is to go on.
+    monkeypatch.setattr(rundir, "_LOCK_TABLE", tmp_path / "no-table")
+    run.joinpath(".lock").write_text(f"{os.getpid()} {socket.gethostname()}\n")
+    assert rundir.lock_held(run / ".lock") is None
+    assert run_status(run).state == "running"
+
+
+def test_the_lock_table_counts_holders_not_waiters(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+
+    import deimos.rundir as rundir
+
+    lock = tmp_path / ".lock"
+    lock.write_text("")
+    st = os.stat(lock)
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    other = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino + 1}"
+    table = tmp_path / "locks"
+    monkeypatch.setattr(rundir, "_LOCK_TABLE", table)
+    table.write_text(f"1: FLOCK  ADVISORY  WRITE 99 {other} 0 EOF\n"
+                     f"1: -> FLOCK  ADVISORY  WRITE 98 {key} 0 EOF\n")
+    assert rundir.lock_held(lock) is False  # another file's holder, and a waiter on this one
+    table.write_text(f"2: POSIX  ADVISORY  WRITE 97 {key} 0 EOF\n")
+    assert rundir.lock_held(lock) is False  # an fcntl record lock is not the run lock
+    table.write_text(f"1: FLOCK  ADVISORY  WRITE 99 {other} 0 EOF\n"
+                     f"2: FLOCK  ADVISORY  WRITE 96 {key} 0 EOF\n")
+    assert rundir.lock_held(lock) is True

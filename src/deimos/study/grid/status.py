@@ -3,8 +3,9 @@
 A long study is watched from another shell: per run, whether it finished, runs, stopped or
 failed, its iteration against its budget, its newest checkpoint (where a resume would start),
 how recently it wrote, its pace over its last iterations and the time left at that pace.
-Nothing here takes a lock or writes a file. A run is *running* when its ``.lock`` names a live
-process on this host (the lock holds a PID and host only while held; runs from commits before
+Nothing here takes a lock or writes a file. A run is *running* when a process on this host
+holds its ``.lock`` (the kernel's lock table says so; where there is none, when the PID the
+lock names is alive: the lock holds a PID and host only while held; runs from commits before
 the run lock have no lock, and show *unfinished* with their last write's age), *elsewhere*
 when it names another host (a Ray cluster's worker), whose processes cannot be checked from
 here, and *failed* when the study's
@@ -28,7 +29,7 @@ from pathlib import Path
 from rich import box
 from rich.table import Table
 
-from deimos.rundir import checkpoint_iteration, latest_checkpoint, lock_holder
+from deimos.rundir import checkpoint_iteration, latest_checkpoint, lock_held, lock_holder
 from deimos.train.config import saved_iterations
 from deimos.train.progress import progress_column
 
@@ -226,7 +227,10 @@ def _state(run: Path, started: bool) -> tuple[str, str | None]:
         holder = None
     if holder is not None and holder[1] not in (None, socket.gethostname()):
         return "elsewhere", holder[1]
-    if holder is not None and _alive(holder[0]):
+    held = lock_held(lock)  # None: no kernel lock table here, so the PID decides
+    if held is None:
+        held = holder is not None and _alive(holder[0])
+    if held:
         return "running", None
     return ("stopped" if started else "not started"), None
 
