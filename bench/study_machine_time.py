@@ -5,7 +5,8 @@ Run:  python bench/study_machine_time.py STUDY [--max-gap 7.5]
 How the clocks are read, and what counts as a stop, is :mod:`deimos.study.grid.machine_time`'s: a
 gap of more than ``--max-gap`` minutes between two of a run's rows is left out, the final
 evaluation always counts. Per run it prints the minutes it ran; then the run-hours and the
-machine time, the hours in which at least one run was running (a pair at once counts once).
+machine time, the hours in which at least one run was running (a pair at once counts once),
+and the final evaluations long enough to hold a stop that no clock shows.
 The README's Results block quotes the same figures at the default gap.
 """
 
@@ -15,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from deimos.study.grid.machine_time import MAX_GAP_MIN, machine_time, union_seconds
+from deimos.study.report.phrases import long_final_note
 
 
 def main() -> None:
@@ -35,6 +37,9 @@ def main() -> None:
               + (f" in {len(spans)} stretches" if len(spans) > 1 else ""))
     print(f"{len(found.spans)} finished run(s): {found.run_hours:.1f} run-hours, "
           f"{found.machine_hours:.1f} h of machine time (gaps over {args.max_gap:g} min left out)")
+    note = long_final_note(found).strip()
+    if note:
+        print(note)
 
 
 if __name__ == "__main__":

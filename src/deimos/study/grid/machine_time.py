@@ -5,7 +5,9 @@ iteration ends) and ``done.json``'s ``finished``. A gap of more than ``max_gap_m
 between two rows is a stop (a session's end, or the study paused while tests or CI ran) and is
 left out; shorter ones count. The default lies between the longest gaps of the committed runs'
 iterations with their evaluations and their shortest pauses (docs/measurements.md). The time
-from the last row to ``finished`` (the final evaluation) always counts. Left out too: each
+from the last row to ``finished`` (the final evaluation) always counts: nothing in it carries a
+clock, so a stop within it cannot be told apart, and :func:`long_final_evaluations` names the
+final evaluations far longer than the others'. Left out too: each
 process's set-up before its first row, and work redone after a resume cut a run's logs back.
 Machine time is the union of all runs' spans: a pair of runs at once counts once.
 """
@@ -14,16 +16,20 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from dataclasses import dataclass
 from pathlib import Path
 
 from deimos.train.progress import progress_column
 
-__all__ = ["MAX_GAP_MIN", "MachineTime", "clock_spans", "machine_time", "run_spans",
-           "stretches", "union_seconds"]
+__all__ = ["LONG_FINAL_FACTOR", "MAX_GAP_MIN", "MachineTime", "clock_spans",
+           "long_final_evaluations", "machine_time", "run_spans", "stretches", "union_seconds"]
 
 MAX_GAP_MIN = 7.5
 """Minutes between two clock readings from which on the gap counts as a stop."""
+
+LONG_FINAL_FACTOR = 3.0
+"""A final evaluation over this many times the runs' median may hold a stop."""
 
 Span = tuple[float, float]
 
@@ -38,6 +44,8 @@ class MachineTime:
     """The runs' spans added up."""
     machine_hours: float
     """The union of every run's spans: the hours in which at least one run ran."""
+    final_minutes: dict[str, float]
+    """Per run, the minutes from its last ``progress.csv`` row to ``finished``."""
 
 
 def stretches(times: list[float], max_gap_s: float) -> list[Span]:
@@ -120,4 +128,25 @@ def machine_time(study: str | Path, max_gap_min: float = MAX_GAP_MIN) -> Machine
         raise ValueError(f"{study} holds no finished run (<method>/seed<k>/done.json)")
     spans = {f"{r.parent.name}/{r.name}": run_spans(r, max_gap_min * 60) for r in runs}
     every = [s for run in spans.values() for s in run]
-    return MachineTime(spans, sum(b - a for a, b in every) / 3600, union_seconds(every) / 3600)
+    final = {name: (run[-1][1] - _last_row(study / name)) / 60 for name, run in spans.items()}
+    return MachineTime(spans, sum(b - a for a, b in every) / 3600, union_seconds(every) / 3600,
+                       final)
+
+
+def _last_row(run: Path) -> float:
+    """The time of the run's last iteration (``progress.csv`` read as :func:`clock_spans`)."""
+    return clock_spans(run / "progress.csv", math.inf)[-1][1]
+
+
+def long_final_evaluations(found: MachineTime, factor: float = LONG_FINAL_FACTOR
+                           ) -> tuple[dict[str, float], float | None]:
+    """The runs whose final evaluation took over ``factor`` times the median, and the median.
+
+    A stop within a final evaluation counts as machine time (no clock shows it); one far
+    longer than the others' most likely holds one. Judged from 3 finished runs on (median None
+    before).
+    """
+    if len(found.final_minutes) < 3:
+        return {}, None
+    median = statistics.median(found.final_minutes.values())
+    return {name: m for name, m in found.final_minutes.items() if m > factor * median}, median

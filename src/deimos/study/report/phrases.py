@@ -8,10 +8,15 @@ from __future__ import annotations
 
 from deimos.study.analysis.analyse import Analysis
 from deimos.study.definition import PRIMARY_CELL, Cell
-from deimos.study.grid.machine_time import MAX_GAP_MIN
+from deimos.study.grid.machine_time import (
+    LONG_FINAL_FACTOR,
+    MAX_GAP_MIN,
+    MachineTime,
+    long_final_evaluations,
+)
 from deimos.study.report import templates as t
 
-__all__ = ["cell_text", "machine_time_lines", "unfinished_note"]
+__all__ = ["cell_text", "long_final_note", "machine_time_lines", "unfinished_note"]
 
 
 def cell_text(cell: Cell) -> str:
@@ -37,4 +42,15 @@ def machine_time_lines(a: Analysis, study: str) -> list[str]:
         return []
     return [t.MACHINE_TIME.format(
         runs=len(found.spans), machine=found.machine_hours, run=found.run_hours,
-        command=f"python bench/study_machine_time.py {study}", gap=MAX_GAP_MIN), ""]
+        command=f"python bench/study_machine_time.py {study}", gap=MAX_GAP_MIN)
+        + long_final_note(found), ""]
+
+
+def long_final_note(found: MachineTime) -> str:
+    """`` " The final evaluation of `uniform/seed6` took 27.9 min, ..."``; "" where none."""
+    long, median = long_final_evaluations(found)
+    if not long:
+        return ""
+    return t.LONG_FINAL.format(runs=", ".join(f"`{name}`" for name in long),
+                               minutes=", ".join(f"{m:.1f}" for m in long.values()),
+                               factor=LONG_FINAL_FACTOR, median=median)
