@@ -283,7 +283,7 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 def reached(run: Path) -> int | None:
     """The iteration a run has reached; None where it has not started or cannot be read.
 
-    A running run (``deimos status``'s state: its lock names a live process here) has
+    A running run (``deimos status``'s state: a process here holds its lock) has
     reached its last ``progress.csv`` row; any other (stopped, without a lock, or held on
     another host) is counted from its newest checkpoint, where a resume starts (None without
     one: it starts over). So is a run whose files ``deimos status`` cannot read.

@@ -30,8 +30,8 @@ from typing import Any, TextIO
 from deimos.atomic import write_text_atomic
 
 __all__ = ["RESUMABLE_FIELDS", "RunLock", "RunLockedError", "check_resume",
-           "checkpoint_iteration", "differing_fields", "latest_checkpoint", "list_checkpoints",
-           "lock_held", "lock_holder", "truncate_logs"]
+           "checkpoint_iteration", "device_key", "differing_fields", "latest_checkpoint",
+           "list_checkpoints", "lock_held", "lock_holder", "truncate_logs"]
 
 RESUMABLE_FIELDS = frozenset({"steps", "resume", "override", "progress", "threads", "out"})
 """TrainConfig fields a resume may change: the budget (to extend a run), whether to show
@@ -94,8 +94,10 @@ def lock_held(path: str | Path) -> bool | None:
     """Whether a process on this machine holds a ``flock`` on ``path`` now.
 
     Read from the kernel's lock table (Linux's ``/proc/locks``) without taking the lock, so
-    it cannot race a run that is taking it. None where that table cannot be read (another
-    OS); the caller then has only the PID the file names.
+    it cannot race a run that is taking it. None where the table cannot say: none to read
+    (another OS), or a holder with the file's inode on another device number (btrfs and
+    overlayfs may report another device to ``stat`` than the table's); the caller then has
+    only the PID the file names. Locks of processes in another PID namespace are not listed.
     """
     try:
         table = _LOCK_TABLE.read_text()
@@ -105,11 +107,20 @@ def lock_held(path: str | Path) -> bool | None:
         st = os.stat(path)
     except OSError:
         return False
-    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
     # A holder's line reads "<n>: FLOCK ADVISORY WRITE <pid> <maj>:<min>:<inode> ...";
     # a waiter's has "->" after its number.
-    return any("FLOCK" in words and "->" not in words and key in words
-               for words in (line.split() for line in table.splitlines()))
+    held = [words[5] for words in (line.split() for line in table.splitlines())
+            if len(words) > 5 and words[1] == "FLOCK"]
+    if device_key(st.st_dev, st.st_ino) in held:
+        return True
+    if any(k.rsplit(":", 1)[-1] == str(st.st_ino) for k in held):
+        return None
+    return False
+
+
+def device_key(st_dev: int, st_ino: int) -> str:
+    """A file's ``<major>:<minor>:<inode>`` as ``/proc/locks`` prints it (device in hex)."""
+    return f"{os.major(st_dev):02x}:{os.minor(st_dev):02x}:{st_ino}"
 
 
 class RunLockedError(RuntimeError):

@@ -33,7 +33,7 @@ def _finished_run(run: Path, times: range | list[float], finished: float) -> Non
 
 
 def test_a_final_evaluation_long_enough_to_hold_a_stop_is_named(tmp_path: Path) -> None:
-    # Final evaluations of 4, 5, 6 and 25 min (median 5.5; 3 x 5.5 = 16.5): the last is named.
+    # Final evaluations of 4, 5, 6 and 25 min: median 5.5, bound max(3 x 5.5, 5.5 + 7.5) = 16.5.
     for k, final in enumerate((4, 5, 6, 25)):
         _finished_run(tmp_path / f"m/seed{k}", [0.0, 60.0], 60.0 + 60 * final)
     found = machine_time(tmp_path)
@@ -41,8 +41,22 @@ def test_a_final_evaluation_long_enough_to_hold_a_stop_is_named(tmp_path: Path) 
     assert (long, median) == ({"m/seed3": pytest.approx(25.0)}, pytest.approx(5.5))
     assert long_final_evaluations(found, factor=5) == ({}, pytest.approx(5.5))
     assert long_final_note(found) == (
-        " The final evaluation of `m/seed3` took 25.0 min, over 3 times the runs' median of"
-        " 5.5: a stop within it, which no clock shows, counts.")
+        " The final evaluation of `m/seed3` (25.0 min) took over 3 times the runs' median of"
+        " 5.5 min: it may hold a stop, which no clock shows and which counts.")
+    _finished_run(tmp_path / "m/seed4", [0.0, 60.0], 60.0 + 60 * 30)  # median 6: bound 18
+    assert long_final_note(machine_time(tmp_path)) == (
+        " The final evaluations of `m/seed3` (25.0 min) and `m/seed4` (30.0 min) took over 3"
+        " times the runs' median of 6.0 min: each may hold a stop, which no clock shows and"
+        " which counts.")
+
+
+def test_short_final_evaluations_are_not_named(tmp_path: Path) -> None:
+    # Medians near 0 (no final evaluation, tiny runs): 0, 0, 0.5 and 7 min; the bound is
+    # max(3 x 0.25, 0.25 + 7.5) = 7.75, so none is named, though 7 is 28 times the median.
+    for k, final in enumerate((0, 0, 0.5, 7)):
+        _finished_run(tmp_path / f"m/seed{k}", [0.0, 60.0], 60.0 + 60 * final)
+    assert long_final_evaluations(machine_time(tmp_path)) == ({}, pytest.approx(0.25))
+    assert long_final_note(machine_time(tmp_path)) == ""
 
 
 def test_machine_time_of_a_pair_and_a_run_alone(tmp_path: Path) -> None:

@@ -201,11 +201,13 @@ def test_the_lock_table_counts_holders_not_waiters(
 
     import deimos.rundir as rundir
 
+    assert rundir.device_key(os.makedev(0xFE, 0), 5522302) == "fe:00:5522302"
+    assert rundir.device_key(os.makedev(259, 300), 7) == "103:12c:7"
     lock = tmp_path / ".lock"
     lock.write_text("")
     st = os.stat(lock)
-    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
-    other = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino + 1}"
+    key = rundir.device_key(st.st_dev, st.st_ino)
+    other = rundir.device_key(st.st_dev, st.st_ino + 1)
     table = tmp_path / "locks"
     monkeypatch.setattr(rundir, "_LOCK_TABLE", table)
     table.write_text(f"1: FLOCK  ADVISORY  WRITE 99 {other} 0 EOF\n"
@@ -216,3 +218,7 @@ def test_the_lock_table_counts_holders_not_waiters(
     table.write_text(f"1: FLOCK  ADVISORY  WRITE 99 {other} 0 EOF\n"
                      f"2: FLOCK  ADVISORY  WRITE 96 {key} 0 EOF\n")
     assert rundir.lock_held(lock) is True
+    # The file's inode held on another device number (btrfs, overlayfs): the table cannot say.
+    elsewhere = rundir.device_key(st.st_dev + 1, st.st_ino)
+    table.write_text(f"1: FLOCK  ADVISORY  WRITE 96 {elsewhere} 0 EOF\n")
+    assert rundir.lock_held(lock) is None

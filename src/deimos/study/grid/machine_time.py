@@ -102,6 +102,11 @@ def run_spans(run: Path, max_gap_s: float) -> list[Span]:
     ValueError naming the file where ``done.json`` or ``progress.csv`` is unreadable, empty,
     not finite, or goes back in time.
     """
+    return _finished_clock(run, max_gap_s)[0]
+
+
+def _finished_clock(run: Path, max_gap_s: float) -> tuple[list[Span], float]:
+    """:func:`run_spans`, and the seconds from the last row to ``finished``."""
     done, progress = run / "done.json", run / "progress.csv"
     try:
         finished = float(json.loads(done.read_text())["finished"])
@@ -111,7 +116,7 @@ def run_spans(run: Path, max_gap_s: float) -> list[Span]:
     if not (math.isfinite(finished) and finished >= spans[-1][1]):
         raise ValueError(f"{done}: finished {finished} is not after the last row of "
                          f"{progress} ({spans[-1][1]})")
-    return [*spans[:-1], (spans[-1][0], finished)]
+    return [*spans[:-1], (spans[-1][0], finished)], finished - spans[-1][1]
 
 
 def machine_time(study: str | Path, max_gap_min: float = MAX_GAP_MIN) -> MachineTime:
@@ -126,27 +131,25 @@ def machine_time(study: str | Path, max_gap_min: float = MAX_GAP_MIN) -> Machine
     runs = sorted(p.parent for p in study.glob("*/seed*/done.json"))
     if not runs:
         raise ValueError(f"{study} holds no finished run (<method>/seed<k>/done.json)")
-    spans = {f"{r.parent.name}/{r.name}": run_spans(r, max_gap_min * 60) for r in runs}
+    clocks = {f"{r.parent.name}/{r.name}": _finished_clock(r, max_gap_min * 60) for r in runs}
+    spans = {name: run for name, (run, _) in clocks.items()}
     every = [s for run in spans.values() for s in run]
-    final = {name: (run[-1][1] - _last_row(study / name)) / 60 for name, run in spans.items()}
     return MachineTime(spans, sum(b - a for a, b in every) / 3600, union_seconds(every) / 3600,
-                       final)
+                       {name: final / 60 for name, (_, final) in clocks.items()})
 
 
-def _last_row(run: Path) -> float:
-    """The time of the run's last iteration (``progress.csv`` read as :func:`clock_spans`)."""
-    return clock_spans(run / "progress.csv", math.inf)[-1][1]
-
-
-def long_final_evaluations(found: MachineTime, factor: float = LONG_FINAL_FACTOR
+def long_final_evaluations(found: MachineTime, factor: float = LONG_FINAL_FACTOR,
+                           max_gap_min: float = MAX_GAP_MIN
                            ) -> tuple[dict[str, float], float | None]:
-    """The runs whose final evaluation took over ``factor`` times the median, and the median.
+    """The runs whose final evaluation may hold a stop, and the runs' median (minutes).
 
-    A stop within a final evaluation counts as machine time (no clock shows it); one far
-    longer than the others' most likely holds one. Judged from 3 finished runs on (median None
-    before).
+    A stop within a final evaluation counts as machine time (no clock shows it). Named: one
+    over ``factor`` times the median and longer than the median by more than a stop
+    (``max_gap_min``), so short evaluations are not. Judged from 3 finished runs on (median
+    None before).
     """
     if len(found.final_minutes) < 3:
         return {}, None
     median = statistics.median(found.final_minutes.values())
-    return {name: m for name, m in found.final_minutes.items() if m > factor * median}, median
+    bound = max(factor * median, median + max_gap_min)
+    return {name: m for name, m in found.final_minutes.items() if m > bound}, median

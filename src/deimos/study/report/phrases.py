@@ -47,10 +47,12 @@ def machine_time_lines(a: Analysis, study: str) -> list[str]:
 
 
 def long_final_note(found: MachineTime) -> str:
-    """`` " The final evaluation of `uniform/seed6` took 27.9 min, ..."``; "" where none."""
+    """``" The final evaluation of `m/seed3` (25.0 min) took over 3 times ..."``; "" for none."""
     long, median = long_final_evaluations(found)
     if not long:
         return ""
-    return t.LONG_FINAL.format(runs=", ".join(f"`{name}`" for name in long),
-                               minutes=", ".join(f"{m:.1f}" for m in long.values()),
-                               factor=LONG_FINAL_FACTOR, median=median)
+    names = [f"`{name}` ({m:.1f} min)" for name, m in long.items()]
+    runs = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    return t.LONG_FINAL.format(s="" if len(long) == 1 else "s", runs=runs,
+                               factor=LONG_FINAL_FACTOR, median=median,
+                               pronoun="it" if len(long) == 1 else "each")

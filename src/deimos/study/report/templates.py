@@ -327,5 +327,6 @@ CORRELATION = "against {group} tracking {ranges}"
 MACHINE_TIME = ("Machine time: the {runs} finished runs took {machine:.1f} h ({run:.1f} "
                 "run-hours; `{command}`: each run's own clock, a pair of runs at once counted "
                 "once, stops over {gap:g} min left out).")
-LONG_FINAL = (" The final evaluation of {runs} took {minutes} min, over {factor:g} times the "
-              "runs' median of {median:.1f}: a stop within it, which no clock shows, counts.")
+LONG_FINAL = (" The final evaluation{s} of {runs} took over {factor:g} times the runs' median "
+              "of {median:.1f} min: {pronoun} may hold a stop, which no clock shows and which "
+              "counts.")
