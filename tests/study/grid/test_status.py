@@ -61,6 +61,22 @@ def test_states_iterations_checkpoints_and_pace(tmp_path: Path) -> None:
             fresh.last_write_s, fresh.minutes_left) == (0, None, None, None, None)
 
 
+def test_a_run_past_its_last_iteration_is_evaluating_with_no_time_left_guessed(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # All 10 iterations logged, the lock held, no done.json: the final evaluation runs.
+    run = _run(tmp_path, "deimos", 0, [60.0 * i for i in range(10)], ckpts=(9,))
+    with RunLock(run):
+        status = run_status(run)
+        main(["status", str(tmp_path)])
+    assert (status.state, status.iterations_done, status.minutes_left) == ("evaluating", 10, None)
+    row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
+    assert row.split()[2:] == ["evaluating", "10/10", "9", *row.split()[5:7], "-", "-"]
+    assert run_status(run).state == "stopped"  # killed in its final evaluation: --resume ends it
+    (run / "progress.csv").write_text("iteration,time,entropy\n0,0.0,0.5\n8,480.0,0.5\n")
+    with RunLock(run):
+        assert run_status(run).state == "running"  # one iteration short
+
+
 def test_the_pace_skips_a_stop_and_a_resume_counts_once(tmp_path: Path) -> None:
     # Iterations 0-5 at 10 s each; the run stopped, and its resume (from a commit that does not
     # cut logs back) repeated 4 and 5 an hour later, 10 s apart; the last row is cut mid-write.

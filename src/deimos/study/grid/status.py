@@ -8,7 +8,8 @@ holds its ``.lock`` (the kernel's lock table says so; where there is none, when 
 lock names is alive: the lock holds a PID and host only while held; runs from commits before
 the run lock have no lock, and show *unfinished* with their last write's age), *elsewhere*
 when it names another host (a Ray cluster's worker), whose processes cannot be checked from
-here, and *failed* when the study's
+here, *evaluating* when it runs with every iteration logged (its final evaluation, which
+can take as long as many iterations, before ``done.json``), and *failed* when the study's
 ``failures.jsonl`` lists it and it does not run. The pace is the median over the last
 iterations, so that the hours a stopped run stood still do not count.
 """
@@ -43,7 +44,8 @@ class RunStatus:
     method: str
     seed: int
     state: str
-    """``done``, ``running``, ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
+    """``done``, ``running``, ``evaluating`` (running, past its last iteration: the final
+    evaluation), ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
     run has no lock to tell running from stopped, ``elsewhere`` where a process on another host
     holds it (see ``host``), or ``unreadable`` (see ``problem``)."""
     iterations_done: int
@@ -61,10 +63,13 @@ class RunStatus:
 
     @property
     def minutes_left(self) -> float | None:
-        """Minutes to the budget at the recent pace (0 once done; None without a pace)."""
+        """Minutes to the budget at the recent pace (0 once done; None without a pace).
+
+        None in the final evaluation too: no iteration's pace tells how long it takes.
+        """
         if self.state == "done":
             return 0.0
-        if not self.iterations_per_min:
+        if self.state == "evaluating" or not self.iterations_per_min:
             return None
         return max(0, self.iterations_total - self.iterations_done) / self.iterations_per_min
 
@@ -96,10 +101,13 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
     last_write = now - progress.stat().st_mtime if progress.exists() else None
     ckpt = latest_checkpoint(run)
     state, host = _state(run, bool(rows))
+    done = max(rows, default=-1) + 1
+    if state == "running" and done >= total:
+        state = "evaluating"
     return RunStatus(
         method=run.parent.name, seed=seed,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
-        iterations_done=max(rows, default=-1) + 1, iterations_total=total,
+        iterations_done=done, iterations_total=total,
         checkpoint=checkpoint_iteration(ckpt) if ckpt else None, last_write_s=last_write,
         iterations_per_min=_pace(rows, recent), host=host)
 
@@ -129,8 +137,8 @@ def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
     return out
 
 
-STATES = ("done", "running", "elsewhere", "stopped", "failed", "unfinished", "not started",
-          "unreadable")
+STATES = ("done", "running", "evaluating", "elsewhere", "stopped", "failed", "unfinished",
+          "not started", "unreadable")
 """Every state a run can be in, in the order ``deimos status`` counts them."""
 
 
@@ -139,11 +147,13 @@ def status_table(runs: Sequence[RunStatus], study_dir: str | Path, recent: int) 
     table = Table(title=f"Study {study_dir}", box=box.SIMPLE_HEAD, show_edge=False,
                   padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
                   f"was; it/min: the median over the last {recent} logged iterations; min "
-                  "left: at that pace (evaluations still ahead add to it)")
+                  "left: at that pace (evaluations still ahead add to it); evaluating: "
+                  "training is over and the final evaluation runs")
     for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
         table.add_column(name, no_wrap=True)
     for r in runs:
-        moving = r.state not in ("done", "unreadable") and r.iterations_per_min is not None
+        moving = (r.state not in ("done", "evaluating", "unreadable")
+                  and r.iterations_per_min is not None)
         shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
         state = f"on {r.host}" if r.state == "elsewhere" else r.state
         table.add_row(r.method, str(r.seed), state, shown,
