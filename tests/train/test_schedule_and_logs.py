@@ -69,9 +69,9 @@ def test_bad_counts_are_refused_naming_the_field(field: str, value: object) -> N
 
 
 def test_a_run_evaluates_every_cell_at_least_14_times_and_the_final_policy_once(
-        tmp_path: Path) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    train(tiny(out, 30))
+    train(tiny(out, 30, progress=True))
     evals = jsonl(out / "eval.jsonl")
     expected_its = [9, 19, 29, *range(3, 30, 2)]
     for cell in CELLS:
@@ -87,6 +87,12 @@ def test_a_run_evaluates_every_cell_at_least_14_times_and_the_final_policy_once(
     assert [(f["iteration"], f["terrain"], f["goal_period"]) for f in final] == \
         [(29, *cell) for cell in CELLS]
     assert all(f["env_steps"] == 5 * EVAL.env_steps for f in final)
+    # With progress on, the final evaluation reports itself cell by cell, after the bar.
+    lines = capsys.readouterr().err.splitlines()
+    start = lines.index("final evaluation: 2 cell(s) of 800 env-steps each")
+    cells = [line.split(" crashes (")[0] for line in lines[start + 1:]]
+    assert cells == [f"  [{i + 1}/2] {f['terrain']}, T = {f['goal_period']:g} s: "
+                     f"{f['crashes']:.0f}" for i, f in enumerate(final)]
     # A resume of the finished run evaluates nothing again.
     before = (out / "eval.jsonl").read_text(), (out / "final_eval.jsonl").read_text()
     train(tiny(out, 30, resume=True))

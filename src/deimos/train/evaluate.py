@@ -43,7 +43,9 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
              cfg: EvalConfig | None = None,
              cells: Sequence[tuple[str, float]] | None = None,
              nthread: int = 0,
-             env_settings: dict[str, Any] | None = None) -> list[dict[str, float | str]]:
+             env_settings: dict[str, Any] | None = None,
+             on_cell: Callable[[int, int, dict[str, float | str]], None] | None = None,
+             ) -> list[dict[str, float | str]]:
     """Run the protocol; one record per (terrain, T) cell.
 
     Args:
@@ -55,6 +57,8 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
         env_settings: The task the policy trained on, as :class:`EnvConfig` fields
             (:func:`~deimos.tasks.run_settings` of its run; default: the newest task version's);
             the protocol's own settings (no randomisation, noise or pushes) go on top.
+        on_cell: Called after each cell with its index, the number of cells and its record
+            (e.g. to report progress: a long evaluation's cells take minutes each).
 
     Returns:
         Records with ``terrain``, ``goal_period``, ``crashes`` (count), ``episode_length_s``
@@ -69,7 +73,7 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
     if problem:
         raise ValueError(problem)
     records: list[dict[str, float | str]] = []
-    for terrain, period in grid:
+    for index, (terrain, period) in enumerate(grid):
         env = make_env(task, cfg.num_envs, sampler="uniform", terrain=terrain,
                        goal_period=period, seed=cfg.seed, nthread=nthread,
                        **{**(env_settings or {}), **evaluation_overrides()})
@@ -96,6 +100,8 @@ def evaluate(policy: Callable[[Tensor], Tensor], task: str,
         for name, value in zip(env.goal_space.group_names, fraction.tolist(), strict=True):
             rec[f"goal_reward/{name}"] = value
         records.append(rec)
+        if on_cell is not None:
+            on_cell(index, len(grid), rec)
     return records
 
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import csv
+import sys
 import time
 from pathlib import Path
+from typing import TextIO
 
 from deimos.train.config import TrainConfig
 
-__all__ = ["ProgressBar", "append_progress", "progress_column", "progress_number",
+__all__ = ["CellReport", "ProgressBar", "append_progress", "progress_column", "progress_number",
            "read_progress"]
 
 
@@ -107,3 +109,25 @@ class ProgressBar:
     def close(self) -> None:
         """Stop drawing the bar."""
         self.bar.stop()
+
+
+class CellReport:
+    """One line per cell of the final evaluation, on standard error, with its minutes.
+
+    The progress bar ends with the last iteration, and the final evaluation (every cell at
+    several times the usual env-steps) then runs for minutes: these lines show it works.
+    """
+
+    def __init__(self, cells: int, env_steps: int, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.t0 = time.monotonic()
+        print(f"final evaluation: {cells} cell(s) of {env_steps:,} env-steps each",
+              file=self.stream, flush=True)
+
+    def __call__(self, index: int, cells: int, record: dict[str, float | str]) -> None:
+        """Report cell ``index`` of ``cells``: its terrain, period, crashes and the clock."""
+        now = time.monotonic()
+        print(f"  [{index + 1}/{cells}] {record['terrain']}, T = {record['goal_period']:g} s: "
+              f"{record['crashes']:.0f} crashes ({(now - self.t0) / 60:.1f} min)",
+              file=self.stream, flush=True)
+        self.t0 = now

@@ -37,7 +37,7 @@ from deimos.train.checkpoints import (
 from deimos.train.config import EvalConfig, TrainConfig
 from deimos.train.evaluate import evaluate, evaluation_problem
 from deimos.train.export import export_policy
-from deimos.train.progress import ProgressBar, append_progress
+from deimos.train.progress import CellReport, ProgressBar, append_progress
 
 __all__ = ["TrainConfig", "checkpoint_config", "export_policy", "initial_policy",
            "latest_checkpoint", "list_checkpoints", "load_policy", "train"]
@@ -143,8 +143,9 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
         _learn(runner, env, cfg, out, start, remaining)
     if cfg.final_eval_factor and not (out / "final_eval.jsonl").exists():
         final = replace(cfg.eval, env_steps=cfg.eval.env_steps * cfg.final_eval_factor)
+        report = CellReport(len(final.grid), final.env_steps) if cfg.progress else None
         write_text_atomic(out / "final_eval.jsonl",
-                          _evaluate(runner, cfg, cfg.iterations - 1, final))
+                          _evaluate(runner, cfg, cfg.iterations - 1, final, report))
     return out
 
 
@@ -209,10 +210,12 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
                   file=sys.stderr)
 
 
-def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig) -> str:
+def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig,
+              on_cell: CellReport | None = None) -> str:
     """Run the protocol on the current policy; return one JSON line per cell."""
     records = evaluate(as_policy(runner.get_inference_policy()), cfg.task, eval_cfg,
-                       nthread=cfg.threads, env_settings=run_settings(asdict(cfg)))
+                       nthread=cfg.threads, env_settings=run_settings(asdict(cfg)),
+                       on_cell=on_cell)
     # get_inference_policy put PPO's networks in eval mode, and rsl_rl's learn() sets train
     # mode only once, before its loop: switch back so training goes on in train mode.
     runner.alg.train_mode()
