@@ -283,10 +283,11 @@ def minutes_line(results: Path, minutes: dict[bool, list[float]]) -> str:
 def reached(run: Path) -> int | None:
     """The iteration a run has reached; None where it has not started or cannot be read.
 
-    A running run (``deimos status``'s state: a process here holds its lock) has
-    reached its last ``progress.csv`` row; any other (stopped, without a lock, or held on
-    another host) is counted from its newest checkpoint, where a resume starts (None without
-    one: it starts over). So is a run whose files ``deimos status`` cannot read.
+    A running run (``deimos status``'s state *running* or *evaluating*: a process here holds
+    its lock) has reached its last ``progress.csv`` row; any other (stopped, without a lock,
+    or held on another host) is counted from its newest checkpoint, where a resume starts
+    (None without one: it starts over). So is a run whose files ``deimos status`` cannot
+    read.
     """
     if not (run / "config.json").is_file():
         return None
@@ -295,7 +296,7 @@ def reached(run: Path) -> int | None:
     except (OSError, ValueError):
         found = latest_checkpoint(run)
         return checkpoint_iteration(found) if found else None
-    if status.state == "running":
+    if status.state in ("running", "evaluating"):
         return status.iterations_done - 1 if status.iterations_done else None
     return status.checkpoint
 

@@ -280,6 +280,12 @@ def test_a_started_unit_counts_what_the_finished_runs_took_after_its_iteration(
     assert pn.reached(run) == 2  # stopped: resumes from its newest checkpoint
     with RunLock(run):
         assert pn.reached(run) == 3  # running: its last row
+    with (run / "progress.csv").open("a") as f:  # every iteration: the final evaluation runs
+        f.write("".join(f"{i},{5 + i}\n" for i in range(4, 11)))
+    with RunLock(run):
+        assert pn.reached(run) == 10  # evaluating: its last row, not the checkpoint
+    (run / "progress.csv").write_text(
+        "iteration,time\n" + "".join(f"{i},{5 + i}\n" for i in range(4)))
     (run / "checkpoints" / "model_2.pt").unlink()
     config = (run / "config.json").read_text()
     (run / "config.json").write_text("{not json")  # deimos status cannot read it
