@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, Union
@@ -353,17 +354,25 @@ def main(argv: Sequence[str] | None = None) -> None:
     if missing:
         raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
                          "install leaves out: pip install 'deimos-rl[tasks]'")
+    _SIGTERM_SEEN.clear()
     with handling((signal.SIGTERM,), _terminated):
         try:
             run(command)
         except KeyboardInterrupt as exc:
-            how = "SIGTERM" if isinstance(exc, Terminated) else "interrupted"
+            # Ray's wait turns any exception a signal handler raises into a KeyboardInterrupt:
+            # the flag, not the type alone, tells that SIGTERM stopped the verb.
+            term = isinstance(exc, Terminated) or _SIGTERM_SEEN.is_set()
+            how = "SIGTERM" if term else "interrupted"
             print(f"\n{how}: `deimos {name}` stopped{RESUMES.get(name, '')}", file=sys.stderr)
-            raise SystemExit(143 if isinstance(exc, Terminated) else 130) from None
+            raise SystemExit(143 if term else 130) from None
 
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised as Ctrl-C is, so that a stopped command cleans up and says so."""
+
+
+_SIGTERM_SEEN = threading.Event()
+"""Set by SIGTERM's handler while a verb runs."""
 
 
 RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
@@ -374,6 +383,7 @@ RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
 
 def _terminated(signum: int, frame: object) -> None:
     """SIGTERM's handler while a verb runs."""
+    _SIGTERM_SEEN.set()
     raise Terminated
 
 if __name__ == "__main__":

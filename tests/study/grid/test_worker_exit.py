@@ -82,13 +82,19 @@ def _workers(out: Path) -> list[int]:
     return [h[0] for h in held if h is not None]
 
 
+@pytest.mark.parametrize("backend", ["local", "ray"])
 @pytest.mark.parametrize(("sig", "status", "word"), [(signal.SIGINT, 130, "interrupted"),
                                                     (signal.SIGTERM, 143, "SIGTERM")])
 def test_a_stopped_study_ends_its_workers_and_says_how_to_resume(
-        tmp_path: Path, sig: int, status: int, word: str) -> None:
+        tmp_path: Path, sig: int, status: int, word: str, backend: str) -> None:
+    # Ray's own SIGTERM handlers (an exit, and a core-worker abort with a stack dump) must not
+    # replace the study's clean stop; its local Ray ends with the study.
+    if backend == "ray":
+        pytest.importorskip("ray")
     out = tmp_path / "study"
     study = subprocess.Popen([sys.executable, "-m", "deimos.cli", "study", *LONG_STUDY,
-                              "--out", str(out)], stdout=subprocess.DEVNULL,
+                              "--backend", backend, "--out", str(out)],
+                             stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True, start_new_session=True,
                              preexec_fn=_sigint_default)
     try:

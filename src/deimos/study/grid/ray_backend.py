@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -21,10 +23,11 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
     except ImportError:
         raise ValueError("the ray backend needs Ray: pip install 'deimos-rl[ray]'") from None
     if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=True)
-        else:
-            ray.init(address=address, log_to_driver=True)
+        with _SigtermKept():
+            if address is None:
+                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=True)
+            else:
+                ray.init(address=address, log_to_driver=True)
     remote = ray.remote(num_cpus=1, max_retries=0)(attempt)
     pending = {remote.remote(spec, print): i for i, spec in enumerate(specs)}
     results: list[str | None] = [None] * len(specs)
@@ -38,3 +41,21 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
         report(f"{specs[i].method} seed {specs[i].seed}: "
                f"{'done' if results[i] is None else 'FAILED'}")
     return results
+
+
+
+class _SigtermKept:
+    """Put SIGTERM's handler back after ``ray.init``, which replaces it.
+
+    Ray sets its own (an exit) and its core worker one that aborts with a stack dump; the
+    CLI's handler turns SIGTERM into the study's clean stop, which ends the runs and says how
+    to resume. Only the main thread can set handlers; elsewhere nothing changes.
+    """
+
+    def __enter__(self) -> None:
+        main = threading.current_thread() is threading.main_thread()
+        self.before = signal.getsignal(signal.SIGTERM) if main else None
+
+    def __exit__(self, *exc: object) -> None:
+        if self.before is not None:
+            signal.signal(signal.SIGTERM, self.before)
