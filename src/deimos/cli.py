@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, Union
@@ -354,14 +353,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     if missing:
         raise SystemExit(f"error: `deimos {name}` needs {', '.join(missing)}, which the core "
                          "install leaves out: pip install 'deimos-rl[tasks]'")
-    _SIGTERM_SEEN.clear()
+    global _sigterm_seen
+    _sigterm_seen = False
     with handling((signal.SIGTERM,), _terminated):
         try:
             run(command)
         except KeyboardInterrupt as exc:
             # Ray's wait turns any exception a signal handler raises into a KeyboardInterrupt:
             # the flag, not the type alone, tells that SIGTERM stopped the verb.
-            term = isinstance(exc, Terminated) or _SIGTERM_SEEN.is_set()
+            term = isinstance(exc, Terminated) or _sigterm_seen
             how = "SIGTERM" if term else "interrupted"
             print(f"\n{how}: `deimos {name}` stopped{RESUMES.get(name, '')}", file=sys.stderr)
             raise SystemExit(143 if term else 130) from None
@@ -371,8 +371,8 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised as Ctrl-C is, so that a stopped command cleans up and says so."""
 
 
-_SIGTERM_SEEN = threading.Event()
-"""Set by SIGTERM's handler while a verb runs."""
+_sigterm_seen = False
+"""Set by SIGTERM's handler while a verb runs (a flag: a handler must take no lock)."""
 
 
 RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
@@ -383,7 +383,8 @@ RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
 
 def _terminated(signum: int, frame: object) -> None:
     """SIGTERM's handler while a verb runs."""
-    _SIGTERM_SEEN.set()
+    global _sigterm_seen
+    _sigterm_seen = True
     raise Terminated
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import pytest
 
 from deimos.cli import main
 from deimos.rundir import RunLock, RunLockedError, lock_holder
-from deimos.study.grid.status import run_status, study_status
+from deimos.study.grid.status import run_status, status_footer, study_status
 
 
 def _run(study: Path, method: str, seed: int, times: list[float] | None = None,
@@ -71,7 +71,16 @@ def test_a_run_past_its_last_iteration_is_evaluating_with_no_time_left_guessed(
     assert (status.state, status.iterations_done, status.minutes_left) == ("evaluating", 10, None)
     row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
     assert row.split()[2:] == ["evaluating", "10/10", "9", *row.split()[5:7], "-", "-"]
-    assert run_status(run).state == "stopped"  # killed in its final evaluation: --resume ends it
+    stopped = run_status(run)  # killed in its final evaluation: --resume ends it
+    assert (stopped.state, stopped.iterations_per_min, stopped.minutes_left) == (
+        "stopped", pytest.approx(1.0), None)  # its evaluations are ahead: no 0 min left
+    # A resume with a smaller --train.steps: more rows than the budget, only evaluations left.
+    longer = _run(tmp_path, "uniform", 0, [60.0 * i for i in range(12)])
+    with RunLock(run), RunLock(longer):
+        runs = study_status(tmp_path)
+    assert [(r.state, r.iterations_done) for r in runs] == [("evaluating", 10),
+                                                           ("evaluating", 12)]
+    assert status_footer(runs)[-1] == "2 run(s): 2 evaluating"
     (run / "progress.csv").write_text("iteration,time,entropy\n0,0.0,0.5\n8,480.0,0.5\n")
     with RunLock(run):
         assert run_status(run).state == "running"  # one iteration short

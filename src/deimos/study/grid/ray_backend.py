@@ -43,13 +43,13 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
     return results
 
 
-
 class _SigtermKept:
     """Put SIGTERM's handler back after ``ray.init``, which replaces it.
 
     Ray sets its own (an exit) and its core worker one that aborts with a stack dump; the
     CLI's handler turns SIGTERM into the study's clean stop, which ends the runs and says how
-    to resume. Only the main thread can set handlers; elsewhere nothing changes.
+    to resume. Only a handler set in Python is put back (not the default, so that a caller
+    without one keeps Ray's), and only the main thread can set handlers.
     """
 
     def __enter__(self) -> None:
@@ -57,5 +57,5 @@ class _SigtermKept:
         self.before = signal.getsignal(signal.SIGTERM) if main else None
 
     def __exit__(self, *exc: object) -> None:
-        if self.before is not None:
+        if callable(self.before):
             signal.signal(signal.SIGTERM, self.before)

@@ -8,10 +8,10 @@ holds its ``.lock`` (the kernel's lock table says so; where there is none, when 
 lock names is alive: the lock holds a PID and host only while held; runs from commits before
 the run lock have no lock, and show *unfinished* with their last write's age), *elsewhere*
 when it names another host (a Ray cluster's worker), whose processes cannot be checked from
-here, *evaluating* when it runs with every iteration logged (its final evaluation, which
-can take as long as many iterations, before ``done.json``), and *failed* when the study's
-``failures.jsonl`` lists it and it does not run. The pace is the median over the last
-iterations, so that the hours a stopped run stood still do not count.
+here, *evaluating* when it runs with every iteration logged (training is over; its last
+evaluations run, the final one as long as many iterations, before ``done.json``), and
+*failed* when the study's ``failures.jsonl`` lists it and it does not run. The pace is the
+median over the last iterations, so that the hours a stopped run stood still do not count.
 """
 
 from __future__ import annotations
@@ -44,8 +44,8 @@ class RunStatus:
     method: str
     seed: int
     state: str
-    """``done``, ``running``, ``evaluating`` (running, past its last iteration: the final
-    evaluation), ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
+    """``done``, ``running``, ``evaluating`` (running, past its last iteration: its last
+    evaluations), ``stopped``, ``failed``, ``not started``, ``unfinished`` where the
     run has no lock to tell running from stopped, ``elsewhere`` where a process on another host
     holds it (see ``host``), or ``unreadable`` (see ``problem``)."""
     iterations_done: int
@@ -65,11 +65,12 @@ class RunStatus:
     def minutes_left(self) -> float | None:
         """Minutes to the budget at the recent pace (0 once done; None without a pace).
 
-        None in the final evaluation too: no iteration's pace tells how long it takes.
+        None too once every iteration is logged but the run is not done: its last evaluations
+        (the final one minutes long) are ahead, and no iteration's pace tells how long.
         """
         if self.state == "done":
             return 0.0
-        if self.state == "evaluating" or not self.iterations_per_min:
+        if self.iterations_done >= self.iterations_total or not self.iterations_per_min:
             return None
         return max(0, self.iterations_total - self.iterations_done) / self.iterations_per_min
 
@@ -148,12 +149,11 @@ def status_table(runs: Sequence[RunStatus], study_dir: str | Path, recent: int) 
                   padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
                   f"was; it/min: the median over the last {recent} logged iterations; min "
                   "left: at that pace (evaluations still ahead add to it); evaluating: "
-                  "training is over and the final evaluation runs")
+                  "training is over and its last evaluations run")
     for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
         table.add_column(name, no_wrap=True)
     for r in runs:
-        moving = (r.state not in ("done", "evaluating", "unreadable")
-                  and r.iterations_per_min is not None)
+        moving = r.state not in ("done", "unreadable") and r.minutes_left is not None
         shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
         state = f"on {r.host}" if r.state == "elsewhere" else r.state
         table.add_row(r.method, str(r.seed), state, shown,
