@@ -289,7 +289,8 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
         "larger reduction than the paper's, at α = 0.05 (a reading beside the plan's " \
         "verdicts, not one of them)." in text
     assert "The other methods there: `deimos-canonical` 1010.0 ± 5.8 (n = 3; runs 1000.0, " \
-        "1010.0, 1020.0; P(deimos fewer) = 1.00); `rnd` 510.0 ± 5.8" in text
+        "1010.0, 1020.0; P(deimos has fewer crashes than `deimos-canonical`) = 1.00); `rnd` " \
+        "510.0 ± 5.8" in text
     # canonical at 0, 1, 2 on easy: far below deimos (t = 19, p = 0.003 < 0.05 / 6) and rnd,
     # not significantly below uniform's 10, 20, 30 (p = 0.08).
     low = {**GRID, ("easy:2", "deimos-canonical"): [0, 1, 2]}

@@ -146,7 +146,8 @@ IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline};
             "P({method} has fewer crashes than {baseline}) = {p}.")
 IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
 OTHERS = "The other methods there: {methods}{commits}."
-OTHER = "`{name}` {mse} (n = {n}; runs {runs}; P({method} fewer) = {p})"
+OTHER = ("`{name}` {mse} (n = {n}; runs {runs}; P({method} has fewer crashes than "
+         "`{name}`) = {p})")
 CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}, the "
                "complete permutation test of the difference of means beside it; a claim about a "
                "secondary cell is read at Holm's p over the {secondary} secondary cells; an "
