@@ -358,10 +358,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     with handling((signal.SIGTERM,), _terminated):
         try:
             run(command)
-        except KeyboardInterrupt as exc:
+        except KeyboardInterrupt:
             # Ray's wait turns any exception a signal handler raises into a KeyboardInterrupt:
-            # the flag, not the type alone, tells that SIGTERM stopped the verb.
-            term = isinstance(exc, Terminated) or _sigterm_seen
+            # the flag, set by SIGTERM's handler, not the type, tells that SIGTERM stopped the verb.
+            term = _sigterm_seen
             how = "SIGTERM" if term else "interrupted"
             print(f"\n{how}: `deimos {name}` stopped{RESUMES.get(name, '')}", file=sys.stderr)
             raise SystemExit(143 if term else 130) from None

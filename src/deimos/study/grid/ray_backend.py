@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import signal
-import threading
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from deimos.signals import handling
 
 __all__ = ["run_on_ray"]
 
@@ -23,7 +25,11 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
     except ImportError:
         raise ValueError("the ray backend needs Ray: pip install 'deimos-rl[ray]'") from None
     if not ray.is_initialized():
-        with _SigtermKept():
+        # ray.init replaces SIGTERM's handler (Ray's own exits; its core worker's aborts with
+        # a stack dump): the CLI's, which stops the study cleanly, is put back. Only one set
+        # in Python is, so that a caller without one keeps Ray's.
+        kept = signal.getsignal(signal.SIGTERM)
+        with handling((signal.SIGTERM,), kept) if callable(kept) else contextlib.nullcontext():
             if address is None:
                 ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=True)
             else:
@@ -41,21 +47,3 @@ def run_on_ray(specs: Sequence[Any], workers: int, address: str | None,
         report(f"{specs[i].method} seed {specs[i].seed}: "
                f"{'done' if results[i] is None else 'FAILED'}")
     return results
-
-
-class _SigtermKept:
-    """Put SIGTERM's handler back after ``ray.init``, which replaces it.
-
-    Ray sets its own (an exit) and its core worker one that aborts with a stack dump; the
-    CLI's handler turns SIGTERM into the study's clean stop, which ends the runs and says how
-    to resume. Only a handler set in Python is put back (not the default, so that a caller
-    without one keeps Ray's), and only the main thread can set handlers.
-    """
-
-    def __enter__(self) -> None:
-        main = threading.current_thread() is threading.main_thread()
-        self.before = signal.getsignal(signal.SIGTERM) if main else None
-
-    def __exit__(self, *exc: object) -> None:
-        if callable(self.before):
-            signal.signal(signal.SIGTERM, self.before)

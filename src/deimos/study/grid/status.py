@@ -102,13 +102,13 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
     last_write = now - progress.stat().st_mtime if progress.exists() else None
     ckpt = latest_checkpoint(run)
     state, host = _state(run, bool(rows))
-    done = max(rows, default=-1) + 1
-    if state == "running" and done >= total:
+    logged = max(rows, default=-1) + 1
+    if state == "running" and logged >= total:
         state = "evaluating"
     return RunStatus(
         method=run.parent.name, seed=seed,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
-        iterations_done=done, iterations_total=total,
+        iterations_done=logged, iterations_total=total,
         checkpoint=checkpoint_iteration(ckpt) if ckpt else None, last_write_s=last_write,
         iterations_per_min=_pace(rows, recent), host=host)
 
