@@ -14,6 +14,7 @@ import errno
 import json
 import shutil
 import sys
+from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ from deimos.train.checkpoints import (
 from deimos.train.config import EvalConfig, TrainConfig
 from deimos.train.evaluate import evaluate, evaluation_problem
 from deimos.train.export import export_policy
+from deimos.train.final_eval import FINAL, PARTIAL, CellCallback, run_final_evaluation
 from deimos.train.progress import CellReport, ProgressBar, append_progress
 
 __all__ = ["TrainConfig", "checkpoint_config", "export_policy", "initial_policy",
@@ -140,13 +142,28 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     write_text_atomic(out / "config.json", json.dumps(config, indent=2, default=str))
     remaining = cfg.iterations - start
     if remaining > 0:
+        _drop_final_evaluation(out, cfg.iterations)
         _learn(runner, env, cfg, out, start, remaining)
-    if cfg.final_eval_factor and not (out / "final_eval.jsonl").exists():
+    if cfg.final_eval_factor and not (out / FINAL).exists():
         final = replace(cfg.eval, env_steps=cfg.eval.env_steps * cfg.final_eval_factor)
         report = CellReport(len(final.grid), final.env_steps) if cfg.progress else None
-        write_text_atomic(out / "final_eval.jsonl",
-                          _evaluate(runner, cfg, cfg.iterations - 1, final, report))
+        run_final_evaluation(out, cfg.iterations - 1, final,
+                             lambda cells, on_cell: _records(runner, cfg, final, cells, on_cell),
+                             report)
     return out
+
+
+def _drop_final_evaluation(out: Path, iterations: int) -> None:
+    """Remove the final evaluation (whole or partial) of a policy that this call trains further.
+
+    A resume that extends a run (a larger ``--steps``) finds the last budget's final
+    evaluation; the new last iteration gets its own.
+    """
+    if (out / FINAL).exists():
+        print(f"resume: {out / FINAL} evaluated an earlier last iteration; the final "
+              f"evaluation runs again after iteration {iterations - 1}", file=sys.stderr)
+    for name in (FINAL, PARTIAL):
+        (out / name).unlink(missing_ok=True)
 
 
 def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start: int,
@@ -195,8 +212,9 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
         if _has_progress(out) or latest_checkpoint(out) is not None:
             raise ValueError(f"{out} already holds a run: pass --resume to continue it, or "
                              "choose another --out")
-        for stale in ("progress.csv", "eval.jsonl", "config.json"):  # a run that failed before
-            (out / stale).unlink(missing_ok=True)                    # its first iteration
+        # what a run that failed before its first iteration left
+        for stale in ("progress.csv", "eval.jsonl", "config.json", PARTIAL):
+            (out / stale).unlink(missing_ok=True)
         return
     if saved_path.exists():
         try:
@@ -210,15 +228,22 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
                   file=sys.stderr)
 
 
-def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig,
-              on_cell: CellReport | None = None) -> str:
+def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig) -> str:
     """Run the protocol on the current policy; return one JSON line per cell."""
+    records = _records(runner, cfg, eval_cfg)
+    return "".join(json.dumps({"iteration": it, **rec}) + "\n" for rec in records)
+
+
+def _records(runner: Any, cfg: TrainConfig, eval_cfg: EvalConfig,
+             cells: Sequence[tuple[str, float]] | None = None,
+             on_cell: CellCallback | None = None) -> list[dict[str, Any]]:
+    """The protocol's records on the current policy, for ``cells`` (default: every one)."""
     records = evaluate(as_policy(runner.get_inference_policy()), cfg.task, eval_cfg,
-                       nthread=cfg.threads, env_settings=run_settings(asdict(cfg)),
+                       cells=cells, nthread=cfg.threads, env_settings=run_settings(asdict(cfg)),
                        on_cell=on_cell)
     # get_inference_policy put PPO's networks in eval mode, and rsl_rl's learn() sets train
     # mode only once, before its loop: switch back so training goes on in train mode.
     runner.alg.train_mode()
-    return "".join(json.dumps({"iteration": it, **rec}) + "\n" for rec in records)
+    return records
 
 
