@@ -86,6 +86,24 @@ def test_a_run_past_its_last_iteration_is_evaluating_with_no_time_left_guessed(
         assert run_status(run).state == "running"  # one iteration short
 
 
+def test_the_final_evaluations_cells_kept_for_a_resume_are_shown(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = _run(tmp_path, "deimos", 0, [60.0 * i for i in range(10)], ckpts=(9,))
+    assert run_status(run).final_cells is None
+    (run / "final_eval.partial.jsonl").write_text('{"iteration": 9}\n{"iteration": 9}\n')
+    with RunLock(run):
+        assert run_status(run).final_cells == 2
+        main(["status", str(tmp_path)])
+    row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
+    assert row.split()[2:6] == ["evaluating,", "2", "final", "cells"]
+    (run / "final_eval.partial.jsonl").write_text('{"iteration": 9}\n')
+    main(["status", str(tmp_path)])  # stopped in it: one cell kept for the resume
+    row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
+    assert row.split()[2:6] == ["stopped,", "1", "final", "cell"]
+    (run / "done.json").write_text("{}")
+    assert run_status(run).final_cells is None  # a done run's partial file is not news
+
+
 def test_the_pace_skips_a_stop_and_a_resume_counts_once(tmp_path: Path) -> None:
     # Iterations 0-5 at 10 s each; the run stopped, and its resume (from a commit that does not
     # cut logs back) repeated 4 and 5 an hour later, 10 s apart; the last row is cut mid-write.

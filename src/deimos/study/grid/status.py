@@ -32,6 +32,7 @@ from rich.table import Table
 
 from deimos.rundir import checkpoint_iteration, latest_checkpoint, lock_held, lock_holder
 from deimos.train.config import saved_iterations
+from deimos.train.final_eval import PARTIAL
 from deimos.train.progress import progress_column
 
 __all__ = ["RunStatus", "run_status", "status_footer", "status_table", "study_status"]
@@ -60,6 +61,8 @@ class RunStatus:
     """Why an ``unreadable`` run could not be read."""
     host: str | None = None
     """The host an ``elsewhere`` run's lock names."""
+    final_cells: int | None = None
+    """Cells of the final evaluation done and kept for a resume (None: none kept)."""
 
     @property
     def minutes_left(self) -> float | None:
@@ -110,7 +113,8 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
         state="failed" if failed and state in ("stopped", "unfinished") else state,
         iterations_done=logged, iterations_total=total,
         checkpoint=checkpoint_iteration(ckpt) if ckpt else None, last_write_s=last_write,
-        iterations_per_min=_pace(rows, recent), host=host)
+        iterations_per_min=_pace(rows, recent), host=host,
+        final_cells=None if state == "done" else _final_cells(run / PARTIAL))
 
 
 def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
@@ -149,13 +153,16 @@ def status_table(runs: Sequence[RunStatus], study_dir: str | Path, recent: int) 
                   padding=(0, 1, 0, 0), caption="written: how long ago progress.csv last "
                   f"was; it/min: the median over the last {recent} logged iterations; min "
                   "left: at that pace (evaluations still ahead add to it); evaluating: "
-                  "training is over and its last evaluations run")
+                  "training is over and its last evaluations run; final cells: of the final "
+                  "evaluation, done and kept for a resume")
     for name in ("method", "seed", "state", "iteration", "ckpt", "written", "it/min", "min left"):
         table.add_column(name, no_wrap=True)
     for r in runs:
         moving = r.state not in ("done", "unreadable") and r.minutes_left is not None
         shown = "-" if r.state == "unreadable" else f"{r.iterations_done}/{r.iterations_total}"
         state = f"on {r.host}" if r.state == "elsewhere" else r.state
+        if r.final_cells:
+            state += f", {r.final_cells} final cell{'s' if r.final_cells > 1 else ''}"
         table.add_row(r.method, str(r.seed), state, shown,
                       "-" if r.checkpoint is None else str(r.checkpoint),
                       "-" if r.last_write_s is None else _ago(r.last_write_s),
@@ -215,6 +222,14 @@ def _budget(config: Path) -> int:
     except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError) as exc:
         raise ValueError(f"{config}: not a run's config.json with steps, num_envs and "
                          f"ppo.num_steps_per_env ({exc!r})") from None
+
+
+def _final_cells(path: Path) -> int | None:
+    """The lines of a run's ``final_eval.partial.jsonl`` (None without it)."""
+    try:
+        return sum(1 for line in path.read_text().splitlines() if line.strip())
+    except FileNotFoundError:
+        return None
 
 
 def _progress(path: Path) -> dict[int, float]:
