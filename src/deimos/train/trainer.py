@@ -142,28 +142,34 @@ def _train_locked(cfg: TrainConfig, out: Path) -> Path:
     write_text_atomic(out / "config.json", json.dumps(config, indent=2, default=str))
     remaining = cfg.iterations - start
     if remaining > 0:
-        _drop_final_evaluation(out, cfg.iterations)
+        if cfg.resume:
+            _drop_final_evaluation(out, cfg.iterations)
         _learn(runner, env, cfg, out, start, remaining)
-    if cfg.final_eval_factor and not (out / FINAL).exists():
+    if (out / FINAL).exists():  # a stop between writing it and removing the partial file
+        (out / PARTIAL).unlink(missing_ok=True)
+    elif cfg.final_eval_factor:
         final = replace(cfg.eval, env_steps=cfg.eval.env_steps * cfg.final_eval_factor)
         report = CellReport(len(final.grid), final.env_steps) if cfg.progress else None
-        run_final_evaluation(out, cfg.iterations - 1, final,
+        identity = {"iteration": cfg.iterations - 1, "eval": asdict(final), "task": cfg.task,
+                    "settings": run_settings(asdict(cfg)), "threads": cfg.threads,
+                    "code": config["code"]}
+        run_final_evaluation(out, identity, final,
                              lambda cells, on_cell: _records(runner, cfg, final, cells, on_cell),
                              report)
     return out
 
 
 def _drop_final_evaluation(out: Path, iterations: int) -> None:
-    """Remove the final evaluation (whole or partial) of a policy that this call trains further.
+    """Remove the final evaluation (whole or partial) of a policy that this resume trains on.
 
     A resume that extends a run (a larger ``--steps``) finds the last budget's final
-    evaluation; the new last iteration gets its own.
+    evaluation, whole or cut off; the new last iteration gets its own.
     """
-    if (out / FINAL).exists():
-        print(f"resume: {out / FINAL} evaluated an earlier last iteration; the final "
-              f"evaluation runs again after iteration {iterations - 1}", file=sys.stderr)
     for name in (FINAL, PARTIAL):
-        (out / name).unlink(missing_ok=True)
+        if (out / name).exists():
+            print(f"resume: {out / name} evaluated an earlier last iteration; the final "
+                  f"evaluation runs again after iteration {iterations - 1}", file=sys.stderr)
+            (out / name).unlink()
 
 
 def _learn(runner: Any, env: GoalTrackingEnv, cfg: TrainConfig, out: Path, start: int,

@@ -90,13 +90,14 @@ def test_the_final_evaluations_cells_kept_for_a_resume_are_shown(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = _run(tmp_path, "deimos", 0, [60.0 * i for i in range(10)], ckpts=(9,))
     assert run_status(run).final_cells is None
-    (run / "final_eval.partial.jsonl").write_text('{"iteration": 9}\n{"iteration": 9}\n')
+    head = '{"evaluation": {"iteration": 9}}\n'
+    (run / "final_eval.partial.jsonl").write_text(head + '{"iteration": 9}\n' * 2)
     with RunLock(run):
         assert run_status(run).final_cells == 2
         main(["status", str(tmp_path)])
     row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
     assert row.split()[2:6] == ["evaluating,", "2", "final", "cells"]
-    (run / "final_eval.partial.jsonl").write_text('{"iteration": 9}\n')
+    (run / "final_eval.partial.jsonl").write_text(head + '{"iteration": 9}\n')
     main(["status", str(tmp_path)])  # stopped in it: one cell kept for the resume
     row = next(line for line in capsys.readouterr().out.splitlines() if "deimos" in line)
     assert row.split()[2:6] == ["stopped,", "1", "final", "cell"]

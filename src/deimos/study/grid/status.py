@@ -32,7 +32,7 @@ from rich.table import Table
 
 from deimos.rundir import checkpoint_iteration, latest_checkpoint, lock_held, lock_holder
 from deimos.train.config import saved_iterations
-from deimos.train.final_eval import PARTIAL
+from deimos.train.final_eval import PARTIAL, kept_count
 from deimos.train.progress import progress_column
 
 __all__ = ["RunStatus", "run_status", "status_footer", "status_table", "study_status"]
@@ -114,7 +114,7 @@ def run_status(run: str | Path, recent: int = 10, now: float | None = None,
         iterations_done=logged, iterations_total=total,
         checkpoint=checkpoint_iteration(ckpt) if ckpt else None, last_write_s=last_write,
         iterations_per_min=_pace(rows, recent), host=host,
-        final_cells=None if state == "done" else _final_cells(run / PARTIAL))
+        final_cells=None if state == "done" else kept_count(run / PARTIAL))
 
 
 def study_status(study: str | Path, recent: int = 10) -> list[RunStatus]:
@@ -222,14 +222,6 @@ def _budget(config: Path) -> int:
     except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError) as exc:
         raise ValueError(f"{config}: not a run's config.json with steps, num_envs and "
                          f"ppo.num_steps_per_env ({exc!r})") from None
-
-
-def _final_cells(path: Path) -> int | None:
-    """The lines of a run's ``final_eval.partial.jsonl`` (None without it)."""
-    try:
-        return sum(1 for line in path.read_text().splitlines() if line.strip())
-    except FileNotFoundError:
-        return None
 
 
 def _progress(path: Path) -> dict[int, float]:
