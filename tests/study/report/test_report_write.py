@@ -67,6 +67,7 @@ def test_mean_se_iqm_and_improvement_by_hand() -> None:
     assert probability_of_improvement([1, 2], [2, 3]) == pytest.approx(3.5 / 4)
     lo, hi = bootstrap_ci([5.0] * 10)
     assert lo == hi == 5.0
+    assert all(math.isnan(b) for b in bootstrap_ci([5.0]))  # one seed: no interval
     sample = np.random.default_rng(0).normal(0, 1, 40)
     lo, hi = bootstrap_ci(list(sample), stat=np.mean)
     # It contains the sample mean and is about 2 x 1.96 x s / sqrt(n) wide.
@@ -107,6 +108,15 @@ def test_report_tables_match_hand_computed_aggregates(tmp_path: Path) -> None:
     for name in ("table_paper.csv", "table_robust.csv", "crashes_boxplot.png",
                  "training_curves.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_a_method_at_one_seed_gets_no_interval(tmp_path: Path) -> None:
+    _write_study(tmp_path)
+    shutil.copytree(tmp_path / "uniform" / "seed0", tmp_path / "rnd" / "seed0")
+    text = write_report(tmp_path).read_text()
+    # rnd seed 0 is uniform seed 0: 27 crashes; bootstrapping one value would give [27, 27].
+    assert "| medium | 2.0 | rnd | 27.00 | - | 1.00 |" in text  # deimos 21 and 18 < 27
+    assert "| medium | 2.0 | uniform | 30.00 | [27.00, 33.00] |" in text
 
 
 def test_repeated_evaluation_after_resume_counts_once(tmp_path: Path) -> None:

@@ -81,9 +81,12 @@ def bootstrap_ci(values: Sequence[float], stat: Callable[[np.ndarray], float] = 
     """Percentile-bootstrap ``1 - alpha`` interval of ``stat`` over resampled values.
 
     Resamples the values (seeds) with replacement: rliable's stratified bootstrap with one
-    stratum, as each cell is bootstrapped on its own.
+    stratum, as each cell is bootstrapped on its own. One value has no interval (NaN, NaN):
+    resampling it gives it back every time, a width of 0 that no seed-to-seed spread shows.
     """
     x = np.asarray(values, dtype=float)
+    if x.size < 2:
+        return math.nan, math.nan
     rng = np.random.default_rng(seed)
     samples = x[rng.integers(0, x.size, size=(reps, x.size))]
     stats = np.array([stat(s) for s in samples])

@@ -95,7 +95,8 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
 
     def iqm(method: str) -> str:
         value, low, high = j.iqm[method]
-        return t.IQM.format(iqm=value, low=low, high=high)
+        return t.IQM_ONE.format(iqm=value) if math.isnan(low) else t.IQM.format(
+            iqm=value, low=low, high=high)
 
     lines.append(t.IQM_LINE.format(
         cell_title=_capital(cell_text(PRIMARY_CELL)), method=METHOD, baseline=BASELINE,

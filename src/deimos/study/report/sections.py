@@ -89,10 +89,10 @@ def robust(a: Analysis) -> Section:
              "| terrain | T | method | IQM | 95 % CI | P(improvement) |",
              "|---|---|---|---|---|---|"]
     for r in a.robust:
-        poi = r["p_improvement"]
+        poi, low, high = r["p_improvement"], r["ci_low"], r["ci_high"]
+        ci = "-" if math.isnan(low) else f"[{low:.2f}, {high:.2f}]"  # one seed: none
         lines.append(f"| {r['terrain']} | {r['goal_period']} | {r['method']} | {r['iqm']:.2f} | "
-                     f"[{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
-                     f"{'-' if poi is None else f'{poi:.2f}'} |")
+                     f"{ci} | {'-' if poi is None else f'{poi:.2f}'} |")
     plot = figures.crashes_boxplot(a.agg.crashes, a.agg.methods, a.root / "crashes_boxplot.png")
     lines += ["", t.BOXPLOT, "", image(plot), ""]
     return Section(lines, {"table_robust": a.robust})

@@ -24,8 +24,8 @@ RUNS_TEXT = ("Per method, its runs (each folder with a `config.json`; finished: 
 RUNS_HEADER = "| method | runs (finished) | planned | seeds | commits |"
 CELL = "## terrain {terrain}, T = {period} s"
 ROBUST = "## Robust statistics (crashes)"
-ROBUST_TEXT = ("IQM over seeds with a 95 % bootstrap CI; P(improvement) = P(reference has fewer "
-               "crashes than the method) with reference `{reference}`.")
+ROBUST_TEXT = ("IQM over seeds with a 95 % bootstrap CI (none for a single seed); P(improvement) "
+               "= P(reference has fewer crashes than the method) with reference `{reference}`.")
 BOXPLOT = "The paper aggregate of crashes over seeds, one box per method and cell:"
 
 # report.md: per run
@@ -145,6 +145,7 @@ BOXPLOT_LINK = "![Per cell, the paper aggregate of crashes per seed, one box per
 IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline}; "
             "P({method} has fewer crashes than {baseline}) = {p}.")
 IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
+IQM_ONE = "{iqm:.1f} (one seed: no CI)"
 OTHERS = "The other methods there: {methods}{commits}."
 OTHER = ("`{name}` {mse} (n = {n}; runs {runs}; P({method} has fewer crashes than "
          "`{name}`) = {p})")
