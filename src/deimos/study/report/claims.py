@@ -95,8 +95,7 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
 
     def iqm(method: str) -> str:
         value, low, high = j.iqm[method]
-        return t.IQM_ONE.format(iqm=value) if math.isnan(low) else t.IQM.format(
-            iqm=value, low=low, high=high)
+        return t.IQM.format(iqm=value, low=low, high=high)  # judged: MIN_RUNS >= 2 seeds each
 
     lines.append(t.IQM_LINE.format(
         cell_title=_capital(cell_text(PRIMARY_CELL)), method=METHOD, baseline=BASELINE,

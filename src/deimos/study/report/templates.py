@@ -145,7 +145,6 @@ BOXPLOT_LINK = "![Per cell, the paper aggregate of crashes per seed, one box per
 IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline}; "
             "P({method} has fewer crashes than {baseline}) = {p}.")
 IQM = "{iqm:.1f} (95 % CI [{low:.1f}, {high:.1f}])"
-IQM_ONE = "{iqm:.1f} (one seed: no CI)"
 OTHERS = "The other methods there: {methods}{commits}."
 OTHER = ("`{name}` {mse} (n = {n}; runs {runs}; P({method} has fewer crashes than "
          "`{name}`) = {p})")
