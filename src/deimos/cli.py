@@ -375,7 +375,8 @@ _sigterm_seen = False
 """Set by SIGTERM's handler while a verb runs (a flag: a handler must take no lock)."""
 
 
-RESUMES = {"train": "; --resume continues the run from its newest checkpoint",
+RESUMES = {"train": "; --resume continues the run from its newest checkpoint (a final "
+                    "evaluation from its first missing cell)",
            "study": "; the same command again resumes its unfinished runs from their newest "
                     "checkpoints"}
 """What a stopped verb's user runs to continue, where it can be continued."""

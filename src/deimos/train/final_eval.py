@@ -20,7 +20,8 @@ from typing import Any
 from deimos.atomic import write_text_atomic
 from deimos.train.config import EvalConfig
 
-__all__ = ["FINAL", "PARTIAL", "CellCallback", "kept_cells", "kept_count", "run_final_evaluation"]
+__all__ = ["FINAL", "PARTIAL", "CellCallback", "kept_cells", "kept_count", "record_lines",
+           "run_final_evaluation"]
 
 FINAL = "final_eval.jsonl"
 PARTIAL = "final_eval.partial.jsonl"
@@ -86,14 +87,14 @@ def run_final_evaluation(out: Path, identity: Mapping[str, Any], cfg: EvalConfig
     header = json.dumps({"evaluation": _plain(identity)}) + "\n"
 
     def after_cell(_index: int, _count: int, rec: Record) -> None:
-        done.append({"iteration": identity["iteration"], **rec})
-        write_text_atomic(path, header + _lines(done))
+        done.append(rec)
+        write_text_atomic(path, header + record_lines(identity["iteration"], done))
         if report is not None:
             report(len(done) - 1, len(cfg.grid), rec)
 
     if len(done) < len(cfg.grid):
         cells(cfg.grid[len(done):], after_cell)
-    write_text_atomic(out / FINAL, _lines(done))
+    write_text_atomic(out / FINAL, record_lines(identity["iteration"], done))
     path.unlink(missing_ok=True)
 
 
@@ -110,6 +111,9 @@ def _parsed(line: str) -> Any:
         return None
 
 
-def _lines(records: Sequence[Record]) -> str:
-    """One JSON line per record, as ``final_eval.jsonl`` holds them."""
-    return "".join(json.dumps(rec) + "\n" for rec in records)
+def record_lines(iteration: int, records: Sequence[Record]) -> str:
+    """One JSON line per record, led by ``iteration``: the lines of ``eval.jsonl`` and ``FINAL``.
+
+    A record that already carries its iteration (one kept from the partial file) keeps it first.
+    """
+    return "".join(json.dumps({"iteration": iteration, **rec}) + "\n" for rec in records)

@@ -38,7 +38,7 @@ from deimos.train.checkpoints import (
 from deimos.train.config import EvalConfig, TrainConfig
 from deimos.train.evaluate import evaluate, evaluation_problem
 from deimos.train.export import export_policy
-from deimos.train.final_eval import FINAL, PARTIAL, CellCallback, run_final_evaluation
+from deimos.train.final_eval import FINAL, PARTIAL, CellCallback, record_lines, run_final_evaluation
 from deimos.train.progress import CellReport, ProgressBar, append_progress
 
 __all__ = ["TrainConfig", "checkpoint_config", "export_policy", "initial_policy",
@@ -236,8 +236,7 @@ def _check_directory(cfg: TrainConfig, out: Path, config: dict[str, Any]) -> Non
 
 def _evaluate(runner: Any, cfg: TrainConfig, it: int, eval_cfg: EvalConfig) -> str:
     """Run the protocol on the current policy; return one JSON line per cell."""
-    records = _records(runner, cfg, eval_cfg)
-    return "".join(json.dumps({"iteration": it, **rec}) + "\n" for rec in records)
+    return record_lines(it, _records(runner, cfg, eval_cfg))
 
 
 def _records(runner: Any, cfg: TrainConfig, eval_cfg: EvalConfig,

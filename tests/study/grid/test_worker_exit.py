@@ -141,5 +141,6 @@ def test_a_stopped_train_says_how_to_resume(tmp_path: Path) -> None:
         run.kill()
     assert run.returncode == 130, stderr
     assert "interrupted: `deimos train` stopped; --resume continues the run from its newest " \
-        "checkpoint" in stderr and "Traceback" not in stderr
+        "checkpoint (a final evaluation from its first missing cell)" in stderr
+    assert "Traceback" not in stderr
 
