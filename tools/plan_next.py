@@ -23,7 +23,9 @@ person to start it, and their hours. It also prints how long the finished runs
 took, and the hours the units to go would take: the median pair's time (its slower run's) for
 a unit not started,
 and for a started one what the finished runs took after the iteration it has reached (its
-last row while it runs, else its newest checkpoint, where it resumes).
+last row while it runs, else its newest checkpoint, where it resumes). Where the unit's
+runs were carried from an earlier machine (``tools/carry.py save RUNS`` into
+:func:`carry_folder`) and RUNS lacks them, it first prints the command that restores them.
 """
 
 from __future__ import annotations
@@ -90,6 +92,21 @@ def pending(seeds: dict[str, int], results: Path, runs: Path) -> list[list[Run]]
     """The units still to go, each holding only its runs that have not finished."""
     todo = [[r for r in unit if not done(r, results, runs)] for unit in units(seeds)]
     return [unit for unit in todo if unit]
+
+
+def carry_folder(results: Path) -> Path:
+    """Where ``tools/carry.py save`` is told to keep the study's unfinished runs.
+
+    ``results/v2/quad-arm`` keeps them in ``results/v2/in-flight/quad-arm``.
+    """
+    return results.parent / "in-flight" / results.name
+
+
+def carried(unit: Sequence[Run], results: Path, runs: Path) -> list[Run]:
+    """The runs of ``unit`` that the carry folder holds and ``runs`` lacks (to restore first)."""
+    folder = carry_folder(results)
+    return [r for r in unit
+            if (folder / str(r) / "config.json").is_file() and not (runs / str(r)).exists()]
 
 
 def plan_command(text: str) -> list[str]:
@@ -395,6 +412,12 @@ def main() -> None:
     shown = [[u] for u in todo] if args.all else [first]
     for group in shown:
         unit = flat(group)
+        restore = carried(unit, args.results, args.runs)
+        if restore:
+            print(f"{', '.join(map(str, restore))}: carried from an earlier machine; first "
+                  f"`python tools/carry.py restore {carry_folder(args.results)} {args.runs}`, "
+                  "so that the command resumes them from their checkpoints rather than "
+                  "starting them again")
         try:
             line = command(words, unit, args.runs)
         except ValueError as exc:

@@ -331,3 +331,20 @@ def test_units_joins_the_next_pairs_into_one_study_and_gives_their_hours(
     lines = _next(results, runs, "--units", "3").stdout.splitlines()
     assert lines[1].partition(": ")[0] == name
     assert lines[2] == "It holds 2 of the 3 units asked for: cl/seed0 needs a command of its own."
+
+
+def test_a_run_carried_from_an_earlier_machine_is_restored_before_the_command(
+        tmp_path: Path) -> None:
+    results = _plan_repo(tmp_path)
+    _commit(results.parents[1])
+    runs = tmp_path / "runs"
+    carry = results.parent / "in-flight" / results.name  # where tools/carry.py save put it
+    (carry / "deimos" / "seed0").mkdir(parents=True)
+    (carry / "deimos" / "seed0" / "config.json").write_text("{}")
+    lines = _next(results, runs).stdout.splitlines()
+    assert lines[1] == f"deimos/seed0: carried from an earlier machine; first `python " \
+        f"tools/carry.py restore {carry} {runs}`, so that the command resumes them from their " \
+        "checkpoints rather than starting them again"
+    assert lines[2].startswith("uniform/seed0, deimos/seed0: ")
+    (runs / "deimos" / "seed0").mkdir(parents=True)  # restored (or kept on this machine)
+    assert _next(results, runs).stdout.splitlines()[1].startswith("uniform/seed0, deimos/seed0")
