@@ -7,7 +7,7 @@ A session's machine may not be kept, and a run that is not finished then starts 
 its first iteration, losing up to a session's work. ``save`` writes what a resume needs of
 each unfinished run in RUNS (the study's ``--out``): its result files, a final evaluation's
 kept cells and the newest checkpoint (which holds the policy, its optimiser, the director,
-the terrain levels and the RNGs), about 5 MB a run, into CARRY (``<method>/seed<k>/``), so
+the terrain levels and the RNGs), a few MB a run, into CARRY (``<method>/seed<k>/``), so
 that it can be committed. A run CARRY already held stays unless RUNS holds it finished or at a
 newer checkpoint. ``restore`` copies them back into RUNS where RUNS has no such run, and the
 study's same command then resumes each from its checkpoint (the logs past it are cut back by
@@ -59,7 +59,7 @@ def save(runs: Path, carry: Path) -> list[str]:
     for run in unfinished_runs(runs):
         name = run.relative_to(runs)
         ckpt = latest_checkpoint(run)
-        before = latest_checkpoint(carry / name) if (carry / name).is_dir() else None
+        before = latest_checkpoint(carry / name)
         if before is not None and checkpoint_iteration(before) > checkpoint_iteration(ckpt):
             continue  # the carried one is further on: kept below
         _copy_run(run, ckpt, fresh / name)
@@ -68,8 +68,12 @@ def save(runs: Path, carry: Path) -> list[str]:
     for run in carried_runs(carry) if carry.exists() else []:
         name = run.relative_to(carry)
         if not (fresh / name).exists() and not (runs / name / "done.json").exists():
+            ckpt = latest_checkpoint(run)
+            if ckpt is None:
+                raise ValueError(f"{run}, carried before, holds no checkpoint: remove it, or "
+                                 "restore it from the repository's history")
             shutil.copytree(run, fresh / name)
-            said.append(f"{name}: checkpoint {checkpoint_iteration(latest_checkpoint(run))}, "
+            said.append(f"{name}: checkpoint {checkpoint_iteration(ckpt)}, "
                         f"kept from before ({runs / name} is not further on)")
     write_text_atomic(fresh / README, _readme(sorted(said)))
     shutil.rmtree(old, ignore_errors=True)

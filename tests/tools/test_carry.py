@@ -138,6 +138,11 @@ def test_a_save_refuses_to_replace_a_folder_it_did_not_write(
     assert (runs / "cl" / "seed0" / "done.json").is_file()  # nothing removed
     with pytest.raises(ValueError, match="overlap"):
         carry.save(runs, runs / "in-flight")
+    (carried / "cl" / "seed1" / "checkpoints" / "model_96.pt").unlink()  # damaged
+    shutil.rmtree(runs / "cl" / "seed1")
+    with pytest.raises(ValueError, match=r"cl/seed1, carried before, holds no checkpoint"):
+        carry.save(runs, carried)
+    assert (carried / "cl" / "seed1" / "config.json").is_file()  # left as it was
 
 
 def test_an_interrupted_save_is_put_back_by_the_next(carry: ModuleType, tmp_path: Path) -> None:
