@@ -75,13 +75,14 @@ def save(runs: Path, carry: Path) -> list[str]:
             shutil.copytree(run, fresh / name)
             said.append(f"{name}: checkpoint {checkpoint_iteration(ckpt)}, "
                         f"kept from before ({runs / name} is not further on)")
-    write_text_atomic(fresh / README, _readme(sorted(said)))
+    said.sort()
+    write_text_atomic(fresh / README, _readme(said))
     shutil.rmtree(old, ignore_errors=True)
     if carry.exists():
         carry.rename(old)
     fresh.rename(carry)
     shutil.rmtree(old, ignore_errors=True)
-    return sorted(said)
+    return said
 
 
 def restore(carry: Path, runs: Path) -> list[str]:
@@ -91,15 +92,14 @@ def restore(carry: Path, runs: Path) -> list[str]:
     whether it was restored or left (already in ``runs``). Each is copied beside its place
     and then moved there, so no half-copied run is left.
     """
-    found = carried_runs(carry)
-    for run in found:
+    found = [(run, latest_checkpoint(run)) for run in carried_runs(carry)]
+    for run, ckpt in found:
         missing = [what for what, there in (("config.json", (run / "config.json").is_file()),
-                                            ("checkpoint", latest_checkpoint(run) is not None))
-                   if not there]
+                                            ("checkpoint", ckpt is not None)) if not there]
         if missing:
             raise ValueError(f"{run} holds no {' and no '.join(missing)} to resume from")
     said = []
-    for run in found:
+    for run, ckpt in found:
         name = run.relative_to(carry)
         dest = runs / name
         if dest.exists():
@@ -109,8 +109,7 @@ def restore(carry: Path, runs: Path) -> list[str]:
         shutil.rmtree(part, ignore_errors=True)
         shutil.copytree(run, part)
         part.rename(dest)
-        said.append(f"{name}: restored, resumes from checkpoint "
-                    f"{checkpoint_iteration(latest_checkpoint(dest))}")
+        said.append(f"{name}: restored, resumes from checkpoint {checkpoint_iteration(ckpt)}")
     return said
 
 
