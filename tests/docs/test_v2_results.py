@@ -1,10 +1,10 @@
 """Study v2's committed runs are the ones its pre-registration plans.
 
 ``results/v2/quad-arm/PLAN.md`` was committed before the first run of study v2 (issue 31). Every
-run committed beside it must be a method and seed of the plan, a finished 20 M env-step run of
-task v2 trained by the plan's commit from a clean tree, with every evaluation of the study's
-schedule on its six cells (the paper aggregate reads the last 14), and the committed
-``report.md`` must be the one ``deimos report`` writes from those runs now.
+run committed beside it must be a method and seed of the plan, trained by that sampler: a
+finished 20 M env-step run of task v2 trained by the plan's commit from a clean tree, with every
+evaluation of the study's schedule on its six cells (the paper aggregate reads the last 14),
+and the committed ``report.md`` must be the one ``deimos report`` writes from those runs now.
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ def run_problems(run: Path) -> list[str]:
         problems.append(f"{method} seed {seed} is not among the plan's "
                         f"{plan.seeds.get(method, 0)} seeds of {method}")
     config = json.loads((run / "config.json").read_text())
+    if config["sampler"] != method:  # v2 names no variant: its folders are the samplers
+        problems.append(f"trained with sampler '{config['sampler']}', not {method}")
     if not config["code"]["git_commit"].startswith(PLAN_COMMIT) or config["code"]["git_dirty"]:
         problems.append(f"trained by {config['code']['git_commit'][:7]}"
                         f"{' (dirty)' if config['code']['git_dirty'] else ''}, "
@@ -103,6 +105,7 @@ def test_the_check_refuses_runs_that_are_not_the_plans(tmp_path: Path) -> None:
     (run / "config.json").write_text(json.dumps({**config, "seed": 5}))
     problems = run_problems(run)
     assert problems == ["rnd seed 5 is not among the plan's 3 seeds of rnd",
+                        "trained with sampler 'uniform', not rnd",
                         "trained by 20c4a90, not the plan's c4c7c75",
                         "final_eval_factor 0, not the study's 5",
                         "no done.json: not finished", "no final_eval.jsonl: not finished"]

@@ -91,6 +91,23 @@ def test_the_table_keeps_the_newer_studys_methods_and_names_the_earliers_others(
     assert "| deimos | 15.0 ± 5.0 (2) | 15.0 ± 5.0 (2 of 1) | 120.65 ± 8.75 |" in text  # over it
 
 
+def test_the_block_says_the_plan_is_complete_only_when_every_planned_run_has_finished(
+        tmp_path: Path, versions: tuple[Path, Path]) -> None:
+    v1, v2 = versions
+    seeds = next(line for line in PLAN.splitlines() if line.startswith("seeds:"))
+    (v2 / "PLAN.md").write_text(PLAN.replace(seeds, "seeds: uniform 2; deimos 2"))
+    text = results_block(v2, tmp_path / "README.md", beside=v1)
+    assert "All **4 runs of the plan** have finished: 2 seeds of `uniform` and 2 of `deimos` " \
+        "([" in text and "So far" not in text
+    (v2 / "deimos" / "seed1" / "done.json").unlink()  # counted, but unfinished
+    assert "So far **2 seeds of `uniform` and 2 of `deimos`** have been evaluated; " in \
+        results_block(v2, tmp_path / "README.md", beside=v1)
+    shutil.copy(v1 / "deimos" / "seed1" / "done.json", v2 / "deimos" / "seed1")
+    (v2 / "PLAN.md").write_text(PLAN.replace(seeds, "seeds: uniform 2; deimos 3"))  # 1 to go
+    assert "So far **2 seeds of `uniform` and 2 of `deimos`** have finished (" in \
+        results_block(v2, tmp_path / "README.md", beside=v1)
+
+
 def test_the_blocks_command_is_given_for_its_own_study_only(
         tmp_path: Path, versions: tuple[Path, Path]) -> None:
     v1, v2 = versions

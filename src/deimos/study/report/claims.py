@@ -72,10 +72,13 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
 
     others = (", and " + ", ".join(t.FINISHED_OTHER.format(n=j.counts[m], method=m)
                                    for m in j.others)) if j.others else ""
-    finished = dict(n_baseline=j.counts[BASELINE], baseline=BASELINE,
-                    n_method=j.counts[METHOD], method=METHOD, others=others,
-                    unfinished=unfinished_note(a), done=t.DONE[not unfinished_note(a)],
-                    report=link(a.root / "report.md"))
+    numbers = dict(n_baseline=j.counts[BASELINE], baseline=BASELINE, n_method=j.counts[METHOD],
+                   method=METHOD, others=others)
+    late = unfinished_note(a)
+    opening = (t.COMPLETE.format(**numbers, total=sum(j.plan.seeds.values()))
+               if j.plan is not None and not late and j.counts == dict(j.plan.seeds)
+               else t.SO_FAR.format(**numbers, unfinished=late, done=t.DONE[not late]))
+    finished = dict(opening=opening, report=link(a.root / "report.md"))
     if beside is not None:
         lines = [t.FINISHED_ONLY.format(**finished), "", *main_cell_lines(a, beside, target)]
     else:
