@@ -180,12 +180,13 @@ def test_bad_readmes_and_studies_are_refused_by_name(tmp_path: Path, study: Path
     assert readme.read_text() == f"{END}\n{BEGIN} -->\n"  # left as it was
     configs = sorted(study.glob("*/seed*/config.json"))
     for config in configs:  # a study of one task (the report refuses a mix), not the paper's
-        config.write_text(json.dumps({**json.loads(config.read_text()), "task": "quad"}))
-    with pytest.raises(ValueError, match=r"quad-arm tables; .*seed0/config.json ran task 'quad'"):
+        config.write_text(json.dumps({**json.loads(config.read_text()), "task": "biped"}))
+    with pytest.raises(ValueError, match=r"tables of quad-arm and quad; .*deimos/seed0/config"
+                                         r"\.json ran task 'biped'"):
         results_block(study, readme)
+    for config in configs:
+        config.write_text(config.read_text().replace('"biped"', '"quad-arm"'))
     shutil.rmtree(study / "deimos" / "seed1")
-    for config in (configs[0], *configs[2:]):  # configs[1] is deimos seed 1's, now gone
-        config.write_text(config.read_text().replace('"quad"', '"quad-arm"'))
     write_report(study)
     # Too few runs to judge: the block and the report say what has run, and judge nothing.
     with pytest.raises(ValueError, match=">= 2 runs of 'deimos' at medium:2"):

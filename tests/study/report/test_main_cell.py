@@ -154,10 +154,10 @@ def test_the_report_judges_nothing_of_a_study_that_is_not_the_papers(
 
     study = Path(shutil.copytree(reported, tmp_path / "tiny"))
     shutil.rmtree(study / "deimos" / "seed1")
-    _set(study, "uniform", task="quad")
-    _set(study, "deimos", task="quad")
+    _set(study, "uniform", task="biped")
+    _set(study, "deimos", task="biped")
     assert "## The paper's claims" not in write_report(study).read_text()
-    with pytest.raises(ValueError, match=r"quad-arm tables; .*ran task 'quad'"):
+    with pytest.raises(ValueError, match=r"tables of quad-arm and quad; .*ran task 'biped'"):
         results_block(study, tmp_path / "README.md")
 
 
@@ -219,5 +219,10 @@ def test_beside_is_refused_without_the_readme_or_as_no_study(
         main(["report", str(v2), "--readme", str(readme), "--beside", str(tmp_path / "empty")])
     _set(v1, "uniform", task="quad")
     _set(v1, "deimos", task="quad")
-    with pytest.raises(ValueError, match=r"--beside .*tiny: .*ran task 'quad'"):
+    with pytest.raises(ValueError, match=r"--beside .*v1/tiny ran task 'quad', .*v2/tiny "
+                                         r"'quad-arm': the block compares one task's studies"):
+        results_block(v2, readme, beside=v1)
+    _set(v1, "uniform", task="biped")
+    _set(v1, "deimos", task="biped")
+    with pytest.raises(ValueError, match=r"--beside .*tiny: .*ran task 'biped'"):
         results_block(v2, readme, beside=v1)

@@ -1,14 +1,15 @@
-"""The paper's quad-arm claims judged on a study: each :class:`Claim` gets a :class:`Verdict`.
+"""The paper's claims judged on a study: each :class:`Claim` gets a :class:`Verdict`.
 
-Each claim of the paper's appendix 7.3 (:data:`~deimos.study.definition.PAPER_CLAIMS`) is an
+The claims are those of the paper's appendix 7.3 for the study's task (its
+:class:`~deimos.study.definition.PaperStudy`: the quad-arm's or the quad's). Each is an
 ordering between methods; its verdict comes from a two-sided Welch test at :data:`ALPHA` over
 the runs' paper aggregates, with the complete permutation test beside it (equality claims: two
 one-sided tests within :data:`EQUIVALENCE_MARGIN`). An ordering holds where the test rejects
 equality in the paper's direction, is :data:`OPPOSITE` where it rejects it the other way (the
 Welch interval then excludes 0 on the other side), and is inconclusive otherwise, with the side
-the point estimate leans to said. A claim about a secondary cell
-(:data:`~deimos.study.definition.SECONDARY_CELLS`) is read at its Holm-adjusted p over those
-cells. Beside the verdicts, :class:`Judgement` holds what the README block and the report's
+the point estimate leans to said. A claim about a secondary cell is read at its Holm-adjusted p
+over those cells, and a claim of the primary cell's family at its Holm-adjusted p over that
+family. Beside the verdicts, :class:`Judgement` holds what the README block and the report's
 claims section show with them: the paper's table beside the study's, robust statistics, the τ
 sweep, the power of the runs' spreads, the equal-tracking readings, the learning-stage checks
 and the pre-registered plan with the analysis' departures from it. Both render the same object.
@@ -45,13 +46,11 @@ from deimos.study.analysis.verdict_rules import (
 from deimos.study.definition import (
     BASELINE,
     METHOD,
-    PAPER_CLAIMS,
+    PAPER_STUDIES,
     PRIMARY_CELL,
-    SECONDARY_CELLS,
-    TASK,
     Claim,
+    PaperStudy,
     PaperTable,
-    paper_cell,
 )
 
 # The verdict rules are re-exported for readers.
@@ -147,6 +146,8 @@ class Judgement:
     plan: Plan | None = None
     departures: list[str] = field(default_factory=list)
     """Where the analysis departs from ``plan`` (empty without one)."""
+    paper: PaperStudy = PAPER_STUDIES["quad-arm"]
+    """The paper's study of the task: its tables and claims."""
     commits: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """Method -> the commits of its runs in the primary cell (:mod:`.commits`)."""
 
@@ -173,10 +174,15 @@ def shortfall(counts: Mapping[str, int]) -> list[str]:
     return [m for m in (BASELINE, METHOD) if counts.get(m, 0) < MIN_RUNS]
 
 
-def check_task(root: Path, configs: Mapping[Run, Any]) -> None:
-    """ValueError, naming the file, unless every run's ``config.json`` ran :data:`TASK`."""
+def check_task(root: Path, configs: Mapping[Run, Any]) -> PaperStudy:
+    """The paper's study of the task every run's ``config.json`` ran (the loader refuses a mix).
+
+    ValueError, naming the file, where a run's task cannot be read or is one the paper has no
+    tables for.
+    """
     if not configs:
         raise ValueError(f"{root} holds no run's config.json (<method>/seed<k>/config.json)")
+    tasks = []
     for (method, seed), config in sorted(configs.items(), key=lambda kv: (kv[0][0],
                                                                           f"seed{kv[0][1]}")):
         path = root / method / f"seed{seed}" / "config.json"
@@ -186,9 +192,11 @@ def check_task(root: Path, configs: Mapping[Run, Any]) -> None:
             task = config["task"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: cannot read the run's task ({exc})") from None
-        if task != TASK:
-            raise ValueError(f"the README block compares with the paper's {TASK} tables; "
-                             f"{path} ran task '{task}'")
+        if task not in PAPER_STUDIES:
+            raise ValueError(f"the claims compare with the paper's tables of "
+                             f"{' and '.join(PAPER_STUDIES)}; {path} ran task '{task}'")
+        tasks.append(task)
+    return PAPER_STUDIES[tasks[0]]
 
 
 def _check_values(agg: Aggregates) -> None:
@@ -203,16 +211,25 @@ def _check_values(agg: Aggregates) -> None:
                                  f"{cell[0]}:{cell[1]:g})")
 
 
-def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = ()) -> Verdict:
-    """"``subject`` has fewer crashes than ``other``", read at Holm's p in a secondary cell."""
+def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = (),
+           family: Mapping[str, float] | None = None) -> Verdict:
+    """"``subject`` has fewer crashes than ``other``", read at a Holm-adjusted p where it has one.
+
+    That is the secondary cells' p in a secondary cell, or the primary cell's ``family``'s
+    (claim key -> Holm's p, :func:`_family`).
+    """
     assert claim.cell is not None and claim.other is not None
     x, y = agg.values(claim.cell, claim.subject), agg.values(claim.cell, claim.other)
     numbers: dict[str, Any] = {"subject": x, "other": y}
     if min(len(x), len(y)) < 2:
         return Verdict(claim, "not evaluated", numbers)
     welch = welch_interval(x, y, ALPHA)
-    held = next((s for s in secondary if s.cell == claim.cell), None)
-    adjusted = None if held is None else held.p_holm
+    if family and claim.key in family:
+        adjusted, size, over = family[claim.key], len(family), "primary"
+    else:
+        held = next((s for s in secondary if s.cell == claim.cell), None)
+        adjusted, size, over = (None if held is None else held.p_holm), len(secondary), \
+            "secondary"
     outcome, _ = fewer_verdict(x, y, adjusted)
     smaller = mean_se(x)[1] < mean_se(y)[1]
     if claim.smaller_se and outcome == "holds" and not smaller:
@@ -221,7 +238,8 @@ def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = (
     lean = ("paper" if welch.difference < 0 else "opposite" if welch.difference > 0
             else "none")
     return Verdict(claim, outcome, {**numbers, "p": welch.p, "p_holm": adjusted,
-                                    "holm_family": len(secondary), "smaller_se": smaller,
+                                    "holm_family": size, "holm_over": over,
+                                    "smaller_se": smaller,
                                     "welch": welch, "permutation": perm, "lean": lean})
 
 
@@ -286,17 +304,32 @@ def _sweep(root: Path, configs: Mapping[Run, Any], agg: Aggregates,
     return points
 
 
-def _secondary(agg: Aggregates) -> list[SecondaryCell]:
+def _family(paper: PaperStudy, agg: Aggregates) -> dict[str, float]:
+    """Holm's p of each claim of ``paper``'s primary family over the whole family.
+
+    A claim whose methods have fewer than two runs each counts with p = 1, so that the
+    correction is over the family the paper's study names, not over the claims run so far.
+    """
+    claims = [c for c in paper.claims if c.key in paper.primary_family]
+    ps = []
+    for c in claims:
+        assert c.cell is not None and c.other is not None
+        x, y = agg.values(c.cell, c.subject), agg.values(c.cell, c.other)
+        ps.append(welch_interval(x, y, ALPHA).p if min(len(x), len(y)) >= 2 else 1.0)
+    return dict(zip((c.key for c in claims), holm(ps), strict=True))
+
+
+def _secondary(agg: Aggregates, paper: PaperStudy) -> list[SecondaryCell]:
     """The proposed method against the baseline in each secondary cell, Holm over them."""
-    cells = [c for c in SECONDARY_CELLS if min(len(agg.values(c, METHOD)),
-                                               len(agg.values(c, BASELINE))) >= 2]
+    cells = [c for c in paper.secondary_cells if min(len(agg.values(c, METHOD)),
+                                                     len(agg.values(c, BASELINE))) >= 2]
     diffs = [welch_interval(agg.values(c, METHOD), agg.values(c, BASELINE), ALPHA)
              for c in cells]
     adjusted = holm([d.p for d in diffs])
     out = []
     for cell, d, p in zip(cells, diffs, adjusted, strict=True):
-        paper = paper_cell(cell)[1]
-        out.append(SecondaryCell(cell, d, p, paper[METHOD][0] - paper[BASELINE][0]))
+        table = paper.cell(cell)[1]
+        out.append(SecondaryCell(cell, d, p, table[METHOD][0] - table[BASELINE][0]))
     return out
 
 
@@ -327,11 +360,12 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
 
     ``robust``, ``equal_tracking``, ``ancova``, ``walk`` (Spearman rows) and ``trends`` are the
     report's tables of the same study (None where the study has none); ``plan`` its
-    pre-registered plan. ValueError where the study did not run :data:`TASK`, has fewer
+    pre-registered plan. ValueError where the study's runs are not of one task the paper
+    reports (:func:`check_task`), has fewer
     than two runs of the baseline or the proposed method in the primary cell, or an aggregate
     that is not finite.
     """
-    check_task(root, configs)
+    study = check_task(root, configs)
     counts = agg.counts(PRIMARY_CELL)
     for method in shortfall(counts):
         raise ValueError(f"{root}: the README block needs >= {MIN_RUNS} runs of '{method}' at "
@@ -343,10 +377,11 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
     # The τ sweep's methods have their own line, against the baseline.
     sweep = _sweep(root, configs, agg, [*others, METHOD])
     taus = {p.method for p in sweep or []}
-    table, paper = paper_cell(PRIMARY_CELL)
-    secondary = _secondary(agg)
-    verdicts = [_fewer(c, agg, secondary) if c.kind == "fewer" and c.cell != PRIMARY_CELL
-                else _JUDGES[c.kind](c, agg) for c in PAPER_CLAIMS]
+    table, paper = study.cell(PRIMARY_CELL)
+    secondary = _secondary(agg, study)
+    family = _family(study, agg)
+    verdicts = [_fewer(c, agg, secondary if c.cell != PRIMARY_CELL else (), family)
+                if c.kind == "fewer" else _JUDGES[c.kind](c, agg) for c in study.claims]
     return Judgement(
         agg=agg, counts=counts, others=others, table=table, iqm=iqm,
         verdicts=verdicts, sweep=sweep,
@@ -357,5 +392,7 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
         secondary=secondary, equal=_equal(equal_tracking or [], ancova or []),
         walk=list(walk or []), learning_flag=learning_flag(walk or [], ALPHA),
         trends=list(trends or []), plan=plan,
-        departures=[] if plan is None else departures(plan, counts, ALPHA),
+        departures=[] if plan is None else departures(plan, counts, ALPHA,
+                                                      study.secondary_cells),
+        paper=study,
         commits=method_commits(configs, agg.crashes[PRIMARY_CELL]))

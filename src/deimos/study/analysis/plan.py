@@ -22,7 +22,7 @@ by ``;``). Its keys, all required (``docs/study_plan_template.md`` is a filled-i
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from deimos.study.definition import PRIMARY_CELL, SECONDARY_CELLS, Cell
@@ -111,21 +111,25 @@ def provisional(plan: Plan | None, counts: Mapping[str, int], method: str) -> st
     return f"n = {counts.get(method, 0)} of the planned {plan.seeds[method]}: provisional"
 
 
-def _cells(cells: tuple[Cell, ...]) -> str:
+def _cells(cells: Sequence[Cell]) -> str:
     return "; ".join(f"{t}, {p:g}" for t, p in cells)
 
 
-def departures(plan: Plan, counts: Mapping[str, int], alpha: float) -> list[str]:
-    """Where the analysis (and the runs in the primary cell, ``counts``) departs from ``plan``."""
+def departures(plan: Plan, counts: Mapping[str, int], alpha: float,
+               secondary_cells: Sequence[Cell] = SECONDARY_CELLS) -> list[str]:
+    """Where the analysis (and the runs in the primary cell, ``counts``) departs from ``plan``.
+
+    ``secondary_cells``: the analysis' (those of the paper's study of the task).
+    """
     out = []
     if plan.primary_cell != PRIMARY_CELL:
         out.append(f"the plan's primary cell is {_cells((plan.primary_cell,))}, the analysis' "
                    f"{_cells((PRIMARY_CELL,))}")
     if not math.isclose(plan.alpha, alpha):
         out.append(f"the plan's α is {plan.alpha:g}, the analysis' {alpha:g}")
-    if set(plan.secondary_cells) != set(SECONDARY_CELLS):
+    if set(plan.secondary_cells) != set(secondary_cells):
         out.append(f"the plan's secondary cells are {_cells(plan.secondary_cells)}, the "
-                   f"analysis' {_cells(SECONDARY_CELLS)}")
+                   f"analysis' {_cells(secondary_cells)}")
     for key, done in ANALYSIS.items():
         if plan.words[key] != done:
             out.append(f"the plan's {key.replace('_', ' ')} is '{plan.words[key]}', the "

@@ -50,13 +50,17 @@ class Power:
     def paper_reading(self) -> str:
         """Where the interval of method − ratio · baseline lies against 0.
 
-        ``within`` (it holds 0: the paper's ratio is not ruled out), ``short`` (above 0: a
-        reduction as large as the paper's is ruled out), ``beyond`` (below 0: a larger one),
-        or ``none`` where the runs have no spread to give an interval.
+        ``within`` (it holds 0: the paper's ratio is not ruled out), ``short`` (a difference
+        as large as the paper's is ruled out: above 0 where the paper's method crashes less,
+        below 0 where it crashes more), ``beyond`` (a larger one, the other side), or ``none``
+        where the runs have no spread to give an interval.
         """
         if math.isnan(self.welch.low) or math.isnan(self.welch.high):
             return "none"
-        return "short" if self.welch.low > 0 else "beyond" if self.welch.high < 0 else "within"
+        above, below = self.welch.low > 0, self.welch.high < 0
+        if self.paper_relative < 0:  # the paper's method crashes more than its baseline
+            above, below = below, above
+        return "short" if above else "beyond" if below else "within"
 
 
 def primary_power(baseline: list[float], method: list[float],

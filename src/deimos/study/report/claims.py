@@ -23,7 +23,6 @@ from deimos.study.definition import (
     BASELINE,
     METHOD,
     PRIMARY_CELL,
-    SECONDARY_CELLS,
     WALK_GROUP,
     WALK_TRACKING,
     Cell,
@@ -108,9 +107,11 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
             name=m, mse=mse(PRIMARY_CELL, m), n=j.counts[m],
             runs=", ".join(f"{v:.1f}" for v in j.values(PRIMARY_CELL, m)), method=METHOD,
             p=f"{j.p_fewer(m):.2f}") for m in j.listed), commits=compares(j, [METHOD, *j.listed]))]
+    family = len(j.paper.primary_family)
     lines += ["", f"{_plan_line(j)} {commits_line(j.commits)}", "",
               t.CLAIMS_HEAD.format(alpha=ALPHA, margin=EQUIVALENCE_MARGIN,
-                                   secondary=len(SECONDARY_CELLS))]
+                                   secondary=len(j.paper.secondary_cells),
+                                   family=t.CLAIMS_FAMILY.format(n=family) if family else "")]
     lines += [_verdict_line(v, j, mse) for v in j.verdicts]
     if j.secondary:
         lines += ["", _secondary_line(j)]
@@ -146,17 +147,14 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
                                n_other=len(j.values(c.cell, second)), other=second)
     verdict = t.VERDICT.format(outcome=v.outcome, seeds=seeds) + compares(j, [first, second])
     common = {"subject": c.subject, "other": c.other, "verdict": verdict}
-    paper = {}
-    if c.cell != PRIMARY_CELL:
-        from deimos.study.definition import paper_cell
-
-        cells = paper_cell(c.cell)[1]
-        paper = {"paper_x": pm(*cells[c.subject], 2), "paper_y": pm(*cells[c.other], 2)}
+    cells = j.paper.cell(c.cell)[1]
+    paper = {"paper_x": pm(*cells[c.subject], 2), "paper_y": pm(*cells[c.other], 2)} \
+        if c.subject in cells and c.other in cells else {}
     if v.outcome == "not evaluated":
         return t.NOT_EVALUATED[c.key].format(**common, **paper,
                                              cell=f"{c.cell[0]}:{c.cell[1]:g}")
-    if c.cell == PRIMARY_CELL and (note := provisional(j.plan, j.counts, METHOD)
-                                   or provisional(j.plan, j.counts, BASELINE)):
+    if c.cell == PRIMARY_CELL and (note := provisional(j.plan, j.counts, first)
+                                   or provisional(j.plan, j.counts, second)):
         common["verdict"] += t.PROVISIONAL.format(text=note)
     if c.kind == "near":
         groups = "; ".join(t.CLAIM_GROUP.format(
@@ -168,7 +166,7 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     difference = t.DIFFERENCE.format(first=c.subject, second=c.other, difference=w.difference,
                                      low=w.low, high=w.high, p=w.p)
     if n["p_holm"] is not None:
-        difference += t.HOLM_P.format(family=n["holm_family"], p=n["p_holm"])
+        difference += t.HOLM_P[n["holm_over"]].format(family=n["holm_family"], p=n["p_holm"])
     perm_p, exact = n["permutation"]
     flag = j.learning_flag if c.cell == PRIMARY_CELL else None
     return t.CLAIM[c.key].format(
@@ -215,20 +213,24 @@ def _sweep_line(j: Judgement) -> str:
 def _power_line(j: Judgement, study: str) -> str:
     p = j.power
     n0, n1 = POWER_SEEDS
+    sign = "−" if p.paper_relative >= 0 else "+"  # the paper's method: fewer or more crashes
     if p.mean_baseline == 0:
         return t.POWER_NO_CRASHES.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
-                                         n_b=p.runs_baseline, paper=100 * p.paper_relative)
+                                         n_b=p.runs_baseline, sign=sign,
+                                         paper=100 * abs(p.paper_relative))
     return t.POWER.format(
         cell_text=cell_text(PRIMARY_CELL), alpha=ALPHA, sd_b=p.sd_baseline, baseline=BASELINE,
         n_b=p.runs_baseline, sd_m=p.sd_method, method=METHOD, n_m=p.runs_method, n0=n0, n1=n1,
         found0=p.found[n0], found1=p.found[n1], pct0=100 * p.found[n0] / p.mean_baseline,
         pct1=100 * p.found[n1] / p.mean_baseline, mean_b=p.mean_baseline,
-        paper=100 * p.paper_relative, paper_crashes=p.paper_relative * p.mean_baseline,
+        sign=sign, paper=100 * abs(p.paper_relative),
+        paper_crashes=abs(p.paper_relative) * p.mean_baseline,
         power0=100 * p.power[n0], power1=100 * p.power[n1], study=study,
         interval="" if p.paper_reading == "none" else t.POWER_INTERVAL.format(
             method=METHOD, baseline=BASELINE, ratio_pct=100 * p.paper_ratio, ratio=p.paper_ratio,
             level=100 * (1 - ALPHA), low=p.welch.low, high=p.welch.high,
-            reading=t.POWER_READING[p.paper_reading].format(alpha=ALPHA)))
+            reading=(t.POWER_READING if p.paper_relative >= 0 else t.POWER_READING_INCREASE)[
+                p.paper_reading].format(alpha=ALPHA)))
 
 
 def _plan_line(j: Judgement) -> str:

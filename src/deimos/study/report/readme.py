@@ -73,9 +73,13 @@ def _earlier(a: Analysis, beside: Path) -> Analysis:
     check_beside(a.root, beside)
     try:
         earlier = analyse(beside, min_points=a.data.min_points, reps=a.reps)
-        check_task(earlier.root, earlier.data.configs)
+        task = check_task(earlier.root, earlier.data.configs).task
     except ValueError as exc:
         raise ValueError(f"--beside {beside}: {exc}") from None
+    own = check_task(a.root, a.data.configs).task
+    if task != own:
+        raise ValueError(f"--beside {beside} ran task '{task}', {a.root} '{own}': the block "
+                         "compares one task's studies")
     return earlier
 
 

@@ -153,9 +153,11 @@ OTHER = ("`{name}` {mse} (n = {n}; runs {runs}; P({method} has fewer crashes tha
          "`{name}`) = {p})")
 CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}, the "
                "complete permutation test of the difference of means beside it; a claim about a "
-               "secondary cell is read at Holm's p over the {secondary} secondary cells; an "
+               "secondary cell is read at Holm's p over the {secondary} secondary cells{family}; "
+               "an "
                "ordering refuted the other way is *opposite to the paper*; \"nearly the "
                "same\": within ± {margin:.0%} of Uniform's mean by two one-sided tests):")
+CLAIMS_FAMILY = ", the {n} orderings of the primary cell at Holm's p over the {n}"
 NO_PLAN = ("Pre-registration: no pre-registered plan (the study's folder has no PLAN.md), so "
            "every verdict below was read after the runs.")
 PLAN = ("Pre-registration: the study's PLAN.md (primary cell {primary}, Holm over {secondary} "
@@ -201,7 +203,8 @@ COMPARES_COMMITS = "; it compares {groups}"
 PROVISIONAL = "; {text}"
 DIFFERENCE = ("{first} − {second}: {difference:+.1f}, Welch 95 % CI [{low:+.1f}, {high:+.1f}], "
               "p = {p:.2f}")
-HOLM_P = ", Holm's p over the {family} secondary cells {p:.2f}"
+HOLM_P = {"secondary": ", Holm's p over the {family} secondary cells {p:.2f}",
+          "primary": ", Holm's p over the {family} orderings of the primary cell {p:.2f}"}
 PERMUTATION = "; {kind} permutation p = {p:.2f}"
 PERMUTATION_KIND = {True: "exact", False: "Monte-Carlo"}
 LEAN = {"paper": "; the point estimate is on the paper's side, its test does not separate it "
@@ -227,6 +230,14 @@ CLAIM = {
                   "{total} method-and-cell comparisons uncorrected, {higher_holm} with Holm over "
                   "the {total}; significantly fewer in {lower} with Holm over the {total}, "
                   "{lower_raw} uncorrected; its highest run anywhere: {worst:.1f})."),
+    "uniform-safer": ("- Uniform has fewer crashes than DEIMOS on medium terrain at T = 2 s "
+                      "(paper: {subject} {paper_x}, {other} {paper_y}): *{verdict}* ({subject} "
+                      "{x}, {other} {y}; {difference}{permutation}{lean}; runs: {subject} "
+                      "{runs_x}; {other} {runs_y}){flag}."),
+    "rnd-safer": ("- RND has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: "
+                  "{subject} {paper_x}, {other} {paper_y}): *{verdict}* ({subject} {x}, {other} "
+                  "{y}; {difference}{permutation}{lean}; runs: {subject} {runs_x}; {other} "
+                  "{runs_y}){flag}."),
     "tracking": ("- DEIMOS's goal rewards are nearly the same as Uniform's (medium, T = 2 s, 0 "
                  "to 10): *{verdict}* ({groups})."),
 }
@@ -235,6 +246,9 @@ NOT_EVALUATED = {
     "easy": ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: {subject} "
              "{paper_x}, {other} {paper_y}): *not evaluated* (it needs >= 2 runs of each at "
              "{cell})."),
+    "rnd-safer": ("- RND has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: "
+                  "{subject} {paper_x}, {other} {paper_y}): *not evaluated* (it needs >= 2 runs "
+                  "of each at {cell})."),
 }
 NOT_RUN = "- `{subject}` crashes more than every other method: *not run yet*."
 SWEEP = ("The τ sweep (DEIMOS's rule at each threshold tried; {cell_text}, against {baseline}'s "
@@ -257,9 +271,10 @@ POWER = ("Power at {cell_text} (normal approximation, two-sided α = {alpha}, wi
          "far: SD {sd_b:.0f} for {baseline} over {n_b} runs, {sd_m:.0f} for {method} over "
          "{n_m}): {n0} seeds each find a difference of {found0:.0f} crashes ({pct0:.0f} % of "
          "{baseline}'s {mean_b:.0f}) with 80 % power, {n1} seeds each {found1:.0f} "
-         "({pct1:.0f} %); the paper's relative difference (−{paper:.0f} %, {paper_crashes:.0f} "
-         "crashes here) is found with {power0:.0f} % power at {n0} seeds and {power1:.0f} % at "
-         "{n1} (`python bench/study_power.py {study}` for other counts).{interval}")
+         "({pct1:.0f} %); the paper's relative difference ({sign}{paper:.0f} %, "
+         "{paper_crashes:.0f} crashes here) is found with {power0:.0f} % power at {n0} seeds "
+         "and {power1:.0f} % at {n1} (`python bench/study_power.py {study}` for other "
+         "counts).{interval}")
 POWER_INTERVAL = (" Against the paper's ratio ({method} at {ratio_pct:.0f} % of {baseline}'s "
                   "crashes), the Welch {level:g} % CI of {method} − {ratio:.2f} × {baseline} "
                   "there, [{low:+.1f}, {high:+.1f}], {reading} (a reading beside the plan's "
@@ -268,9 +283,15 @@ POWER_READING = {
     "within": "holds 0: the paper's ratio is not ruled out",
     "short": "lies above 0: a reduction as large as the paper's is ruled out at α = {alpha}",
     "beyond": "lies below 0: a larger reduction than the paper's, at α = {alpha}"}
+"""Where the paper's method crashes less than its baseline (the quad-arm's Table 2)."""
+POWER_READING_INCREASE = {
+    "within": "holds 0: the paper's ratio is not ruled out",
+    "short": "lies below 0: an increase as large as the paper's is ruled out at α = {alpha}",
+    "beyond": "lies above 0: a larger increase than the paper's, at α = {alpha}"}
+"""Where the paper's method crashes more than its baseline (the quad's Table 5)."""
 POWER_NO_CRASHES = ("Power at {cell_text}: {baseline}'s {n_b} runs did not crash there, so a "
-                    "relative difference (the paper's −{paper:.0f} %) is no number of crashes "
-                    "and no power is computed.")
+                    "relative difference (the paper's {sign}{paper:.0f} %) is no number of "
+                    "crashes and no power is computed.")
 EQUAL = ("At equal tracking (report, \"Crashes at equal tracking\"), two forms: the line fit "
          "(crashes per evaluation against Uniform's line at the same goal rewards, bootstrap "
          "95 % over runs) and an ANCOVA over runs (each run's paper aggregate of crashes ~ "

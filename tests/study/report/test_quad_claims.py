@@ -1,0 +1,86 @@
+"""A quad study is judged on the paper's quad claims (appendix 7.3.2), not the quad-arm's."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from deimos.study.analysis.analyse import analyse
+from deimos.study.definition import PAPER_STUDIES, PRIMARY_CELL, QUAD_PAPER
+from deimos.study.report.readme import results_block
+
+
+@pytest.fixture
+def quad(tmp_path: Path, reported: Path) -> Path:
+    """The tiny study as a quad study, with ``rnd`` runs that copy ``uniform``'s numbers.
+
+    Medium, T = 2 s: uniform and rnd 30, 50 (40 ± 10); deimos 10, 20 (15 ± 5).
+    """
+    study = Path(shutil.copytree(reported, tmp_path / "quad"))
+    shutil.copytree(study / "uniform", study / "rnd")
+    for path in study.glob("*/seed*/config.json"):
+        config = {**json.loads(path.read_text()), "task": "quad"}
+        if path.parts[-3] == "rnd":
+            config["sampler"] = "rnd"
+        path.write_text(json.dumps(config))
+    return study
+
+
+def test_the_paper_studies_hold_the_tables_they_judge_on() -> None:
+    assert set(PAPER_STUDIES) == {"quad-arm", "quad"}
+    table, paper = QUAD_PAPER.cell(PRIMARY_CELL)
+    assert (table.name, paper["uniform"], paper["deimos"], paper["rnd"]) == \
+        ("Table 5", (72.96, 1.7), (92.17, 2.54), (65.16, 0.64))
+    for claim in QUAD_PAPER.claims:  # every claim's methods are in its cell's table
+        assert claim.cell is not None and {claim.subject, claim.other} <= \
+            set(QUAD_PAPER.cell(claim.cell)[1])
+    assert set(QUAD_PAPER.primary_family) <= {c.key for c in QUAD_PAPER.claims}
+    with pytest.raises(KeyError, match="no quad table cell flat:2"):
+        QUAD_PAPER.cell(("flat", 2.0))
+
+
+def test_a_quad_study_is_judged_on_the_quad_claims_with_holm_over_the_two(
+        tmp_path: Path, quad: Path) -> None:
+    text = results_block(quad, tmp_path / "README.md")
+    # Welch of (30, 50) against (10, 20): +25.0, t = 2.236 on 1.47 df, p = 0.199; Holm over
+    # the two orderings (the same p twice): 0.397.
+    for subject in ("uniform", "rnd"):
+        assert f"{subject} − deimos: +25.0, Welch 95 % CI [-44.2, +94.2], p = 0.20, Holm's p " \
+            "over the 2 orderings of the primary cell 0.40; exact permutation p = 0.33; the " \
+            "point estimate is opposite to the paper's" in text
+    assert "- Uniform has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: " \
+        "uniform 72.96 ± 1.70, deimos 92.17 ± 2.54): *inconclusive at 2 seeds of deimos, 2 " \
+        "of uniform*" in text
+    assert "- RND has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: rnd " \
+        "65.16 ± 0.64, deimos 92.17 ± 2.54): *inconclusive at 2 seeds of deimos, 2 of rnd*" \
+        in text
+    assert "the 2 orderings of the primary cell at Holm's p over the 2;" in text
+    assert "`deimos-canonical`" not in text and "DEIMOS has fewer crashes than Uniform" not in text
+    # The paper's DEIMOS crashes 26 % more than its Uniform there (92.17 / 72.96 = 1.263).
+    assert "the paper's relative difference (+26 %, 11 crashes here)" in text
+    assert "(deimos at 126 % of uniform's crashes), the Welch 95 % CI of deimos − 1.26 × " \
+        "uniform there, [-136.7, +65.6], holds 0: the paper's ratio is not ruled out" in text
+
+
+def test_the_family_is_the_papers_even_before_every_method_has_run(
+        tmp_path: Path, quad: Path) -> None:
+    shutil.rmtree(quad / "rnd" / "seed1")
+    text = results_block(quad, tmp_path / "README.md")
+    assert "- RND has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: rnd " \
+        "65.16 ± 0.64, deimos 92.17 ± 2.54): *not evaluated* (it needs >= 2 runs of each at " \
+        "medium:2)." in text
+    # rnd's comparison counts with p = 1: Holm over [0.199, 1] still doubles the first.
+    assert "uniform − deimos: +25.0, Welch 95 % CI [-44.2, +94.2], p = 0.20, Holm's p over " \
+        "the 2 orderings of the primary cell 0.40" in text
+    verdicts = {v.claim.key: v for v in analyse(quad).judgement.verdicts}
+    assert verdicts["uniform-safer"].numbers["p_holm"] == pytest.approx(2 * 0.1987273889, 1e-6)
+
+
+def test_a_quad_study_is_not_shown_beside_a_quad_arm_one(tmp_path: Path, quad: Path,
+                                                         reported: Path) -> None:
+    with pytest.raises(ValueError, match=r"--beside .*ran task 'quad-arm', .*quad 'quad': the "
+                                         r"block compares one task's studies"):
+        results_block(quad, tmp_path / "README.md", beside=reported)
