@@ -7,7 +7,8 @@ Reads the study's runs (:func:`deimos.study.analysis.load.load_study`) and takes
 methods' standard deviations of the paper aggregate of crashes in one cell as the spread of a
 future run. For each number of seeds per method it prints the smallest difference a two-sided
 test at alpha = 0.05 finds with 80 % power, and the power for a relative effect (default: the
-paper's relative difference in its main cell, from :mod:`deimos.study.definition`). Normal
+paper's relative difference in that cell for the study's task, from
+:mod:`deimos.study.definition`; negative where the paper's method crashes more). Normal
 approximation: with few seeds a t-test needs somewhat more.
 """
 
@@ -18,10 +19,11 @@ import statistics
 from pathlib import Path
 
 from deimos.cli_types import parse_cells
+from deimos.study.analysis.claims import check_task
 from deimos.study.analysis.load import load_study
 from deimos.study.analysis.paper import Aggregates, aggregate
 from deimos.study.analysis.stats import detectable_difference, power_for
-from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, paper_cell
+from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, Cell, PaperStudy
 
 ALPHA = 0.05
 POWER = 0.8
@@ -37,17 +39,30 @@ def cell_crashes(agg: Aggregates, study: Path, terrain: str, period: float,
     return crashes
 
 
+def paper_effect(paper: PaperStudy, cell: Cell, baseline: str, method: str) -> float:
+    """The paper's relative difference of ``method`` from ``baseline`` in ``cell`` (1 − ratio).
+
+    ValueError, naming what is missing, where the paper's table has no such cell or method.
+    """
+    try:
+        table = paper.cell(cell)[1]
+        return 1 - table[method][0] / table[baseline][0]
+    except KeyError as exc:
+        raise ValueError(f"no paper value to default --effect to ({exc.args[0]}); give "
+                         "--effect") from None
+
+
 def main() -> None:
     """Parse the arguments and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", type=Path)
-    paper = paper_cell(PRIMARY_CELL)[1]
     parser.add_argument("--cell", default=f"{PRIMARY_CELL[0]}:{PRIMARY_CELL[1]:g}",
                         help="terrain:goal_period")
     parser.add_argument("--baseline", default=BASELINE)
     parser.add_argument("--method", default=METHOD)
-    parser.add_argument("--effect", type=float, default=1 - paper[METHOD][0] / paper[BASELINE][0],
-                        help="relative difference to find, as a fraction of the baseline's mean")
+    parser.add_argument("--effect", type=float, default=None,
+                        help="relative difference to find, as a fraction of the baseline's mean "
+                             "(default: the paper's in that cell for the study's task)")
     parser.add_argument("--seeds", default="5,10,15,20", help="seeds per method, comma-separated")
     args = parser.parse_args()
     try:
@@ -60,11 +75,15 @@ def main() -> None:
                          f"(got {args.seeds!r})")
     ((terrain, period),) = cells
     try:
-        agg = aggregate(load_study(args.study).evals)
+        data = load_study(args.study)
+        agg = aggregate(data.evals)
+        base = cell_crashes(agg, args.study, terrain, period, args.baseline)
+        other = cell_crashes(agg, args.study, terrain, period, args.method)
+        if args.effect is None:
+            args.effect = paper_effect(check_task(args.study, data.configs), (terrain, period),
+                                       args.baseline, args.method)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
-    base = cell_crashes(agg, args.study, terrain, period, args.baseline)
-    other = cell_crashes(agg, args.study, terrain, period, args.method)
     sd_base, sd_other = statistics.stdev(base), statistics.stdev(other)
     mean_base = statistics.fmean(base)
     effect = args.effect * mean_base

@@ -10,13 +10,16 @@ from pathlib import Path
 import pytest
 
 
-def _table(study: Path, runs: list[tuple[str, str, float, float]]) -> None:
-    """One run per entry whose paper aggregate of crashes is the entry's (14 equal points)."""
+def _table(study: Path, runs: list[tuple[str, str, float, float]], task: str = "quad-arm",
+           ) -> None:
+    """One run of ``task`` per entry whose paper aggregate of crashes is the entry's (14 equal
+    points)."""
     for old in study.glob("*/"):
         shutil.rmtree(old)
     for seed, (terrain, method, period, crashes) in enumerate(runs):
         run = study / method / f"seed{seed}"
         run.mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps({"task": task, "sampler": method}))
         (run / "eval.jsonl").write_text("".join(json.dumps({
             "iteration": it, "terrain": terrain, "goal_period": period, "crashes": crashes / 10,
             "goal_reward/base": 0.5}) + "\n" for it in range(14)))
@@ -62,3 +65,19 @@ def test_a_baseline_that_never_crashed_has_no_relative_figure(
     _table(study, [("medium", m, 2.0, 0.0) for m in ("uniform", "uniform", "deimos", "deimos")])
     out = run_bench("study_power", study, "--seeds", "5")
     assert out[-1] == "               5 |      0 (uniform never crashed) | 2%"
+
+
+def test_the_default_effect_is_the_papers_for_the_studys_task(
+        tmp_path: Path, run_bench: Callable[..., list[str]]) -> None:
+    runs = [("medium", m, 2.0, c) for m, c in (("uniform", 100), ("uniform", 200),
+                                               ("deimos", 100), ("deimos", 300))]
+    _table(tmp_path, runs)  # quad-arm, Table 2: 1 - 120.65 / 209.6 = 0.424 -> 42 % of 150: 64
+    assert run_bench("study_power", tmp_path, "--seeds", "5")[1].endswith(
+        "power for 42% (64 crashes)")
+    _table(tmp_path, runs, task="quad")  # Table 5: 1 - 92.17 / 72.96 = -0.263: more crashes
+    assert run_bench("study_power", tmp_path, "--seeds", "5")[1].endswith(
+        "power for -26% (-39 crashes)")
+    _table(tmp_path, [("flat", m, 2.0, c) for _, m, _, c in runs], task="quad")
+    with pytest.raises(SystemExit, match=r"no paper value to default --effect to \(the paper "
+                                         r"has no quad table cell flat:2\); give --effect"):
+        run_bench("study_power", tmp_path, "--cell", "flat:2")

@@ -72,8 +72,8 @@ def test_a_study_with_a_plan_reports_its_departures(reported: Path, tmp_path: Pa
     assert "Pre-registration: the study's PLAN.md (primary cell medium, T = 2 s, Holm over 3 " \
         "secondary cells" in text
     assert "`uniform`: n = 2 of the planned 10: provisional" in text
-    assert "*inconclusive at 2 seeds of deimos, 2 of uniform; n = 2 of the planned 10: " \
-        "provisional*" in text
+    assert "*inconclusive at 2 seeds of deimos, 2 of uniform; `deimos`: n = 2 of the planned " \
+        "10: provisional; `uniform`: n = 2 of the planned 10: provisional*" in text
 
 
 def test_spearman_is_exact_for_few_runs() -> None:

@@ -9,6 +9,10 @@ from pathlib import Path
 import pytest
 
 from deimos.study.analysis.analyse import analyse
+from deimos.study.analysis.claims import _family
+from deimos.study.analysis.inference import Difference, welch_interval
+from deimos.study.analysis.paper import Aggregates
+from deimos.study.analysis.power import Power
 from deimos.study.definition import PAPER_STUDIES, PRIMARY_CELL, QUAD_PAPER
 from deimos.study.report.readme import results_block
 
@@ -84,3 +88,57 @@ def test_a_quad_study_is_not_shown_beside_a_quad_arm_one(tmp_path: Path, quad: P
     with pytest.raises(ValueError, match=r"--beside .*ran task 'quad-arm', .*quad 'quad': the "
                                          r"block compares one task's studies"):
         results_block(quad, tmp_path / "README.md", beside=reported)
+
+
+def _scale(run: Path, factor: float) -> None:
+    """Multiply every evaluation's crashes of ``run`` by ``factor`` (its aggregates follow)."""
+    path = run / "eval.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines()]
+    path.write_text("".join(json.dumps({**r, "crashes": r["crashes"] * factor}) + "\n"
+                            for r in rows))
+
+
+def test_holm_steps_down_where_bonferroni_would_double_both(tmp_path: Path, quad: Path) -> None:
+    for seed in (0, 1):
+        _scale(quad / "rnd" / f"seed{seed}", 0.8)  # rnd 24, 40 against deimos 10, 20
+    p_rnd = welch_interval([24, 40], [10, 20]).p
+    p_uniform = welch_interval([30, 50], [10, 20]).p
+    assert p_uniform < p_rnd < 2 * p_uniform  # Holm: both 2 * p_uniform; Bonferroni: 2 * p_rnd
+    verdicts = {v.claim.key: v for v in analyse(quad).judgement.verdicts}
+    assert verdicts["uniform-safer"].numbers["p_holm"] == pytest.approx(2 * p_uniform)
+    assert verdicts["rnd-safer"].numbers["p_holm"] == pytest.approx(2 * p_uniform)
+    assert "rnd − deimos: +17.0" in results_block(quad, tmp_path / "README.md")
+
+
+@pytest.mark.filterwarnings("ignore:Precision loss occurred:RuntimeWarning")  # deimos constant
+def test_a_comparison_without_spread_counts_as_p_1_in_the_family() -> None:
+    cell = PRIMARY_CELL
+    runs = {("uniform", 0): 10.0, ("uniform", 1): 12.0, ("uniform", 2): 11.0,
+            ("deimos", 0): 30.0, ("deimos", 1): 30.0, ("deimos", 2): 30.0,
+            ("rnd", 0): 20.0, ("rnd", 1): 20.0, ("rnd", 2): 20.0}  # rnd, deimos: no spread
+    agg = Aggregates({cell: runs}, {}, [], ["deimos", "rnd", "uniform"])
+    family = _family(QUAD_PAPER, agg)
+    assert family["rnd-safer"] == 1.0
+    assert family["uniform-safer"] == pytest.approx(2 * welch_interval([10, 12, 11],
+                                                                       [30, 30, 30]).p)
+
+
+@pytest.mark.parametrize(("relative", "low", "high", "reading"), [
+    (0.42, 5.0, 9.0, "short"), (0.42, -9.0, -5.0, "beyond"), (0.42, -1.0, 1.0, "within"),
+    (-0.26, -9.0, -5.0, "short"), (-0.26, 5.0, 9.0, "beyond"), (-0.26, -1.0, 1.0, "within")])
+def test_the_papers_ratio_is_read_in_its_own_direction(relative: float, low: float, high: float,
+                                                       reading: str) -> None:
+    # Method − ratio × baseline above 0: short of a reduction (ratio < 1), beyond an increase.
+    power = Power(1.0, 1.0, 3, 3, 10.0, relative, {}, {}, Difference(0.0, low, high, 0.5))
+    assert power.paper_reading == reading
+
+
+def test_a_short_method_of_a_quad_claim_is_named_provisional(tmp_path: Path, quad: Path) -> None:
+    plan = (Path(__file__).parents[3] / "results" / "v2" / "quad" / "PLAN.md").read_text()
+    (quad / "PLAN.md").write_text(plan.replace("uniform 3; deimos 3; rnd 3",
+                                               "uniform 2; deimos 2; rnd 3"))
+    text = results_block(quad, tmp_path / "README.md")
+    assert "*inconclusive at 2 seeds of deimos, 2 of rnd; `rnd`: n = 2 of the planned 3: " \
+        "provisional*" in text
+    assert "*inconclusive at 2 seeds of deimos, 2 of uniform*" in text  # both at their plan
+    assert "Departures from it: `rnd`: n = 2 of the planned 3: provisional." in text

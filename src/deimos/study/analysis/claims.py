@@ -307,15 +307,17 @@ def _sweep(root: Path, configs: Mapping[Run, Any], agg: Aggregates,
 def _family(paper: PaperStudy, agg: Aggregates) -> dict[str, float]:
     """Holm's p of each claim of ``paper``'s primary family over the whole family.
 
-    A claim whose methods have fewer than two runs each counts with p = 1, so that the
-    correction is over the family the paper's study names, not over the claims run so far.
+    A claim whose methods have fewer than two runs each, or no spread to test (NaN), counts
+    with p = 1, so that the correction is over the family the paper's study names, not over
+    the claims that could be tested so far.
     """
     claims = [c for c in paper.claims if c.key in paper.primary_family]
     ps = []
     for c in claims:
         assert c.cell is not None and c.other is not None
         x, y = agg.values(c.cell, c.subject), agg.values(c.cell, c.other)
-        ps.append(welch_interval(x, y, ALPHA).p if min(len(x), len(y)) >= 2 else 1.0)
+        p = welch_interval(x, y, ALPHA).p if min(len(x), len(y)) >= 2 else math.nan
+        ps.append(1.0 if math.isnan(p) else p)
     return dict(zip((c.key for c in claims), holm(ps), strict=True))
 
 

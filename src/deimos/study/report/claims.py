@@ -153,9 +153,10 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     if v.outcome == "not evaluated":
         return t.NOT_EVALUATED[c.key].format(**common, **paper,
                                              cell=f"{c.cell[0]}:{c.cell[1]:g}")
-    if c.cell == PRIMARY_CELL and (note := provisional(j.plan, j.counts, first)
-                                   or provisional(j.plan, j.counts, second)):
-        common["verdict"] += t.PROVISIONAL.format(text=note)
+    short = [f"`{m}`: {note}" for m in (first, second)
+             if (note := provisional(j.plan, j.counts, m))] if c.cell == PRIMARY_CELL else []
+    if short:
+        common["verdict"] += t.PROVISIONAL.format(text="; ".join(short))
     if c.kind == "near":
         groups = "; ".join(t.CLAIM_GROUP.format(
             group=g, subject=c.subject, x=mse(c.cell, c.subject, f"reward_{g}", 2),
@@ -168,7 +169,9 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     if n["p_holm"] is not None:
         difference += t.HOLM_P[n["holm_over"]].format(family=n["holm_family"], p=n["p_holm"])
     perm_p, exact = n["permutation"]
-    flag = j.learning_flag if c.cell == PRIMARY_CELL else None
+    # The flag is the pooled ρ of the baseline's and the method's runs: their comparison's.
+    flag = j.learning_flag if c.cell == PRIMARY_CELL and {c.subject, c.other} == \
+        {BASELINE, METHOD} else None
     return t.CLAIM[c.key].format(
         **common, **paper, x=mse(c.cell, c.subject), y=mse(c.cell, c.other),
         difference=difference,

@@ -31,7 +31,7 @@ END = "<!-- results: end -->"
 
 def results_block(study: str | Path | Analysis, readme: str | Path,
                   beside: str | Path | Analysis | None = None) -> str:
-    """The README's Results block for a quad-arm study (an analysis of it, or its directory).
+    """The README's Results block for a study (an analysis of it, or its directory).
 
     ``beside``: an earlier version of the study, its main cell shown beside this one's
     (:mod:`~deimos.study.report.main_cell`). Until the baseline and the proposed method each
