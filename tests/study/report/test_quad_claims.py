@@ -9,11 +9,12 @@ from pathlib import Path
 import pytest
 
 from deimos.study.analysis.analyse import analyse
-from deimos.study.analysis.claims import _family
+from deimos.study.analysis.families import primary_family
 from deimos.study.analysis.inference import Difference, welch_interval
 from deimos.study.analysis.paper import Aggregates
 from deimos.study.analysis.power import Power
 from deimos.study.definition import PAPER_STUDIES, PRIMARY_CELL, QUAD_PAPER
+from deimos.study.report.power_line import power_reading
 from deimos.study.report.readme import results_block
 
 
@@ -117,7 +118,7 @@ def test_a_comparison_without_spread_counts_as_p_1_in_the_family() -> None:
             ("deimos", 0): 30.0, ("deimos", 1): 30.0, ("deimos", 2): 30.0,
             ("rnd", 0): 20.0, ("rnd", 1): 20.0, ("rnd", 2): 20.0}  # rnd, deimos: no spread
     agg = Aggregates({cell: runs}, {}, [], ["deimos", "rnd", "uniform"])
-    family = _family(QUAD_PAPER, agg)
+    family = primary_family(QUAD_PAPER, agg)
     assert family["rnd-safer"] == 1.0
     assert family["uniform-safer"] == pytest.approx(2 * welch_interval([10, 12, 11],
                                                                        [30, 30, 30]).p)
@@ -131,6 +132,12 @@ def test_the_papers_ratio_is_read_in_its_own_direction(relative: float, low: flo
     # Method − ratio × baseline above 0: short of a reduction (ratio < 1), beyond an increase.
     power = Power(1.0, 1.0, 3, 3, 10.0, relative, {}, {}, Difference(0.0, low, high, 0.5))
     assert power.paper_reading == reading
+    words = {(0.42, "short"): "lies above 0: a reduction as large as the paper's is ruled out",
+             (0.42, "beyond"): "lies below 0: a larger reduction than the paper's",
+             (-0.26, "short"): "lies below 0: an increase as large as the paper's is ruled out",
+             (-0.26, "beyond"): "lies above 0: a larger increase than the paper's"}
+    assert power_reading(power).startswith(words.get((relative, reading), "holds 0: the "
+                                                                           "paper's ratio"))
 
 
 def test_a_short_method_of_a_quad_claim_is_named_provisional(tmp_path: Path, quad: Path) -> None:
@@ -142,3 +149,24 @@ def test_a_short_method_of_a_quad_claim_is_named_provisional(tmp_path: Path, qua
         "provisional*" in text
     assert "*inconclusive at 2 seeds of deimos, 2 of uniform*" in text  # both at their plan
     assert "Departures from it: `rnd`: n = 2 of the planned 3: provisional." in text
+
+
+def test_the_learning_stage_names_every_method_a_quad_claim_compares(
+        tmp_path: Path, quad: Path) -> None:
+    text = results_block(quad, tmp_path / "README.md")
+    assert "Tail trend over the last 40 % of each run's iterations" in text
+    assert "uniform converged in 2 of 2, rising in 0; deimos converged in 2 of 2, rising in 0; " \
+        "rnd converged in 2 of 2, rising in 0." in text
+
+
+def test_a_secondary_cell_not_run_yet_counts_with_p_1() -> None:
+    from deimos.study.analysis.families import secondary_cells
+    from deimos.study.definition import QUAD_ARM_PAPER
+
+    easy = ("easy", 2.0)  # the only secondary cell with runs; medium 0.5 and 10 s have none
+    runs = {("uniform", 0): 10.0, ("uniform", 1): 14.0, ("uniform", 2): 12.0,
+            ("deimos", 0): 30.0, ("deimos", 1): 26.0, ("deimos", 2): 31.0}
+    agg = Aggregates({easy: runs}, {}, [], ["deimos", "uniform"])
+    (held,) = secondary_cells(agg, QUAD_ARM_PAPER)
+    p = welch_interval([30, 26, 31], [10, 14, 12]).p
+    assert held.cell == easy and held.p_holm == pytest.approx(min(1.0, 3 * p))  # Holm over 3

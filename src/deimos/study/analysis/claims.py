@@ -26,7 +26,8 @@ from typing import Any
 
 from deimos.study.analysis.commits import method_commits
 from deimos.study.analysis.equal_tracking import combined_reading, reading
-from deimos.study.analysis.inference import Difference, holm, permutation_p, welch_interval
+from deimos.study.analysis.families import SecondaryCell, primary_family, secondary_cells
+from deimos.study.analysis.inference import holm, permutation_p, welch_interval
 from deimos.study.analysis.learning import learning_flag
 from deimos.study.analysis.load import Cell, Run
 from deimos.study.analysis.paper import Aggregates
@@ -83,18 +84,6 @@ class SweepPoint:
     outcome: str
     """:func:`fewer_verdict`'s word on "fewer crashes than the baseline"."""
     p: float
-
-
-@dataclass(frozen=True)
-class SecondaryCell:
-    """The proposed method against the baseline in one secondary cell (Holm over them)."""
-
-    cell: Cell
-    welch: Difference
-    """method − baseline crashes, Welch 95 % interval (unadjusted) and p."""
-    p_holm: float
-    paper_difference: float
-    """method − baseline in the paper's table."""
 
 
 @dataclass(frozen=True)
@@ -216,7 +205,7 @@ def _fewer(claim: Claim, agg: Aggregates, secondary: Sequence[SecondaryCell] = (
     """"``subject`` has fewer crashes than ``other``", read at a Holm-adjusted p where it has one.
 
     That is the secondary cells' p in a secondary cell, or the primary cell's ``family``'s
-    (claim key -> Holm's p, :func:`_family`).
+    (claim key -> Holm's p, :func:`~deimos.study.analysis.families.primary_family`).
     """
     assert claim.cell is not None and claim.other is not None
     x, y = agg.values(claim.cell, claim.subject), agg.values(claim.cell, claim.other)
@@ -304,37 +293,6 @@ def _sweep(root: Path, configs: Mapping[Run, Any], agg: Aggregates,
     return points
 
 
-def _family(paper: PaperStudy, agg: Aggregates) -> dict[str, float]:
-    """Holm's p of each claim of ``paper``'s primary family over the whole family.
-
-    A claim whose methods have fewer than two runs each, or no spread to test (NaN), counts
-    with p = 1, so that the correction is over the family the paper's study names, not over
-    the claims that could be tested so far.
-    """
-    claims = [c for c in paper.claims if c.key in paper.primary_family]
-    ps = []
-    for c in claims:
-        assert c.cell is not None and c.other is not None
-        x, y = agg.values(c.cell, c.subject), agg.values(c.cell, c.other)
-        p = welch_interval(x, y, ALPHA).p if min(len(x), len(y)) >= 2 else math.nan
-        ps.append(1.0 if math.isnan(p) else p)
-    return dict(zip((c.key for c in claims), holm(ps), strict=True))
-
-
-def _secondary(agg: Aggregates, paper: PaperStudy) -> list[SecondaryCell]:
-    """The proposed method against the baseline in each secondary cell, Holm over them."""
-    cells = [c for c in paper.secondary_cells if min(len(agg.values(c, METHOD)),
-                                                     len(agg.values(c, BASELINE))) >= 2]
-    diffs = [welch_interval(agg.values(c, METHOD), agg.values(c, BASELINE), ALPHA)
-             for c in cells]
-    adjusted = holm([d.p for d in diffs])
-    out = []
-    for cell, d, p in zip(cells, diffs, adjusted, strict=True):
-        table = paper.cell(cell)[1]
-        out.append(SecondaryCell(cell, d, p, table[METHOD][0] - table[BASELINE][0]))
-    return out
-
-
 def _equal(line_rows: list[dict], ancova_rows: list[dict]) -> list[EqualReading]:
     """The proposed method's equal-tracking readings per cell, the primary cell first."""
     lines = {(r["terrain"], r["goal_period"]): r for r in line_rows if r["method"] == METHOD}
@@ -380,8 +338,8 @@ def judge(root: Path, configs: Mapping[Run, Any], agg: Aggregates, robust: list[
     sweep = _sweep(root, configs, agg, [*others, METHOD])
     taus = {p.method for p in sweep or []}
     table, paper = study.cell(PRIMARY_CELL)
-    secondary = _secondary(agg, study)
-    family = _family(study, agg)
+    secondary = secondary_cells(agg, study)
+    family = primary_family(study, agg)
     verdicts = [_fewer(c, agg, secondary if c.cell != PRIMARY_CELL else (), family)
                 if c.kind == "fewer" else _JUDGES[c.kind](c, agg) for c in study.claims]
     return Judgement(

@@ -14,7 +14,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 from deimos.study.analysis.analyse import Analysis
-from deimos.study.analysis.claims import ALPHA, EQUIVALENCE_MARGIN, POWER_SEEDS, Judgement, Verdict
+from deimos.study.analysis.claims import (
+    ALPHA,
+    EQUIVALENCE_MARGIN,
+    Judgement,
+    Verdict,
+)
 from deimos.study.analysis.inference import holm
 from deimos.study.analysis.learning import POOLED, TAIL_BAND, TAIL_SHARE
 from deimos.study.analysis.plan import provisional
@@ -32,6 +37,7 @@ from deimos.study.report import templates as t
 from deimos.study.report.commits import commits_line, compares
 from deimos.study.report.main_cell import main_cell_lines
 from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
+from deimos.study.report.power_line import power_line
 from deimos.study.report.tables import pm, preset_levels
 
 __all__ = ["LISTED_RUNS", "claim_lines"]
@@ -117,7 +123,7 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
         lines += ["", _secondary_line(j)]
     if j.sweep:
         lines += ["", _sweep_line(j)]
-    lines += ["", _power_line(j, study)]
+    lines += ["", power_line(j, study)]
     lines += _equal_tracking_lines(j, a.agg.groups)
     lines += _training_lines(a)
     lines += _early_lines(a) if full else []
@@ -213,29 +219,6 @@ def _sweep_line(j: Judgement) -> str:
                           commits=compares(j, [BASELINE, *(p.method for p in j.sweep)]))
 
 
-def _power_line(j: Judgement, study: str) -> str:
-    p = j.power
-    n0, n1 = POWER_SEEDS
-    sign = "−" if p.paper_relative >= 0 else "+"  # the paper's method: fewer or more crashes
-    if p.mean_baseline == 0:
-        return t.POWER_NO_CRASHES.format(cell_text=cell_text(PRIMARY_CELL), baseline=BASELINE,
-                                         n_b=p.runs_baseline, sign=sign,
-                                         paper=100 * abs(p.paper_relative))
-    return t.POWER.format(
-        cell_text=cell_text(PRIMARY_CELL), alpha=ALPHA, sd_b=p.sd_baseline, baseline=BASELINE,
-        n_b=p.runs_baseline, sd_m=p.sd_method, method=METHOD, n_m=p.runs_method, n0=n0, n1=n1,
-        found0=p.found[n0], found1=p.found[n1], pct0=100 * p.found[n0] / p.mean_baseline,
-        pct1=100 * p.found[n1] / p.mean_baseline, mean_b=p.mean_baseline,
-        sign=sign, paper=100 * abs(p.paper_relative),
-        paper_crashes=abs(p.paper_relative) * p.mean_baseline,
-        power0=100 * p.power[n0], power1=100 * p.power[n1], study=study,
-        interval="" if p.paper_reading == "none" else t.POWER_INTERVAL.format(
-            method=METHOD, baseline=BASELINE, ratio_pct=100 * p.paper_ratio, ratio=p.paper_ratio,
-            level=100 * (1 - ALPHA), low=p.welch.low, high=p.welch.high,
-            reading=(t.POWER_READING if p.paper_relative >= 0 else t.POWER_READING_INCREASE)[
-                p.paper_reading].format(alpha=ALPHA)))
-
-
 def _plan_line(j: Judgement) -> str:
     """Whether the study was pre-registered, and where the analysis departs from the plan."""
     if j.plan is None:
@@ -298,12 +281,15 @@ def _learning_lines(j: Judgement) -> list[str]:
     """Spearman ρ of walk start with crashes, and the tail-trend check, in the primary cell."""
     if not j.walk and not j.trends:
         return []
-    order = [BASELINE, METHOD, POOLED]
+    # The methods the orderings and the rewards claim compare (the quad's: with rnd).
+    compared = primary_first({m for c in j.paper.claims if c.kind != "most"
+                              for m in (c.subject, c.other) if m is not None})
+    order = [*compared, POOLED]
     shown = sorted((r for r in j.walk if r["method"] in order),
                    key=lambda r: order.index(r["method"]))
     walk = ", ".join(t.LEARNING_WALK.format(**r) for r in shown) or "-"
     trends = []
-    for method in (BASELINE, METHOD):
+    for method in compared:
         rows = [r for r in j.trends if r["method"] == method and r["converged"] is not None]
         if rows:
             trends.append(t.LEARNING_TREND.format(
