@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-from deimos.study.analysis.claims import Judgement, judge
+from deimos.study.analysis.claims import Judgement, check_task, judge
 from deimos.study.analysis.early import Point, early_points, early_table
 from deimos.study.analysis.equal_tracking import BOOTSTRAP_REPS, ancova_table, difference_table
 from deimos.study.analysis.fear_thresholds import ThresholdSummary, summarise
@@ -28,7 +28,7 @@ from deimos.study.analysis.paper import (
 from deimos.study.analysis.per_run import correlation_table, run_table
 from deimos.study.analysis.plan import Plan, parse_plan
 from deimos.study.analysis.training import Runs, fear_methods, fear_table, terrain_table
-from deimos.study.definition import METHOD, PRIMARY_CELL
+from deimos.study.definition import METHOD, PRIMARY_CELL, PaperStudy
 from deimos.study.grid.machine_time import MachineTime, machine_time
 
 __all__ = ["Analysis", "analyse"]
@@ -73,6 +73,11 @@ class Analysis:
     def root(self) -> Path:
         """The study's directory."""
         return self.data.root
+
+    @cached_property
+    def paper_study(self) -> PaperStudy:
+        """The paper's study of the runs' task (ValueError where the paper reports none)."""
+        return check_task(self.root, self.data.configs)
 
     @cached_property
     def judgement(self) -> Judgement:

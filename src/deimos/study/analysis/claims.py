@@ -171,7 +171,6 @@ def check_task(root: Path, configs: Mapping[Run, Any]) -> PaperStudy:
     """
     if not configs:
         raise ValueError(f"{root} holds no run's config.json (<method>/seed<k>/config.json)")
-    tasks = []
     for (method, seed), config in sorted(configs.items(), key=lambda kv: (kv[0][0],
                                                                           f"seed{kv[0][1]}")):
         path = root / method / f"seed{seed}" / "config.json"
@@ -184,8 +183,7 @@ def check_task(root: Path, configs: Mapping[Run, Any]) -> PaperStudy:
         if task not in PAPER_STUDIES:
             raise ValueError(f"the claims compare with the paper's tables of "
                              f"{' and '.join(PAPER_STUDIES)}; {path} ran task '{task}'")
-        tasks.append(task)
-    return PAPER_STUDIES[tasks[0]]
+    return PAPER_STUDIES[task]  # every run's: the loader refuses a study of two tasks
 
 
 def _check_values(agg: Aggregates) -> None:

@@ -55,6 +55,9 @@ def secondary_cells(agg: Aggregates, paper: PaperStudy) -> list[SecondaryCell]:
              for c in cells]
     known = [1.0 if math.isnan(d.p) else d.p for d in diffs]
     adjusted = holm(known + [1.0] * (len(paper.secondary_cells) - len(cells)))[:len(cells)]
-    return [SecondaryCell(cell, d, math.nan if math.isnan(d.p) else q,
-                          paper.cell(cell)[1][METHOD][0] - paper.cell(cell)[1][BASELINE][0])
-            for cell, d, q in zip(cells, diffs, adjusted, strict=True)]
+    out = []
+    for cell, d, q in zip(cells, diffs, adjusted, strict=True):
+        table = paper.cell(cell)[1]
+        out.append(SecondaryCell(cell, d, math.nan if math.isnan(d.p) else q,
+                                 table[METHOD][0] - table[BASELINE][0]))
+    return out

@@ -17,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from deimos.study.analysis.analyse import Analysis
-from deimos.study.analysis.claims import ALPHA, MIN_RUNS, check_task, shortfall
+from deimos.study.analysis.claims import ALPHA, MIN_RUNS, shortfall
 from deimos.study.analysis.commits import method_commits
 from deimos.study.analysis.plan import departures
 from deimos.study.analysis.stats import mean_se
-from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, PaperTable, primary_first
+from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, primary_first
 from deimos.study.report import templates as t
 from deimos.study.report.commits import commits_line
 from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
@@ -78,18 +78,13 @@ def _methods(a: Analysis) -> set[str]:
     return set(a.agg.counts(PRIMARY_CELL)) | (set(dict(a.plan.seeds)) if a.plan else set())
 
 
-def _paper_table(a: Analysis) -> tuple[PaperTable, Mapping[str, tuple[float, float]]]:
-    """The paper's table of the main cell for ``a``'s task, and its methods' (mean, SE) there."""
-    return check_task(a.root, a.data.configs).cell(PRIMARY_CELL)
-
-
 def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
     """Crashes in the main cell per method, one column per ``(label, study)``, and the paper's.
 
     The rows are the last study's methods, run or planned: an earlier study's other methods
     are in its own report. The last study's counts say how many of its planned runs are in.
     """
-    table, paper = _paper_table(studies[-1][1])
+    table, paper = studies[-1][1].paper_study.cell(PRIMARY_CELL)
     methods = primary_first(_methods(studies[-1][1]))
     head = [t.MAIN_CELL_COLUMN.format(label=label, setting=_setting(a.data.configs))
             for label, a in studies]
@@ -115,7 +110,8 @@ def main_cell_lines(a: Analysis, earlier: Analysis, target: Path) -> list[str]:
         label=second) if left else ""
     return [t.MAIN_CELL.format(cell_text=cell_text(PRIMARY_CELL), earlier=first, label=second,
                                report=readme_path(earlier.root / "report.md", target),
-                               table=_paper_table(a)[0].name, others=others), "",
+                               table=a.paper_study.cell(PRIMARY_CELL)[0].name, others=others),
+            "",
             *main_cell_table([(first, earlier), (second, a)]), ""]
 
 
@@ -142,7 +138,8 @@ def progress_lines(a: Analysis, earlier: Analysis | None, target: Path, study: s
         lines += main_cell_lines(a, earlier, target)
     else:
         lines += [t.MAIN_CELL_ALONE.format(cell_text=cell_text(PRIMARY_CELL),
-                                           table=_paper_table(a)[0].name), "",
+                                           table=a.paper_study.cell(PRIMARY_CELL)[0].name),
+                  "",
                   *main_cell_table([(t.HERE, a)]), ""]
     missing = shortfall(counts)
     short = (t.SHORT_ONE if len(missing) == 1 else t.SHORT_EACH).format(
@@ -151,7 +148,7 @@ def progress_lines(a: Analysis, earlier: Analysis | None, target: Path, study: s
         lines.append(t.PROGRESS_NO_PLAN.format(short=short))
     else:
         off = departures(plan, planned, ALPHA,  # the analysis' departures, not the counts'
-                         check_task(a.root, a.data.configs).secondary_cells)
+                         a.paper_study.secondary_cells)
         lines.append(t.PROGRESS_PLAN.format(
             plan=readme_path(a.root / "PLAN.md", target), primary=cell_text(plan.primary_cell),
             short=short, departures="; ".join(off) or t.NO_DEPARTURE))
@@ -172,7 +169,7 @@ def under_way(a: Analysis) -> list[str] | None:
     if not shortfall(counts):
         return None
     try:
-        check_task(a.root, a.data.configs)
+        a.paper_study  # noqa: B018 - the property checks the task
     except ValueError:
         return []
     if a.plan is None and not set(counts) & {BASELINE, METHOD}:

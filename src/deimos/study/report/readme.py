@@ -14,7 +14,7 @@ from pathlib import Path
 
 from deimos.atomic import write_text_atomic
 from deimos.study.analysis.analyse import Analysis, analyse
-from deimos.study.analysis.claims import check_task, shortfall
+from deimos.study.analysis.claims import shortfall
 from deimos.study.definition import PRIMARY_CELL
 from deimos.study.report import templates as t
 from deimos.study.report.claims import claim_lines
@@ -47,7 +47,7 @@ def results_block(study: str | Path | Analysis, readme: str | Path,
     command = report_command(where, readme.name,
                              None if earlier is None else readme_path(earlier.root, readme))
     if shortfall(a.agg.counts(PRIMARY_CELL)):
-        check_task(a.root, a.data.configs)  # judge checks it otherwise
+        a.paper_study  # noqa: B018 - the property checks the task (judge does otherwise)
         body = progress_lines(a, earlier, readme, where)
     else:
         body = claim_lines(a, a.judgement, readme, where, full=False, beside=earlier)
@@ -73,10 +73,10 @@ def _earlier(a: Analysis, beside: Path) -> Analysis:
     check_beside(a.root, beside)
     try:
         earlier = analyse(beside, min_points=a.data.min_points, reps=a.reps)
-        task = check_task(earlier.root, earlier.data.configs).task
+        task = earlier.paper_study.task
     except ValueError as exc:
         raise ValueError(f"--beside {beside}: {exc}") from None
-    own = check_task(a.root, a.data.configs).task
+    own = a.paper_study.task
     if task != own:
         raise ValueError(f"--beside {beside} ran task '{task}', {a.root} '{own}': the block "
                          "compares one task's studies")

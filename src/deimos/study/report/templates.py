@@ -154,8 +154,7 @@ OTHER = ("`{name}` {mse} (n = {n}; runs {runs}; P({method} has fewer crashes tha
 CLAIMS_HEAD = ("The paper's claims (verdicts: two-sided Welch test over runs at α = {alpha}, the "
                "complete permutation test of the difference of means beside it; a claim about a "
                "secondary cell is read at Holm's p over the {secondary} secondary cells{family}; "
-               "an "
-               "ordering refuted the other way is *opposite to the paper*; \"nearly the "
+               "an ordering refuted the other way is *opposite to the paper*; \"nearly the "
                "same\": within ± {margin:.0%} of Uniform's mean by two one-sided tests):")
 CLAIMS_FAMILY = ", the {n} orderings of the primary cell at Holm's p over the {n}"
 NO_PLAN = ("Pre-registration: no pre-registered plan (the study's folder has no PLAN.md), so "
