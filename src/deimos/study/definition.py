@@ -120,6 +120,16 @@ class PaperStudy:
     secondary_cells: tuple[Cell, ...]
     primary_family: tuple[str, ...] = ()
 
+    @property
+    def compared(self) -> tuple[str, ...]:
+        """The baseline, the proposed method, then the other methods the primary family compares.
+
+        The README's table beside the paper's has a column pair for each.
+        """
+        family = [c for c in self.claims if c.key in self.primary_family]
+        named = [m for c in family for m in (c.subject, c.other) if m is not None]
+        return tuple(dict.fromkeys([BASELINE, METHOD, *named]))
+
     def cell(self, cell: Cell) -> tuple[PaperTable, Mapping[str, tuple[float, float]]]:
         """The table holding ``cell`` and its methods' (mean, SE) there; KeyError if none."""
         for table in self.tables:

@@ -170,3 +170,16 @@ def test_a_secondary_cell_not_run_yet_counts_with_p_1() -> None:
     (held,) = secondary_cells(agg, QUAD_ARM_PAPER)
     p = welch_interval([30, 26, 31], [10, 14, 12]).p
     assert held.cell == easy and held.p_holm == pytest.approx(min(1.0, 3 * p))  # Holm over 3
+
+
+def test_the_table_beside_the_papers_has_a_column_pair_per_compared_method(
+        tmp_path: Path, quad: Path) -> None:
+    assert QUAD_PAPER.compared == ("uniform", "deimos", "rnd")
+    assert PAPER_STUDIES["quad-arm"].compared == ("uniform", "deimos")
+    lines = results_block(quad, tmp_path / "README.md").splitlines()
+    at = lines.index("| T | uniform here (n) | deimos here (n) | rnd here (n) | uniform, paper "
+                     "(n = 30) | deimos, paper (n = 30) | rnd, paper (n = 30) |")
+    assert lines[at + 1] == "|---|---|---|---|---|---|---|"
+    # rnd's runs copy uniform's: 30, 50 at medium, T = 2 s.
+    assert "| 2 s | 40.0 ± 10.0 (2) | 15.0 ± 5.0 (2) | 40.0 ± 10.0 (2) | 72.96 ± 1.70 | " \
+        "92.17 ± 2.54 | 65.16 ± 0.64 |" in lines

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from deimos.study.analysis.analyse import Analysis
@@ -54,6 +54,11 @@ def _capital(text: str) -> str:
     return text[:1].upper() + text[1:]
 
 
+def _row(first: str, cells: Sequence[str]) -> str:
+    """One row of a Markdown table."""
+    return f"| {first} | " + " | ".join(cells) + " |"
+
+
 def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
                 boxplot: bool = True, full: bool = True,
                 beside: Analysis | None = None) -> list[str]:
@@ -84,19 +89,20 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
                if j.plan is not None and not late and j.counts == dict(j.plan.seeds)
                else t.SO_FAR.format(**numbers, unfinished=late, done=t.DONE[not late]))
     finished = dict(opening=opening, report=link(a.root / "report.md"))
+    shown = [m for m in j.paper.compared if all(m in p for p in j.table.crashes.values())]
     if beside is not None:
         lines = [t.FINISHED_ONLY.format(**finished), "", *main_cell_lines(a, beside, target)]
     else:
         lines = [t.FINISHED.format(**finished, terrain_title=_capital(PRIMARY_CELL[0]),
                                    table=j.table.name), "",
-                 t.PAPER_HEADER.format(baseline=BASELINE, method=METHOD, seeds=j.table.seeds),
-                 "|---|---|---|---|---|"]
+                 _row("T", [t.PAPER_HERE.format(method=m) for m in shown]
+                      + [t.PAPER_THERE.format(method=m, seeds=j.table.seeds) for m in shown]),
+                 "|---|" + "---|" * (2 * len(shown))]
         for period, paper in j.table.crashes.items():
             cell = (j.table.terrain, period)
             here = [f"{mse(cell, m)} ({len(j.values(cell, m))})" if j.values(cell, m) else "-"
-                    for m in (BASELINE, METHOD)]
-            lines.append(f"| {period:g} s | {here[0]} | {here[1]} | {pm(*paper[BASELINE], 2)} "
-                         f"| {pm(*paper[METHOD], 2)} |")
+                    for m in shown]
+            lines.append(_row(f"{period:g} s", here + [pm(*paper[m], 2) for m in shown]))
         lines.append("")
     lines += [t.BOXPLOT_LINK.format(path=link(a.root / "crashes_boxplot.png")), ""] if boxplot \
         else []

@@ -142,8 +142,8 @@ UNFINISHED = ("; {runs} {verb} not finished (no `done.json`), so {pronoun} numbe
 DONE = {True: "finished", False: "been evaluated"}
 """The block's verb: every run counted has finished, or some have not."""
 FINISHED_OTHER = "{n} of `{method}`"
-PAPER_HEADER = ("| T | {baseline} here (n) | {method} here (n) | {baseline}, paper (n = {seeds}) "
-                "| {method}, paper (n = {seeds}) |")
+PAPER_HERE = "{method} here (n)"
+PAPER_THERE = "{method}, paper (n = {seeds})"
 BOXPLOT_LINK = "![Per cell, the paper aggregate of crashes per seed, one box per method]({path})"
 IQM_LINE = ("{cell_title}: IQM {method} {iqm_method}, {baseline} {iqm_baseline}; "
             "P({method} has fewer crashes than {baseline}) = {p}.")
