@@ -303,6 +303,19 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
         "over the 6, 2 uncorrected" in text
 
 
+def test_a_canonical_with_one_run_is_not_evaluated_rather_than_inconclusive(
+        tmp_path: Path) -> None:
+    # One run of canonical per cell: no Welch test against any method, so 0 comparisons,
+    # which is no verdict (it read "inconclusive ... in 0 of 0" before).
+    one = {**GRID, ("medium:2", "deimos-canonical"): [1000],
+           ("easy:2", "deimos-canonical"): [1000]}
+    text = results_block(_synthetic(tmp_path, one), tmp_path / "README.md")
+    assert "- `deimos-canonical` crashes more than every other method in every cell (paper: " \
+        "≈ 10 k crashes everywhere): *not evaluated* (it needs >= 2 runs of it and of " \
+        "another method in one cell; it has 1 seed so far)." in text
+    assert "0 of 0" not in text
+
+
 def test_a_study_whose_robots_never_crash_is_reported(tmp_path: Path) -> None:
     # The quick start's demo (500 k env-steps on task v2): robots that stand never crash, so
     # every aggregate is 0 and neither spread nor mean scales a power figure.

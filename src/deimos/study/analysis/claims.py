@@ -245,6 +245,9 @@ def _most(claim: Claim, agg: Aggregates) -> Verdict:
                 pairs.append((statistics.fmean(mine) > statistics.fmean(theirs),
                               welch_p(theirs, mine)))
     total = len(pairs)
+    seeds = min(len(agg.values(c, name)) for c in cells)
+    if not total:  # too few runs of it, or of every other method, in each cell it ran in
+        return Verdict(claim, "not evaluated", {"seeds": seeds})
     adjusted = holm([p for _, p in pairs])
     # "More than every method": every comparison must be significant, so the claim holds only
     # where each is, uncorrected (an intersection-union test needs no correction). Its
@@ -256,7 +259,7 @@ def _most(claim: Claim, agg: Aggregates) -> Verdict:
     outcome = ("does not hold" if lower else "holds" if total and higher == total
                else "inconclusive")
     return Verdict(claim, outcome, {
-        "seeds": min(len(agg.values(c, name)) for c in cells), "higher": higher,
+        "seeds": seeds, "higher": higher,
         "higher_holm": higher_holm, "lower": lower, "lower_raw": lower_raw, "total": total,
         "worst": max(v for c in cells for v in agg.values(c, name))})
 

@@ -145,7 +145,9 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
     if v.outcome == "not run yet":
         return t.NOT_RUN.format(subject=c.subject)
     if c.kind == "most":
-        seeds = f"{n['seeds']} seeds"
+        seeds = f"{n['seeds']} seed" + "s" * (n["seeds"] != 1)
+        if v.outcome == "not evaluated":
+            return t.NOT_EVALUATED[c.key].format(subject=c.subject, seeds=seeds)
         return t.CLAIM[c.key].format(subject=c.subject, verdict=t.VERDICT.format(
             outcome=v.outcome, seeds=seeds) + compares(j, j.commits), higher=n["higher"],
             total=n["total"],

@@ -242,6 +242,9 @@ CLAIM = {
 }
 CLAIM_GROUP = "{group}: {subject} {x}, {other} {y}, {outcome}"
 NOT_EVALUATED = {
+    "canonical": ("- `{subject}` crashes more than every other method in every cell (paper: "
+                  "≈ 10 k crashes everywhere): *not evaluated* (it needs >= 2 runs of it and of "
+                  "another method in one cell; it has {seeds} so far)."),
     "easy": ("- Uniform has fewer crashes than DEIMOS on easy terrain (T = 2 s; paper: {subject} "
              "{paper_x}, {other} {paper_y}): *not evaluated* (it needs >= 2 runs of each at "
              "{cell})."),
