@@ -263,7 +263,9 @@ def test_claims_that_hold_and_one_refuted_after_correction(tmp_path: Path) -> No
     assert "p = 0.00; exact permutation p = 0.10; DEIMOS's SE is the smaller;" in text
     # easy is the one secondary cell with runs here, so Holm over 1 leaves its p.
     assert "deimos 54.27 ± 7.08): *holds at 3 seeds of deimos, 3 of uniform* (uniform 20.0 ± " \
-        "5.8, deimos 110.0 ± 5.8; uniform − deimos: -90.0, Welch 95 % CI [" in text
+        "5.8, deimos 110.0 ± 5.8; deimos − uniform: +90.0, Welch 95 % CI [" in text
+    # The claim names uniform first, but its difference is the secondary cell's, deimos first.
+    assert "easy, T = 2 s +90.0 [" in text
     assert "Holm's p over the 1 secondary cells 0.00; exact permutation p = 0.10)." in text
     # canonical against uniform, deimos and rnd in two cells: 6 comparisons, all far above.
     assert "every cell (paper: ≈ 10 k crashes everywhere): *holds at 3 seeds* (significantly " \

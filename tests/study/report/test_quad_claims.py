@@ -50,10 +50,10 @@ def test_the_paper_studies_hold_the_tables_they_judge_on() -> None:
 def test_a_quad_study_is_judged_on_the_quad_claims_with_holm_over_the_two(
         tmp_path: Path, quad: Path) -> None:
     text = results_block(quad, tmp_path / "README.md")
-    # Welch of (30, 50) against (10, 20): +25.0, t = 2.236 on 1.47 df, p = 0.199; Holm over
-    # the two orderings (the same p twice): 0.397.
+    # Welch of (30, 50) against (10, 20): +25.0, t = 2.236 on 1.47 df, p = 0.199, printed
+    # deimos first, as the plan writes it; Holm over the two orderings (the same p twice): 0.397.
     for subject in ("uniform", "rnd"):
-        assert f"{subject} − deimos: +25.0, Welch 95 % CI [-44.2, +94.2], p = 0.20, Holm's p " \
+        assert f"deimos − {subject}: -25.0, Welch 95 % CI [-94.2, +44.2], p = 0.20, Holm's p " \
             "over the 2 orderings of the primary cell 0.40; exact permutation p = 0.33; the " \
             "point estimate is opposite to the paper's" in text
     assert "- Uniform has fewer crashes than DEIMOS on medium terrain at T = 2 s (paper: " \
@@ -78,7 +78,7 @@ def test_the_family_is_the_papers_even_before_every_method_has_run(
         "65.16 ± 0.64, deimos 92.17 ± 2.54): *not evaluated* (it needs >= 2 runs of each at " \
         "medium:2)." in text
     # rnd's comparison counts with p = 1: Holm over [0.199, 1] still doubles the first.
-    assert "uniform − deimos: +25.0, Welch 95 % CI [-44.2, +94.2], p = 0.20, Holm's p over " \
+    assert "deimos − uniform: -25.0, Welch 95 % CI [-94.2, +44.2], p = 0.20, Holm's p over " \
         "the 2 orderings of the primary cell 0.40" in text
     verdicts = {v.claim.key: v for v in analyse(quad).judgement.verdicts}
     assert verdicts["uniform-safer"].numbers["p_holm"] == pytest.approx(2 * 0.1987273889, 1e-6)
@@ -108,7 +108,7 @@ def test_holm_steps_down_where_bonferroni_would_double_both(tmp_path: Path, quad
     verdicts = {v.claim.key: v for v in analyse(quad).judgement.verdicts}
     assert verdicts["uniform-safer"].numbers["p_holm"] == pytest.approx(2 * p_uniform)
     assert verdicts["rnd-safer"].numbers["p_holm"] == pytest.approx(2 * p_uniform)
-    assert "rnd − deimos: +17.0" in results_block(quad, tmp_path / "README.md")
+    assert "deimos − rnd: -17.0" in results_block(quad, tmp_path / "README.md")
 
 
 @pytest.mark.filterwarnings("ignore:Precision loss occurred:RuntimeWarning")  # deimos constant

@@ -178,8 +178,13 @@ def _verdict_line(v: Verdict, j: Judgement, mse: Callable[..., str]) -> str:
             for g, word in n["groups"].items())
         return t.CLAIM[c.key].format(**common, groups=groups)
     w = n["welch"]
-    difference = t.DIFFERENCE.format(first=c.subject, second=c.other, difference=w.difference,
-                                     low=w.low, high=w.high, p=w.p)
+    # Printed as the paper's method minus its comparator, as the plans and the secondary
+    # cells write it, whichever of the two the claim says has fewer crashes.
+    sign = 1 if first == c.subject else -1
+    low, high = sorted((sign * w.low + 0.0, sign * w.high + 0.0))  # + 0.0: no "-0.0"
+    difference = t.DIFFERENCE.format(first=first, second=second,
+                                     difference=sign * w.difference + 0.0, low=low, high=high,
+                                     p=w.p)
     if n["p_holm"] is not None:
         difference += t.HOLM_P[n["holm_over"]].format(family=n["holm_family"], p=n["p_holm"])
     perm_p, exact = n["permutation"]
