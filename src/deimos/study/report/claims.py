@@ -89,10 +89,10 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
                if j.plan is not None and not late and j.counts == dict(j.plan.seeds)
                else t.SO_FAR.format(**numbers, unfinished=late, done=t.DONE[not late]))
     finished = dict(opening=opening, report=link(a.root / "report.md"))
-    shown = [m for m in j.paper.compared if all(m in p for p in j.table.crashes.values())]
     if beside is not None:
         lines = [t.FINISHED_ONLY.format(**finished), "", *main_cell_lines(a, beside, target)]
     else:
+        shown = [m for m in j.paper.compared if all(m in p for p in j.table.crashes.values())]
         lines = [t.FINISHED.format(**finished, terrain_title=_capital(PRIMARY_CELL[0]),
                                    table=j.table.name), "",
                  _row("T", [t.PAPER_HERE.format(method=m) for m in shown]
