@@ -21,7 +21,7 @@ from deimos.study.analysis.stats import (
 from deimos.study.analysis.training import fear_methods, stack, tail_mean_se
 from deimos.study.report import write_report
 from deimos.study.report.figures import fear_figure, training_figure
-from deimos.study.report.tables import pm, preset_levels
+from deimos.study.report.tables import md_row, md_rule, pm, preset_levels
 
 
 def training_curves(study: Path) -> dict[str, list[dict[str, np.ndarray]]]:
@@ -53,6 +53,12 @@ def test_pm_formats_mean_and_se_and_leaves_out_what_is_missing() -> None:
     assert pm(1.5, 0.25, 1, sign=True) == "+1.5 ± 0.2"  # round half to even
     assert pm(-0.004, nan, 2, sign=True) == "+0.00"  # a rounding -0 shows as +0
     assert pm(-2.0, 1.0, 0, sign=True) == "-2 ± 1"
+
+
+def test_markdown_rows_and_rule_by_hand() -> None:
+    assert md_row("uniform", 10, 2.0, "-") == "| uniform | 10 | 2.0 | - |"
+    assert md_row("T") == "| T |"
+    assert md_rule(3) == "|---|---|---|"
 
 
 def test_mean_se_iqm_and_improvement_by_hand() -> None:

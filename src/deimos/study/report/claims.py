@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 from deimos.study.analysis.analyse import Analysis
@@ -38,7 +38,7 @@ from deimos.study.report.commits import commits_line, compares
 from deimos.study.report.main_cell import main_cell_lines
 from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
 from deimos.study.report.power_line import power_line
-from deimos.study.report.tables import pm, preset_levels
+from deimos.study.report.tables import md_row, md_rule, pm, preset_levels
 
 __all__ = ["LISTED_RUNS", "claim_lines"]
 
@@ -52,11 +52,6 @@ FEAR_COLUMNS = (("sampler/heldout_auc", "held-out AUC"), ("sampler/pass_fraction
 
 def _capital(text: str) -> str:
     return text[:1].upper() + text[1:]
-
-
-def _row(first: str, cells: Sequence[str]) -> str:
-    """One row of a Markdown table."""
-    return f"| {first} | " + " | ".join(cells) + " |"
 
 
 def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = None,
@@ -95,14 +90,14 @@ def claim_lines(a: Analysis, j: Judgement, target: Path, study: str | None = Non
         shown = [m for m in j.paper.compared if all(m in p for p in j.table.crashes.values())]
         lines = [t.FINISHED.format(**finished, terrain_title=_capital(PRIMARY_CELL[0]),
                                    table=j.table.name), "",
-                 _row("T", [t.PAPER_HERE.format(method=m) for m in shown]
-                      + [t.PAPER_THERE.format(method=m, seeds=j.table.seeds) for m in shown]),
-                 "|---|" + "---|" * (2 * len(shown))]
+                 md_row("T", *(t.PAPER_HERE.format(method=m) for m in shown),
+                        *(t.PAPER_THERE.format(method=m, seeds=j.table.seeds) for m in shown)),
+                 md_rule(1 + 2 * len(shown))]
         for period, paper in j.table.crashes.items():
             cell = (j.table.terrain, period)
             here = [f"{mse(cell, m)} ({len(j.values(cell, m))})" if j.values(cell, m) else "-"
                     for m in shown]
-            lines.append(_row(f"{period:g} s", here + [pm(*paper[m], 2) for m in shown]))
+            lines.append(md_row(f"{period:g} s", *here, *(pm(*paper[m], 2) for m in shown)))
         lines.append("")
     lines += [t.BOXPLOT_LINK.format(path=link(a.root / "crashes_boxplot.png")), ""] if boxplot \
         else []
@@ -322,7 +317,7 @@ def _training_lines(a: Analysis) -> list[str]:
     fear = {r["method"]: r for r in a.fear} if a.fear_variants else {}
     lines = [t.TRAINED.format(preset=PRIMARY_CELL[0], levels=preset_levels()[PRIMARY_CELL[0]]), "",
              t.TRAINED_HEADER.format(fear=" | ".join(h for _, h in FEAR_COLUMNS)),
-             "|---|---|---|---|" + "---|" * len(FEAR_COLUMNS)]
+             md_rule(4 + len(FEAR_COLUMNS))]
     for method in primary_first(terrain):
         r = terrain[method]
         turn = pm(r["turn_mean"], r["turn_se"], 1)
@@ -334,9 +329,8 @@ def _training_lines(a: Analysis) -> list[str]:
         f = fear.get(method, {})
         cells = [pm(f[f"{k}_mean"], f[f"{k}_se"], 2) if f"{k}_mean" in f else "-"
                  for k, _ in FEAR_COLUMNS]
-        lines.append(f"| {method} | {seeds} | {turn} | "
-                     f"{pm(r['terrain_level_mean'], r['terrain_level_se'], 2)} | "
-                     + " | ".join(cells) + " |")
+        lines.append(md_row(method, seeds, turn,
+                            pm(r["terrain_level_mean"], r["terrain_level_se"], 2), *cells))
     return [*lines, ""]
 
 
@@ -361,14 +355,14 @@ def _early_lines(a: Analysis) -> list[str]:
 
     methods = [m for m in (BASELINE, METHOD) if any(m in v for v in found.values())]
     lines = [t.BEFORE_TAIL.format(cell_text=cell_text(PRIMARY_CELL)), "",
-             "| iteration | " + " | ".join(f"{m} {WALK_GROUP} reward" for m in methods) + " | "
-             + " | ".join(f"{m} crashes" for m in methods) + " |",
-             "|---|" + "---|" * 2 * len(methods)]
+             md_row("iteration", *(f"{m} {WALK_GROUP} reward" for m in methods),
+                    *(f"{m} crashes" for m in methods)),
+             md_rule(1 + 2 * len(methods))]
     for it in sorted(found):
         at = found[it]
         cells = [spread([b for b, _ in at[m]], 2) if m in at else "-" for m in methods]
         cells += [spread([c for _, c in at[m]], 0) if m in at else "-" for m in methods]
-        lines.append(f"| {it} | " + " | ".join(cells) + " |")
+        lines.append(md_row(it, *cells))
     return [*lines, ""]
 
 

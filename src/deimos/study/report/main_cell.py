@@ -25,7 +25,7 @@ from deimos.study.definition import BASELINE, METHOD, PRIMARY_CELL, primary_firs
 from deimos.study.report import templates as t
 from deimos.study.report.commits import commits_line
 from deimos.study.report.phrases import cell_text, machine_time_lines, unfinished_note
-from deimos.study.report.tables import pm, readme_path
+from deimos.study.report.tables import md_row, md_rule, pm, readme_path
 
 __all__ = ["labels", "main_cell_lines", "main_cell_table", "progress_lines", "under_way"]
 
@@ -89,14 +89,13 @@ def main_cell_table(studies: Sequence[tuple[str, Analysis]]) -> list[str]:
     head = [t.MAIN_CELL_COLUMN.format(label=label, setting=_setting(a.data.configs))
             for label, a in studies]
     lines = [t.MAIN_CELL_HEADER.format(columns=" | ".join(head), seeds=table.seeds),
-             "|---|" + "---|" * (len(studies) + 1)]
+             md_rule(len(studies) + 2)]
     planned = dict(studies[-1][1].plan.seeds) if studies[-1][1].plan else {}
     for method in methods:
         cells = [_cell(a.agg.values(PRIMARY_CELL, method)) for _, a in studies[:-1]]
         cells.append(_cell(studies[-1][1].agg.values(PRIMARY_CELL, method), planned.get(method)))
         ours = paper.get(method)
-        lines.append(f"| {method} | " + " | ".join(cells) + " | "
-                     + (pm(*ours, 2) if ours else "-") + " |")
+        lines.append(md_row(method, *cells, pm(*ours, 2) if ours else "-"))
     return lines
 
 

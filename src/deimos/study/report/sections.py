@@ -23,7 +23,7 @@ from deimos.study.grid.rescore import CSV_NAME
 from deimos.study.report import figures
 from deimos.study.report import templates as t
 from deimos.study.report.figures import image, save
-from deimos.study.report.tables import pm, preset_levels
+from deimos.study.report.tables import md_row, md_rule, pm, preset_levels
 
 __all__ = ["FEAR_MAP_CHECKPOINTS", "SECTIONS", "Section", "preset_levels"]
 
@@ -69,16 +69,16 @@ def paper(a: Analysis) -> Section:
     rows = {(r["terrain"], r["goal_period"], r["method"]): r for r in a.paper}
     for cell in sorted(a.agg.crashes):
         lines += [t.CELL.format(terrain=cell[0], period=cell[1]), "",
-                  "| method | seeds | crashes ± SE | " + " | ".join(
-                      f"{g} reward (0–10) ± SE" for g in groups) + " |",
-                  "|---|---|---|" + "---|" * len(groups)]
+                  md_row("method", "seeds", "crashes ± SE",
+                         *(f"{g} reward (0–10) ± SE" for g in groups)),
+                  md_rule(3 + len(groups))]
         for s in a.agg.methods:
             r = rows.get((*cell, s))
             if r is None:
                 continue
             cells = [pm(r["crashes_mean"], r["crashes_se"], 2)]
             cells += [pm(r[f"reward_{g}_mean"], r[f"reward_{g}_se"], 3) for g in groups]
-            lines.append(f"| {s} | {r['seeds']} | " + " | ".join(cells) + " |")
+            lines.append(md_row(s, r["seeds"], *cells))
         lines.append("")
     return Section(lines, {"table_paper": a.paper})
 
@@ -108,10 +108,10 @@ def per_run(a: Analysis) -> Section:
     groups = sorted(rewards)
     rows = {(r["terrain"], r["goal_period"], r["method"], r["seed"]): r for r in a.runs}
     lines = [t.PER_RUN, "", t.PER_RUN_TEXT, "",
-             "| method | seed | " + " | ".join(f"crashes {c[0]}, T = {c[1]} s" for c in cells)
-             + " | " + " | ".join(f"{g} reward (0–10)" for g in groups)
-             + " | terrain level (train) | lowest level at |",
-             "|---|---|" + "---|" * (len(cells) + len(groups) + 2)]
+             md_row("method", "seed", *(f"crashes {c[0]}, T = {c[1]} s" for c in cells),
+                    *(f"{g} reward (0–10)" for g in groups), "terrain level (train)",
+                    "lowest level at"),
+             md_rule(len(cells) + len(groups) + 4)]
     for run in runs:
         counts = [f"{crashes[c][run]:.1f}" if run in crashes[c] else "-" for c in cells]
         means = []
@@ -122,8 +122,7 @@ def per_run(a: Analysis) -> Section:
         level, turn = row["train_terrain_level"], row["train_lowest_level_iteration"]
         terrain = "-" if math.isnan(level) else f"{level:.2f}"
         lowest = "-" if turn is None else str(turn)
-        lines.append(f"| {run[0]} | {run[1]} | " + " | ".join([*counts, *means, terrain, lowest])
-                     + " |")
+        lines.append(md_row(*run, *counts, *means, terrain, lowest))
     tables = {"table_runs": a.runs}
     if groups:
         name = figures.crashes_vs_reward(crashes, rewards, a.root / "crashes_vs_reward.png")
@@ -135,16 +134,15 @@ def per_run(a: Analysis) -> Section:
 
 def _correlation_lines(a: Analysis, cells: list) -> list[str]:
     lines = ["", t.CORRELATION_TEXT, "",
-             "| method | group | runs (most in a cell) | " + " | ".join(
-                 f"{c[0]}, T = {c[1]} s" for c in cells) + " |",
-             "|---|---|---|" + "---|" * len(cells)]
+             md_row("method", "group", "runs (most in a cell)",
+                    *(f"{c[0]}, T = {c[1]} s" for c in cells)),
+             md_rule(3 + len(cells))]
     by_row: dict[tuple[str, str], list[dict]] = {}
     for r in a.correlations:
         by_row.setdefault((r["method"], r["group"]), []).append(r)
     for (m, g), rows in by_row.items():
         values = ["-" if math.isnan(r["pearson_r"]) else f"{r['pearson_r']:.2f}" for r in rows]
-        lines.append(f"| {m} | {g} | {max(r['runs'] for r in rows)} | " + " | ".join(values)
-                     + " |")
+        lines.append(md_row(m, g, max(r["runs"] for r in rows), *values))
     return lines
 
 
@@ -171,9 +169,9 @@ def equal_tracking(a: Analysis) -> Section:
             "-" if math.isnan(r["difference_ci_low"])
             else f"[{_signed(r['difference_ci_low'])}, {_signed(r['difference_ci_high'])}]",
             pm(r["raw_difference"], r["raw_difference_se"], 2, sign=True)]
-        lines.append(f"| {cell[0]} | {cell[1]} | {r['method']} | {r['runs']} | "
-                     f"{pm(r['residual_mean'], r['residual_se'], 2, sign=True)} | "
-                     + " | ".join(shown) + f" | {r['inside_range']:.2f} |")
+        lines.append(md_row(*cell, r["method"], r["runs"],
+                            pm(r["residual_mean"], r["residual_se"], 2, sign=True), *shown,
+                            f"{r['inside_range']:.2f}"))
     tables = {"table_equal_tracking": table}
     if a.ancova:
         lines += ["", t.ANCOVA_TEXT.format(groups=", ".join(a.agg.groups), baseline=BASELINE),
@@ -213,8 +211,7 @@ def learning(a: Analysis) -> Section:
                      f"{num(r['slope_high_per_100'])}]",
                      *("yes" if r[k] else "no" for k in ("within", "rising", "converged"))]
         walk = "-" if r["walk_start"] is None else str(r["walk_start"])
-        lines.append(f"| {r['method']} | {r['seed']} | {walk} | {r['crashes']:.1f} | "
-                     + " | ".join(check) + " |")
+        lines.append(md_row(r["method"], r["seed"], walk, f"{r['crashes']:.1f}", *check))
     tables = {"table_learning": a.learning}
     if a.walk:
         lines += ["", "| runs of | runs | Spearman ρ | p |", "|---|---|---|---|"]
@@ -235,13 +232,13 @@ def early(a: Analysis) -> Section:
     iterations = sorted({p[0] for pts in runs.values() for p in pts})
     lines = [t.EARLY.format(terrain=cell[0], period=cell[1]), "",
              t.EARLY_TEXT.format(points=PAPER_POINTS, groups=", ".join(groups)), "",
-             "| method | seed | " + " | ".join(f"iteration {it}" for it in iterations) + " |",
-             "|---|---|" + "---|" * len(iterations)]
+             md_row("method", "seed", *(f"iteration {it}" for it in iterations)),
+             md_rule(2 + len(iterations))]
     for run in sorted(runs):
         at = {it: (crashes, rewards) for it, crashes, rewards in runs[run]}
         cells = ["-" if it not in at else f"{at[it][0]:.0f} ("
                  + ", ".join(f"{r:.2f}" for r in at[it][1]) + ")" for it in iterations]
-        lines.append(f"| {run[0]} | {run[1]} | " + " | ".join(cells) + " |")
+        lines.append(md_row(*run, *cells))
     return Section([*lines, ""], {"table_early": a.early_rows})
 
 
@@ -251,14 +248,13 @@ def final(a: Analysis) -> Section:
         return _EMPTY
     groups = a.data.finals.goal_groups()
     lines = [t.FINAL, "", t.FINAL_TEXT, "",
-             "| terrain | T | method | seeds | crashes ± SE | " + " | ".join(
-                 f"{g} reward (0–1) ± SE" for g in groups) + " |",
-             "|---|---|---|---|---|" + "---|" * len(groups)]
+             md_row("terrain", "T", "method", "seeds", "crashes ± SE",
+                    *(f"{g} reward (0–1) ± SE" for g in groups)),
+             md_rule(5 + len(groups))]
     for r in a.final:
         cells = [pm(r["crashes_mean"], r["crashes_se"], 2)]
         cells += [pm(r[f"reward_{g}_mean"], r[f"reward_{g}_se"], 3) for g in groups]
-        lines.append(f"| {r['terrain']} | {r['goal_period']} | {r['method']} | {r['seeds']} | "
-                     + " | ".join(cells) + " |")
+        lines.append(md_row(r["terrain"], r["goal_period"], r["method"], r["seeds"], *cells))
     return Section([*lines, ""], {"table_final": a.final})
 
 
@@ -296,11 +292,11 @@ def fear(a: Analysis) -> Section:
     shown = [(key, label) for key, label in FEAR_QUANTITIES
              if a.fear and f"{key}_mean" in a.fear[0]]
     lines = [t.FEAR, "", t.FEAR_TEXT.format(baseline=BASELINE), "",
-             "| method | seeds | " + " | ".join(label for _, label in shown) + " |",
-             "|---|---|" + "---|" * len(shown)]
+             md_row("method", "seeds", *(label for _, label in shown)),
+             md_rule(2 + len(shown))]
     for r in a.fear:
         cells = [pm(r[f"{key}_mean"], r[f"{key}_se"], 3) for key, _ in shown]
-        lines.append(f"| {r['method']} | {r['seeds']} | " + " | ".join(cells) + " |")
+        lines.append(md_row(r["method"], r["seeds"], *cells))
     return Section([*lines, "", image(save(fig, a.root / "fear_diagnostics.png")), ""],
                    {"table_fear": a.fear})
 
@@ -314,7 +310,7 @@ def thresholds(a: Analysis) -> Section:
                                              share=pm(*s.state_share, 2)), "",
                   "| τ | pass | fallback | mixed |", "|---|---|---|---|"]
         for tau, cells in s.fractions.items():
-            lines.append(f"| {tau:g} | " + " | ".join(pm(m, se, 2) for m, se in cells) + " |")
+            lines.append(md_row(f"{tau:g}", *(pm(m, se, 2) for m, se in cells)))
         lines.append("")
     if not lines:
         return _EMPTY

@@ -11,7 +11,7 @@ from pathlib import Path
 from deimos.atomic import write_atomic
 from deimos.tasks.terrain_presets import PRESETS
 
-__all__ = ["pm", "preset_levels", "readme_path", "write_csv"]
+__all__ = ["md_row", "md_rule", "pm", "preset_levels", "readme_path", "write_csv"]
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -35,6 +35,16 @@ def pm(mean: float, se: float, digits: int, sign: bool = False) -> str:
         return "-"
     head = f"{round(mean, digits) + 0.0:+.{digits}f}" if sign else f"{mean:.{digits}f}"
     return head if math.isnan(se) else f"{head} ± {se:.{digits}f}"
+
+
+def md_row(*cells: object) -> str:
+    """One row of a Markdown table: ``"| a | b |"`` for the cells ``a``, ``b``."""
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def md_rule(columns: int) -> str:
+    """The rule under a Markdown table's header of ``columns`` columns: ``"|---|---|"``."""
+    return "|" + "---|" * columns
 
 
 def readme_path(path: Path, readme: Path) -> str:
